@@ -1,0 +1,194 @@
+//! The one error type of `hfmc-core`.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `hfmc-core`: each variant names what was wrong and where.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The URDF could not be read or parsed at all.
+    #[error("URDF could not be parsed: {reason}")]
+    UrdfParse {
+        /// What the parser said.
+        reason: String,
+    },
+    /// A URDF file could not be opened.
+    #[error("cannot read URDF file {path}: {reason}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// What the OS said.
+        reason: String,
+    },
+    /// A joint type hfmc does not model (floating, planar).
+    #[error("joint '{joint}' has type {kind}, which hfmc does not support (only revolute, continuous, prismatic and fixed)")]
+    UnsupportedJoint {
+        /// Joint name.
+        joint: String,
+        /// Its type.
+        kind: String,
+    },
+    /// A link is reached twice (a closed kinematic loop) or is its own ancestor.
+    #[error("closed kinematic loop: link '{link}' is the child of several joints ({joints})")]
+    ClosedLoop {
+        /// The link with several parents.
+        link: String,
+        /// The joints that name it as child.
+        joints: String,
+    },
+    /// More than one link has no parent joint.
+    #[error("the robot has several root links: {links}")]
+    MultipleRoots {
+        /// The roots, comma separated.
+        links: String,
+    },
+    /// No root link at all (every link is some joint's child).
+    #[error("the robot has no root link (every link is a child: a cycle)")]
+    NoRoot,
+    /// A joint names a link that does not exist.
+    #[error("joint '{joint}' names {role} link '{link}', which does not exist")]
+    MissingLink {
+        /// Joint name.
+        joint: String,
+        /// "parent" or "child".
+        role: &'static str,
+        /// The missing link.
+        link: String,
+    },
+    /// Two links, two joints, or two frames with the same name.
+    #[error("duplicate {kind} name '{name}'")]
+    DuplicateName {
+        /// "link", "joint" or "frame".
+        kind: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A joint axis of zero length.
+    #[error("joint '{joint}' has a zero axis")]
+    ZeroAxis {
+        /// Joint name.
+        joint: String,
+    },
+    /// A NaN or infinite number in the robot description.
+    #[error("non-finite number in {what} of {element}")]
+    NonFiniteModel {
+        /// Which field ("origin xyz", "inertia ixx", ...).
+        what: String,
+        /// Which link or joint.
+        element: String,
+    },
+    /// A negative mass.
+    #[error("link '{link}' has negative mass {mass}")]
+    NegativeMass {
+        /// Link name.
+        link: String,
+        /// The mass.
+        mass: f64,
+    },
+    /// An inertia that is not physical.
+    #[error("link '{link}' has an invalid inertia: {reason}")]
+    InvalidInertia {
+        /// Link name.
+        link: String,
+        /// Why.
+        reason: String,
+    },
+    /// A moving body whose subtree carries no mass or inertia along its joint: M is singular.
+    #[error("joint '{joint}' moves a subtree without mass or inertia along its axis: the mass matrix would be singular")]
+    MasslessSubtree {
+        /// Joint name.
+        joint: String,
+    },
+    /// A mimic joint while mimic joints are refused.
+    #[error("joint '{joint}' mimics joint '{mimicked}', and mimic joints were refused (mimic=\"error\")")]
+    MimicRefused {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it follows.
+        mimicked: String,
+    },
+    /// A name that is not a joint of the robot.
+    #[error("no joint named '{name}'")]
+    UnknownJoint {
+        /// The name asked for.
+        name: String,
+    },
+    /// A name that is not a frame of the robot.
+    #[error("no frame named '{name}'")]
+    UnknownFrame {
+        /// The name asked for.
+        name: String,
+    },
+    /// A robot with no moving joint.
+    #[error("the robot has no moving joint")]
+    NoDof,
+    /// A bad option value.
+    #[error("invalid option {option} = '{value}': {reason}")]
+    InvalidOption {
+        /// Option name.
+        option: &'static str,
+        /// Its value.
+        value: String,
+        /// What is allowed.
+        reason: String,
+    },
+    /// An input of the wrong size.
+    #[error("{what} has size {got}, expected {expected}")]
+    DimensionMismatch {
+        /// Which argument.
+        what: &'static str,
+        /// Expected size.
+        expected: usize,
+        /// Size given.
+        got: usize,
+    },
+    /// A NaN or infinity in an input.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFiniteInput {
+        /// Which argument.
+        what: &'static str,
+        /// Index of the first bad entry.
+        index: usize,
+        /// The bad value.
+        value: f64,
+    },
+    /// A matrix that should be positive definite is not (numerically).
+    #[error("{what} is not positive definite (pivot {pivot} = {value})")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+        /// Where the factorisation broke down.
+        pivot: usize,
+        /// The pivot value.
+        value: f64,
+    },
+}
+
+/// `Result` with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks that `x` has `expected` entries, all finite.
+#[inline]
+pub fn check_vector(what: &'static str, x: &[f64], expected: usize) -> Result<()> {
+    if x.len() != expected {
+        return Err(Error::DimensionMismatch {
+            what,
+            expected,
+            got: x.len(),
+        });
+    }
+    check_finite(what, x)
+}
+
+/// Checks that every entry of `x` is finite.
+#[inline]
+pub fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFiniteInput {
+            what,
+            index,
+            value: x[index],
+        }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,14 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+pub mod algorithms;
+pub mod data;
+pub mod error;
+pub mod model;
+pub mod robots;
+pub mod spatial;
+pub mod urdf;
+
+pub use data::Data;
+pub use error::{Error, Result};
+pub use model::{FrameId, Model, ModelBuilder};

@@ -1,0 +1,461 @@
+//! The immutable kinematic tree of a manipulator.
+//!
+//! A [`Model`] is flat, as Pinocchio's: body `i` hangs on joint `i`, which has exactly one
+//! coordinate `q[i]`; `parents[i] < i` (topological order), `None` for a body on the fixed
+//! base. Fixed joints are merged into their parent body (their inertia combined) and survive
+//! as named [`Frame`]s. Build one with [`ModelBuilder`], from a URDF with
+//! [`crate::urdf`], or take the paper's arm from [`crate::robots::paper_arm`].
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result};
+use crate::spatial::{Inertia, Motion, Se3};
+
+/// The kind of a one-coordinate joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis (URDF `revolute`, limited).
+    Revolute,
+    /// Rotation about the axis without limits (URDF `continuous`), one angle as coordinate.
+    Continuous,
+    /// Translation along the axis.
+    Prismatic,
+}
+
+/// Position, velocity and effort limits of a joint, as the URDF gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Lower position limit.
+    pub lower: f64,
+    /// Upper position limit.
+    pub upper: f64,
+    /// Maximal effort.
+    pub effort: f64,
+    /// Maximal velocity.
+    pub velocity: f64,
+}
+
+/// A mimic coupling `q[joint] = multiplier · q[mimicked] + offset` that the model does **not**
+/// enforce: each joint keeps its own coordinate (as Pinocchio does).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MimicCoupling {
+    /// The mimic joint.
+    pub joint: String,
+    /// The joint it follows.
+    pub mimicked: String,
+    /// Multiplier.
+    pub multiplier: f64,
+    /// Offset.
+    pub offset: f64,
+}
+
+/// A joint of the model, with the body it moves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Joint name.
+    pub name: String,
+    /// Name of the body (URDF child link) it moves.
+    pub body_name: String,
+    /// Parent body, `None` for the fixed base.
+    pub parent: Option<usize>,
+    /// Placement of the joint frame at `q = 0` in the parent body's frame.
+    pub parent_from_joint: Se3,
+    /// Revolute, continuous or prismatic.
+    pub kind: JointKind,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Inertia of the body (with merged fixed children) in the joint frame.
+    pub inertia: Inertia,
+    /// Limits, if the description gives them.
+    pub limits: Option<JointLimits>,
+}
+
+impl Joint {
+    /// The joint's motion subspace `S` (a unit twist in the body frame).
+    #[inline]
+    pub fn subspace(&self) -> Motion {
+        match self.kind {
+            JointKind::Prismatic => Motion::new(self.axis, Vector3::zeros()),
+            _ => Motion::new(Vector3::zeros(), self.axis),
+        }
+    }
+
+    /// `parent_from_body` at coordinate `q`.
+    #[inline]
+    pub fn placement(&self, q: f64) -> Se3 {
+        match self.kind {
+            JointKind::Prismatic => Se3 {
+                rot: self.parent_from_joint.rot,
+                trans: self.parent_from_joint.trans + self.parent_from_joint.rot * (self.axis * q),
+            },
+            _ => Se3 {
+                rot: self.parent_from_joint.rot * crate::spatial::axis_angle(&self.axis, q),
+                trans: self.parent_from_joint.trans,
+            },
+        }
+    }
+}
+
+/// Identifies a frame of a [`Model`] (see [`Model::frame_id`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct FrameId(pub usize);
+
+/// A named frame rigidly attached to a body (or to the fixed base).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// Frame name (the URDF link name).
+    pub name: String,
+    /// The body it is attached to, `None` for the fixed base.
+    pub body: Option<usize>,
+    /// Its placement in that body's frame (in the world frame for the base).
+    pub body_from_frame: Se3,
+}
+
+/// An immutable kinematic tree. See the module docs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    name: String,
+    joints: Vec<Joint>,
+    subspaces: Vec<Motion>,
+    frames: Vec<Frame>,
+    supports: Vec<Vec<usize>>,
+    gravity: Vector3<f64>,
+    mimics: Vec<MimicCoupling>,
+}
+
+impl Model {
+    /// Robot name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of coordinates (= number of joints = number of bodies).
+    #[inline]
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The joints in coordinate order.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Joint names in coordinate order.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// The frames (every link of the description, merged fixed children included).
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// Frame names.
+    pub fn frame_names(&self) -> Vec<String> {
+        self.frames.iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// Looks a frame up by name.
+    pub fn frame_id(&self, name: &str) -> Result<FrameId> {
+        self.frames
+            .iter()
+            .position(|f| f.name == name)
+            .map(FrameId)
+            .ok_or_else(|| Error::UnknownFrame {
+                name: name.to_string(),
+            })
+    }
+
+    /// The frame with this id.
+    ///
+    /// # Panics
+    /// If the id does not come from this model.
+    pub fn frame(&self, id: FrameId) -> &Frame {
+        &self.frames[id.0]
+    }
+
+    /// Looks a joint up by name; returns its coordinate index.
+    pub fn joint_index(&self, name: &str) -> Result<usize> {
+        self.joints
+            .iter()
+            .position(|j| j.name == name)
+            .ok_or_else(|| Error::UnknownJoint {
+                name: name.to_string(),
+            })
+    }
+
+    /// Parent body of body `i`.
+    #[inline]
+    pub fn parent(&self, i: usize) -> Option<usize> {
+        self.joints[i].parent
+    }
+
+    /// Motion subspace of joint `i` in its body frame.
+    #[inline]
+    pub fn subspace(&self, i: usize) -> &Motion {
+        &self.subspaces[i]
+    }
+
+    /// Bodies from the root to `i` (inclusive), in increasing order: the joints that move body `i`.
+    #[inline]
+    pub fn support(&self, i: usize) -> &[usize] {
+        &self.supports[i]
+    }
+
+    /// Gravity in the world frame.
+    #[inline]
+    pub fn gravity(&self) -> Vector3<f64> {
+        self.gravity
+    }
+
+    /// A copy with another gravity vector.
+    pub fn with_gravity(mut self, gravity: Vector3<f64>) -> Result<Self> {
+        crate::error::check_finite("gravity", gravity.as_slice())?;
+        self.gravity = gravity;
+        Ok(self)
+    }
+
+    /// The mimic couplings the model ignores (each joint keeps its own coordinate).
+    pub fn ignored_mimics(&self) -> &[MimicCoupling] {
+        &self.mimics
+    }
+
+    /// Total mass of the moving bodies.
+    pub fn total_mass(&self) -> f64 {
+        self.joints.iter().map(|j| j.inertia.mass).sum()
+    }
+}
+
+/// Builds a [`Model`] body by body; [`ModelBuilder::build`] validates it.
+#[derive(Clone, Debug)]
+pub struct ModelBuilder {
+    name: String,
+    joints: Vec<Joint>,
+    frames: Vec<Frame>,
+    gravity: Vector3<f64>,
+    mimics: Vec<MimicCoupling>,
+}
+
+impl ModelBuilder {
+    /// An empty model with gravity `(0, 0, −9.81)`.
+    pub fn new(name: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            joints: Vec::new(),
+            frames: Vec::new(),
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            mimics: Vec::new(),
+        }
+    }
+
+    /// Sets gravity (world frame).
+    pub fn gravity(mut self, g: Vector3<f64>) -> Self {
+        self.gravity = g;
+        self
+    }
+
+    /// Adds a joint and the body it moves; returns the body's index. The parent must already
+    /// exist. The axis is normalised; `inertia` is the body's, in the joint frame.
+    pub fn add_joint(&mut self, joint: Joint) -> Result<usize> {
+        if let Some(p) = joint.parent
+            && p >= self.joints.len()
+        {
+            return Err(Error::MissingLink {
+                joint: joint.name.clone(),
+                role: "parent",
+                link: format!("#{p}"),
+            });
+        }
+        if self.joints.iter().any(|j| j.name == joint.name) {
+            return Err(Error::DuplicateName {
+                kind: "joint",
+                name: joint.name,
+            });
+        }
+        let n = joint.axis.norm();
+        if !n.is_finite() {
+            return Err(Error::NonFiniteModel {
+                what: "axis".into(),
+                element: format!("joint '{}'", joint.name),
+            });
+        }
+        if n < 1e-12 {
+            return Err(Error::ZeroAxis { joint: joint.name });
+        }
+        check_placement(&joint.parent_from_joint, &format!("joint '{}'", joint.name))?;
+        check_inertia(&joint.inertia, &joint.body_name)?;
+        let mut joint = joint;
+        joint.axis /= n;
+        self.joints.push(joint);
+        Ok(self.joints.len() - 1)
+    }
+
+    /// Adds a named frame on body `body` (`None`: the fixed base).
+    pub fn add_frame(
+        &mut self,
+        name: impl Into<String>,
+        body: Option<usize>,
+        body_from_frame: Se3,
+    ) -> Result<FrameId> {
+        let name = name.into();
+        if let Some(b) = body
+            && b >= self.joints.len()
+        {
+            return Err(Error::MissingLink {
+                joint: format!("frame '{name}'"),
+                role: "parent",
+                link: format!("#{b}"),
+            });
+        }
+        if self.frames.iter().any(|f| f.name == name) {
+            return Err(Error::DuplicateName { kind: "frame", name });
+        }
+        check_placement(&body_from_frame, &format!("frame '{name}'"))?;
+        self.frames.push(Frame {
+            name,
+            body,
+            body_from_frame,
+        });
+        Ok(FrameId(self.frames.len() - 1))
+    }
+
+    /// Records a mimic coupling that the model does not enforce.
+    pub fn add_ignored_mimic(&mut self, m: MimicCoupling) {
+        self.mimics.push(m);
+    }
+
+    /// Number of bodies so far.
+    pub fn len(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Whether no body was added yet.
+    pub fn is_empty(&self) -> bool {
+        self.joints.is_empty()
+    }
+
+    /// Validates and freezes the model: at least one joint, finite gravity, and every joint
+    /// moving some mass or inertia (`Sᵢᵀ I_subtree Sᵢ > 0`, else M is singular).
+    pub fn build(self) -> Result<Model> {
+        if self.joints.is_empty() {
+            return Err(Error::NoDof);
+        }
+        crate::error::check_finite("gravity", self.gravity.as_slice()).map_err(|_| {
+            Error::NonFiniteModel {
+                what: "gravity".into(),
+                element: "model".into(),
+            }
+        })?;
+        let n = self.joints.len();
+        let subspaces: Vec<Motion> = self.joints.iter().map(Joint::subspace).collect();
+        // composite inertias at q = 0, in each joint frame
+        let mut composite: Vec<Inertia> = self.joints.iter().map(|j| j.inertia).collect();
+        for i in (0..n).rev() {
+            if let Some(p) = self.joints[i].parent {
+                let moved = composite[i].transformed(&self.joints[i].parent_from_joint);
+                composite[p] = composite[p].combined(&moved);
+            }
+        }
+        let scale = composite
+            .iter()
+            .map(|c| c.mass + c.inertia.trace())
+            .fold(0.0, f64::max);
+        for i in 0..n {
+            let s = &subspaces[i];
+            let m_ii = s.dot_force(&composite[i].apply(s));
+            // A moving subtree with no mass, or only a point mass on a revolute axis, makes
+            // the joint's diagonal entry of M vanish identically.
+            if m_ii <= 1e-12 * scale.max(1.0) {
+                return Err(Error::MasslessSubtree {
+                    joint: self.joints[i].name.clone(),
+                });
+            }
+        }
+        let mut supports = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut s = vec![i];
+            let mut j = i;
+            while let Some(p) = self.joints[j].parent {
+                s.push(p);
+                j = p;
+            }
+            s.reverse();
+            supports.push(s);
+        }
+        Ok(Model {
+            name: self.name,
+            joints: self.joints,
+            subspaces,
+            frames: self.frames,
+            supports,
+            gravity: self.gravity,
+            mimics: self.mimics,
+        })
+    }
+}
+
+fn check_placement(x: &Se3, element: &str) -> Result<()> {
+    if x.rot.iter().chain(x.trans.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteModel {
+            what: "origin".into(),
+            element: element.to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// Checks that an inertia is physical: finite, mass ≥ 0, rotational inertia symmetric positive
+/// semidefinite and obeying the triangle inequality of its principal moments.
+pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
+    let finite = i.mass.is_finite()
+        && i.com.iter().all(|v| v.is_finite())
+        && i.inertia.iter().all(|v| v.is_finite());
+    if !finite {
+        return Err(Error::NonFiniteModel {
+            what: "inertial".into(),
+            element: format!("link '{link}'"),
+        });
+    }
+    if i.mass < 0.0 {
+        return Err(Error::NegativeMass {
+            link: link.to_string(),
+            mass: i.mass,
+        });
+    }
+    let m = &i.inertia;
+    let scale = m.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let tol = 1e-12 * scale.max(1e-300);
+    if (m - m.transpose()).iter().any(|v| v.abs() > tol) {
+        return Err(Error::InvalidInertia {
+            link: link.to_string(),
+            reason: "not symmetric".into(),
+        });
+    }
+    if scale == 0.0 {
+        return Ok(());
+    }
+    let eig = nalgebra::SymmetricEigen::new(*m).eigenvalues;
+    let (mut a, mut b, mut c) = (eig[0], eig[1], eig[2]);
+    let tol = 1e-9 * scale;
+    if a.min(b).min(c) < -tol {
+        return Err(Error::InvalidInertia {
+            link: link.to_string(),
+            reason: format!(
+                "not positive semidefinite (principal moments {a:.6e}, {b:.6e}, {c:.6e})"
+            ),
+        });
+    }
+    // sort descending: a ≥ b ≥ c, then the largest must not exceed the sum of the others
+    let mut v = [a, b, c];
+    v.sort_by(|x, y| y.total_cmp(x));
+    [a, b, c] = v;
+    if a > b + c + tol {
+        return Err(Error::InvalidInertia {
+            link: link.to_string(),
+            reason: format!(
+                "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
+            ),
+        });
+    }
+    Ok(())
+}

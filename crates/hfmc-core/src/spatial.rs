@@ -1,0 +1,485 @@
+//! Spatial algebra on fixed-size nalgebra types.
+//!
+//! Conventions follow Pinocchio and the paper: a twist (motion) is `(v, ω)` — linear part
+//! first — and a wrench (force) is `(f, n)`. A transform `b_from_a: Se3` maps coordinates in
+//! frame `a` into frame `b`: `p_b = R p_a + t`.
+
+use nalgebra::{Matrix3, Matrix4, Matrix6, Vector3, Vector6};
+
+/// The skew-symmetric matrix `[x]×` with `[x]× y = x × y`.
+#[inline]
+pub fn skew(x: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -x.z, x.y, x.z, 0.0, -x.x, -x.y, x.x, 0.0)
+}
+
+/// A rigid transform (rotation, translation): `p_b = rot · p_a + trans` for `b_from_a`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3 {
+    /// Rotation matrix.
+    pub rot: Matrix3<f64>,
+    /// Translation (origin of `a` expressed in `b`).
+    pub trans: Vector3<f64>,
+}
+
+impl Default for Se3 {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl Se3 {
+    /// The identity transform.
+    #[inline]
+    pub fn identity() -> Self {
+        Self {
+            rot: Matrix3::identity(),
+            trans: Vector3::zeros(),
+        }
+    }
+
+    /// A transform from its parts.
+    #[inline]
+    pub fn new(rot: Matrix3<f64>, trans: Vector3<f64>) -> Self {
+        Self { rot, trans }
+    }
+
+    /// `self ∘ other`: if `self = c_from_b` and `other = b_from_a`, the result is `c_from_a`.
+    #[inline]
+    pub fn compose(&self, other: &Se3) -> Se3 {
+        Se3 {
+            rot: self.rot * other.rot,
+            trans: self.rot * other.trans + self.trans,
+        }
+    }
+
+    /// The inverse transform.
+    #[inline]
+    pub fn inverse(&self) -> Se3 {
+        let rt = self.rot.transpose();
+        Se3 {
+            rot: rt,
+            trans: -(rt * self.trans),
+        }
+    }
+
+    /// Transforms a point.
+    #[inline]
+    pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * p + self.trans
+    }
+
+    /// Maps a twist given in frame `a` into frame `b` (the adjoint `Ad_{b_from_a}`).
+    #[inline]
+    pub fn act_motion(&self, m: &Motion) -> Motion {
+        let w = self.rot * m.ang;
+        Motion {
+            lin: self.rot * m.lin + self.trans.cross(&w),
+            ang: w,
+        }
+    }
+
+    /// Maps a twist given in frame `b` into frame `a` (the inverse adjoint).
+    #[inline]
+    pub fn act_inv_motion(&self, m: &Motion) -> Motion {
+        let rt = self.rot.transpose();
+        Motion {
+            lin: rt * (m.lin - self.trans.cross(&m.ang)),
+            ang: rt * m.ang,
+        }
+    }
+
+    /// Maps a wrench given in frame `a` into frame `b` (the dual adjoint).
+    #[inline]
+    pub fn act_force(&self, f: &Force) -> Force {
+        let lin = self.rot * f.lin;
+        Force {
+            lin,
+            ang: self.rot * f.ang + self.trans.cross(&lin),
+        }
+    }
+
+    /// Maps a wrench given in frame `b` into frame `a`.
+    #[inline]
+    pub fn act_inv_force(&self, f: &Force) -> Force {
+        let rt = self.rot.transpose();
+        Force {
+            lin: rt * f.lin,
+            ang: rt * (f.ang - self.trans.cross(&f.lin)),
+        }
+    }
+
+    /// The 4×4 homogeneous matrix.
+    pub fn to_homogeneous(&self) -> Matrix4<f64> {
+        let mut h = Matrix4::identity();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        h.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.trans);
+        h
+    }
+
+    /// The 6×6 matrix of [`Se3::act_motion`].
+    pub fn action_matrix(&self) -> Matrix6<f64> {
+        let mut x = Matrix6::zeros();
+        x.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        x.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(skew(&self.trans) * self.rot));
+        x
+    }
+
+    /// A rotation from roll, pitch, yaw (URDF's `rpy`: `R = Rz(yaw) Ry(pitch) Rx(roll)`).
+    pub fn rot_from_rpy(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
+        *nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw).matrix()
+    }
+}
+
+/// The rotation by `angle` about the unit `axis` (Rodrigues' formula).
+#[inline]
+pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    let (x, y, z) = (axis.x, axis.y, axis.z);
+    Matrix3::new(
+        t * x * x + c,
+        t * x * y - s * z,
+        t * x * z + s * y,
+        t * x * y + s * z,
+        t * y * y + c,
+        t * y * z - s * x,
+        t * x * z - s * y,
+        t * y * z + s * x,
+        t * z * z + c,
+    )
+}
+
+/// A twist or spatial acceleration `(v, ω)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Motion {
+    /// Linear part `v`.
+    pub lin: Vector3<f64>,
+    /// Angular part `ω`.
+    pub ang: Vector3<f64>,
+}
+
+impl Motion {
+    /// The zero twist.
+    #[inline]
+    pub fn zero() -> Self {
+        Self {
+            lin: Vector3::zeros(),
+            ang: Vector3::zeros(),
+        }
+    }
+
+    /// A twist from its parts.
+    #[inline]
+    pub fn new(lin: Vector3<f64>, ang: Vector3<f64>) -> Self {
+        Self { lin, ang }
+    }
+
+    /// The spatial cross product `self × m` (motion on motion).
+    #[inline]
+    pub fn cross_motion(&self, m: &Motion) -> Motion {
+        Motion {
+            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
+            ang: self.ang.cross(&m.ang),
+        }
+    }
+
+    /// The dual cross product `self ×* f` (motion on force).
+    #[inline]
+    pub fn cross_force(&self, f: &Force) -> Force {
+        Force {
+            lin: self.ang.cross(&f.lin),
+            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
+        }
+    }
+
+    /// `(v, ω)` as one 6-vector.
+    #[inline]
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::new(
+            self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z,
+        )
+    }
+
+    /// From a 6-vector `(v, ω)`.
+    #[inline]
+    pub fn from_vector(x: &Vector6<f64>) -> Self {
+        Self {
+            lin: Vector3::new(x[0], x[1], x[2]),
+            ang: Vector3::new(x[3], x[4], x[5]),
+        }
+    }
+
+    /// Dot product with a wrench (power).
+    #[inline]
+    pub fn dot_force(&self, f: &Force) -> f64 {
+        self.lin.dot(&f.lin) + self.ang.dot(&f.ang)
+    }
+}
+
+impl std::ops::Add for Motion {
+    type Output = Motion;
+    #[inline]
+    fn add(self, o: Motion) -> Motion {
+        Motion {
+            lin: self.lin + o.lin,
+            ang: self.ang + o.ang,
+        }
+    }
+}
+
+impl std::ops::Sub for Motion {
+    type Output = Motion;
+    #[inline]
+    fn sub(self, o: Motion) -> Motion {
+        Motion {
+            lin: self.lin - o.lin,
+            ang: self.ang - o.ang,
+        }
+    }
+}
+
+impl std::ops::Mul<f64> for Motion {
+    type Output = Motion;
+    #[inline]
+    fn mul(self, s: f64) -> Motion {
+        Motion {
+            lin: self.lin * s,
+            ang: self.ang * s,
+        }
+    }
+}
+
+/// A wrench `(f, n)`: force and moment.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Force {
+    /// Force.
+    pub lin: Vector3<f64>,
+    /// Moment.
+    pub ang: Vector3<f64>,
+}
+
+impl Force {
+    /// The zero wrench.
+    #[inline]
+    pub fn zero() -> Self {
+        Self {
+            lin: Vector3::zeros(),
+            ang: Vector3::zeros(),
+        }
+    }
+
+    /// `(f, n)` as one 6-vector.
+    #[inline]
+    pub fn to_vector(&self) -> Vector6<f64> {
+        Vector6::new(
+            self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z,
+        )
+    }
+
+    /// From a 6-vector `(f, n)`.
+    #[inline]
+    pub fn from_vector(x: &Vector6<f64>) -> Self {
+        Self {
+            lin: Vector3::new(x[0], x[1], x[2]),
+            ang: Vector3::new(x[3], x[4], x[5]),
+        }
+    }
+}
+
+impl std::ops::Add for Force {
+    type Output = Force;
+    #[inline]
+    fn add(self, o: Force) -> Force {
+        Force {
+            lin: self.lin + o.lin,
+            ang: self.ang + o.ang,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Force {
+    #[inline]
+    fn add_assign(&mut self, o: Force) {
+        self.lin += o.lin;
+        self.ang += o.ang;
+    }
+}
+
+impl std::ops::Sub for Force {
+    type Output = Force;
+    #[inline]
+    fn sub(self, o: Force) -> Force {
+        Force {
+            lin: self.lin - o.lin,
+            ang: self.ang - o.ang,
+        }
+    }
+}
+
+/// A spatial inertia: mass, centre of mass and rotational inertia about the centre of mass,
+/// all in the body's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertia {
+    /// Mass in kg.
+    pub mass: f64,
+    /// Centre of mass in the body frame.
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, in body-frame axes.
+    pub inertia: Matrix3<f64>,
+}
+
+impl Default for Inertia {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+impl Inertia {
+    /// No mass, no inertia.
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
+    }
+
+    /// From mass, centre of mass and the inertia about the centre of mass.
+    pub fn new(mass: f64, com: Vector3<f64>, inertia: Matrix3<f64>) -> Self {
+        Self { mass, com, inertia }
+    }
+
+    /// The momentum `I V` of the twist `V`.
+    #[inline]
+    pub fn apply(&self, m: &Motion) -> Force {
+        // velocity of the centre of mass
+        let vc = m.lin - self.com.cross(&m.ang);
+        let lin = vc * self.mass;
+        let ang = self.inertia * m.ang + self.com.cross(&lin);
+        Force { lin, ang }
+    }
+
+    /// The same body described in frame `b`, for `b_from_a` (`self` given in `a`).
+    #[inline]
+    pub fn transformed(&self, b_from_a: &Se3) -> Inertia {
+        Inertia {
+            mass: self.mass,
+            com: b_from_a.act_point(&self.com),
+            inertia: b_from_a.rot * self.inertia * b_from_a.rot.transpose(),
+        }
+    }
+
+    /// Two bodies rigidly joined, both described in the same frame.
+    pub fn combined(&self, other: &Inertia) -> Inertia {
+        let m = self.mass + other.mass;
+        if m <= 0.0 {
+            return Inertia {
+                mass: 0.0,
+                com: Vector3::zeros(),
+                inertia: self.inertia + other.inertia,
+            };
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / m;
+        let steiner = |i: &Inertia| {
+            let d = i.com - com;
+            (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Inertia {
+            mass: m,
+            com,
+            inertia: self.inertia + steiner(self) + other.inertia + steiner(other),
+        }
+    }
+
+    /// The 6×6 matrix with `I V = matrix · V` (linear part first).
+    pub fn to_matrix(&self) -> Matrix6<f64> {
+        let mut x = Matrix6::zeros();
+        let c = skew(&self.com);
+        x.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.mass));
+        x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-c * self.mass));
+        x.fixed_view_mut::<3, 3>(3, 0).copy_from(&(c * self.mass));
+        x.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(self.inertia - c * c * self.mass));
+        x
+    }
+
+    /// Kinetic energy `½ Vᵀ I V`.
+    #[inline]
+    pub fn kinetic_energy(&self, m: &Motion) -> f64 {
+        0.5 * m.dot_force(&self.apply(m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> (Se3, Motion, Force, Inertia) {
+        let x = Se3::new(
+            axis_angle(&Vector3::new(1.0, 2.0, -0.5).normalize(), 0.7),
+            Vector3::new(0.3, -0.2, 0.9),
+        );
+        let m = Motion::new(Vector3::new(0.1, -1.0, 2.0), Vector3::new(0.5, 0.4, -0.3));
+        let f = Force {
+            lin: Vector3::new(3.0, 1.0, -2.0),
+            ang: Vector3::new(-0.2, 0.7, 0.1),
+        };
+        let i = Inertia::new(
+            2.5,
+            Vector3::new(0.1, 0.05, -0.2),
+            Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.2, -0.01, 0.02, -0.01, 0.25),
+        );
+        (x, m, f, i)
+    }
+
+    #[test]
+    fn action_matrix_matches_act_motion_and_inverse() {
+        let (x, m, _, _) = sample();
+        let a = x.action_matrix() * m.to_vector();
+        assert!((a - x.act_motion(&m).to_vector()).norm() < 1e-14);
+        let back = x.act_inv_motion(&x.act_motion(&m));
+        assert!((back.to_vector() - m.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn force_action_is_dual_of_motion_action() {
+        let (x, m, f, _) = sample();
+        // power is frame invariant: (X m)·(X* f) = m·f
+        let p1 = x.act_motion(&m).dot_force(&x.act_force(&f));
+        assert!((p1 - m.dot_force(&f)).abs() < 1e-13);
+        let back = x.act_inv_force(&x.act_force(&f));
+        assert!((back.to_vector() - f.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn inertia_matrix_and_transform_agree() {
+        let (x, m, _, i) = sample();
+        assert!((i.to_matrix() * m.to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
+        // I_b = X*ᵀ... check via momentum: I_b (X m) = X* (I_a m)
+        let ib = i.transformed(&x);
+        let lhs = ib.apply(&x.act_motion(&m));
+        let rhs = x.act_force(&i.apply(&m));
+        assert!((lhs.to_vector() - rhs.to_vector()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn combined_inertia_adds_matrices() {
+        let (x, _, _, i) = sample();
+        let j = i.transformed(&x);
+        let c = i.combined(&j);
+        assert!((c.to_matrix() - i.to_matrix() - j.to_matrix()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn cross_products_match_matrices() {
+        let (_, m, f, _) = sample();
+        let n = Motion::new(Vector3::new(-0.3, 0.2, 0.8), Vector3::new(1.0, -0.1, 0.4));
+        // duality: (m × n)·f = -n·(m ×* f)
+        let lhs = m.cross_motion(&n).dot_force(&f);
+        let rhs = -n.dot_force(&m.cross_force(&f));
+        assert!((lhs - rhs).abs() < 1e-13);
+    }
+}

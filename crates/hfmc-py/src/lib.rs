@@ -1,0 +1,1 @@
+use pyo3::prelude::*; #[pymodule] fn _hfmc(_m: &Bound<'_, PyModule>) -> PyResult<()> { Ok(()) }
