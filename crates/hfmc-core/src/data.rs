@@ -1,9 +1,79 @@
-//! Preallocated workspace of the algorithms.
+//! The preallocated workspace of the algorithms.
+
+use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX};
+
 use crate::model::Model;
-/// Workspace.
+use crate::spatial::{Force, Inertia, Motion, Se3};
+
+/// Every buffer the algorithms write, allocated once by [`Data::new`]; no algorithm
+/// allocates afterwards. Fields are public for reading; their content is whatever the last
+/// algorithm that writes them left there (each algorithm's docs say what it writes).
 #[derive(Clone, Debug)]
-pub struct Data {}
+pub struct Data {
+    /// `parent_from_body` of each body at the last `q`.
+    pub parent_from_body: Vec<Se3>,
+    /// `world_from_body` of each body at the last `q`.
+    pub world_from_body: Vec<Se3>,
+    /// Body twists in body coordinates.
+    pub v: Vec<Motion>,
+    /// Body spatial accelerations in body coordinates.
+    pub a: Vec<Motion>,
+    /// Body wrenches (RNEA), in body coordinates.
+    pub f: Vec<Force>,
+    /// Composite inertias (CRBA), in body coordinates.
+    pub composite: Vec<Inertia>,
+    /// Joint axes `S` in world coordinates (Coriolis matrix).
+    pub world_subspace: Vec<Motion>,
+    /// `d/dt` of the world joint axes (Coriolis matrix).
+    pub world_subspace_dot: Vec<Motion>,
+    /// Body twists in world coordinates (Coriolis matrix).
+    pub world_v: Vec<Motion>,
+    /// Composite inertias in world coordinates, as 6×6 matrices (Coriolis matrix).
+    pub world_composite: Vec<Matrix6<f64>>,
+    /// Composite Coriolis operators `B` in world coordinates (Coriolis matrix).
+    pub world_b: Vec<Matrix6<f64>>,
+    /// Joint torques (RNEA output).
+    pub tau: DVector<f64>,
+    /// Gravity torques `N(q)`.
+    pub gravity: DVector<f64>,
+    /// Nonlinear effects `C(q, q̇) q̇ + N(q)`.
+    pub nle: DVector<f64>,
+    /// Joint accelerations (forward dynamics output).
+    pub qdd: DVector<f64>,
+    /// Mass matrix `M(q)` (CRBA output; both triangles filled).
+    pub mass: DMatrix<f64>,
+    /// Coriolis matrix `C(q, q̇)`.
+    pub coriolis: DMatrix<f64>,
+    /// Cholesky factor `L` of `M` (lower triangle) after forward dynamics.
+    pub mass_factor: DMatrix<f64>,
+    /// A frame Jacobian (6×n).
+    pub jacobian: Matrix6xX<f64>,
+}
+
 impl Data {
-    /// Allocates for `model`.
-    pub fn new(_model: &Model) -> Self { Data {} }
+    /// Allocates every buffer for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            parent_from_body: vec![Se3::identity(); n],
+            world_from_body: vec![Se3::identity(); n],
+            v: vec![Motion::zero(); n],
+            a: vec![Motion::zero(); n],
+            f: vec![Force::zero(); n],
+            composite: vec![Inertia::zero(); n],
+            world_subspace: vec![Motion::zero(); n],
+            world_subspace_dot: vec![Motion::zero(); n],
+            world_v: vec![Motion::zero(); n],
+            world_composite: vec![Matrix6::zeros(); n],
+            world_b: vec![Matrix6::zeros(); n],
+            tau: DVector::zeros(n),
+            gravity: DVector::zeros(n),
+            nle: DVector::zeros(n),
+            qdd: DVector::zeros(n),
+            mass: DMatrix::zeros(n, n),
+            coriolis: DMatrix::zeros(n, n),
+            mass_factor: DMatrix::zeros(n, n),
+            jacobian: Matrix6xX::zeros(n),
+        }
+    }
 }

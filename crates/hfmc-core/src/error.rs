@@ -77,6 +77,19 @@ pub enum Error {
         /// Which link or joint.
         element: String,
     },
+    /// A numeric attribute of the robot description that is not a list of exactly `expected`
+    /// numbers (a junk token, or too few or too many values).
+    #[error("{attribute} of {element} is \"{value}\", which is not {expected} number(s)")]
+    InvalidNumber {
+        /// Which link or joint ("joint 'elbow'").
+        element: String,
+        /// Which element and attribute ("origin xyz", "inertia ixx", ...).
+        attribute: String,
+        /// The attribute's text as written.
+        value: String,
+        /// How many numbers it must hold.
+        expected: usize,
+    },
     /// A negative mass.
     #[error("link '{link}' has negative mass {mass}")]
     NegativeMass {

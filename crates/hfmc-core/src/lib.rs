@@ -4,6 +4,7 @@
 pub mod algorithms;
 pub mod data;
 pub mod error;
+pub mod linalg;
 pub mod model;
 pub mod robots;
 pub mod spatial;

@@ -1,1 +1,47 @@
-//! Algorithms.
+//! The rigid-body algorithms. Each takes the immutable [`Model`](crate::Model), writes into
+//! a [`Data`](crate::Data) made for it, checks sizes and finiteness of its inputs, and
+//! allocates nothing.
+//!
+//! Identities that hold between them (and are tested):
+//! - `nonlinear_effects(q, v) == rnea(q, v, 0)`, `gravity(q) == rnea(q, 0, 0)`;
+//! - column `i` of `mass_matrix(q)` is `rnea(q, 0, e_i) − gravity(q)`;
+//! - `coriolis_matrix(q, v) · v == nonlinear_effects(q, v) − gravity(q)`, and
+//!   `Ṁ = C + Cᵀ`;
+//! - `forward_dynamics(q, v, rnea(q, v, a)) == a`.
+
+mod coriolis;
+mod crba;
+mod dynamics;
+mod jacobian;
+mod kinematics;
+mod rnea;
+
+pub use coriolis::coriolis_matrix;
+pub use crba::mass_matrix;
+pub use dynamics::forward_dynamics;
+pub use jacobian::{frame_jacobian, frame_jdot_qdot};
+pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
+pub use rnea::{gravity, nonlinear_effects, rnea};
+
+#[allow(unused_imports)]
+pub(crate) use coriolis::coriolis_matrix_unchecked;
+#[allow(unused_imports)]
+pub(crate) use crba::mass_matrix_unchecked;
+#[allow(unused_imports)]
+pub(crate) use jacobian::{frame_jacobian_unchecked, frame_jdot_qdot_unchecked};
+#[allow(unused_imports)]
+pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
+#[allow(unused_imports)]
+pub(crate) use rnea::{gravity_unchecked, rnea_unchecked};
+
+use crate::error::{Result, check_vector};
+use crate::model::Model;
+
+pub(crate) fn check_q(model: &Model, q: &[f64]) -> Result<()> {
+    check_vector("q", q, model.dof())
+}
+
+pub(crate) fn check_qv(model: &Model, q: &[f64], v: &[f64]) -> Result<()> {
+    check_vector("q", q, model.dof())?;
+    check_vector("v", v, model.dof())
+}

@@ -1,0 +1,50 @@
+use nalgebra::DMatrix;
+
+use super::kinematics::forward_kinematics_unchecked;
+use crate::data::Data;
+use crate::error::Result;
+use crate::model::Model;
+
+/// The joint-space mass matrix `M(q)` (n×n, symmetric, both triangles filled) by the
+/// composite-rigid-body algorithm. Writes the forward kinematics, `data.composite` and
+/// `data.mass`, and returns `data.mass`.
+pub fn mass_matrix<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a DMatrix<f64>> {
+    super::check_q(model, q)?;
+    forward_kinematics_unchecked(model, data, q);
+    mass_matrix_unchecked(model, data);
+    Ok(&data.mass)
+}
+
+/// CRBA from the poses of the last forward kinematics.
+pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
+    let n = model.dof();
+    for (i, joint) in model.joints().iter().enumerate() {
+        data.composite[i] = joint.inertia;
+    }
+    for i in (0..n).rev() {
+        let s = model.subspace(i);
+        let mut f = data.composite[i].apply(s);
+        data.mass[(i, i)] = s.dot_force(&f);
+        let mut j = i;
+        while let Some(p) = model.parent(j) {
+            f = data.parent_from_body[j].act_force(&f);
+            j = p;
+            let mij = model.subspace(j).dot_force(&f);
+            data.mass[(i, j)] = mij;
+            data.mass[(j, i)] = mij;
+        }
+        if let Some(p) = model.parent(i) {
+            let moved = data.composite[i].transformed(&data.parent_from_body[i]);
+            data.composite[p] = data.composite[p].combined(&moved);
+        }
+    }
+    // entries between bodies on different branches are zero
+    for i in 0..n {
+        for j in 0..i {
+            if !model.support(i).contains(&j) {
+                data.mass[(i, j)] = 0.0;
+                data.mass[(j, i)] = 0.0;
+            }
+        }
+    }
+}

@@ -1,0 +1,86 @@
+use nalgebra::{Matrix6xX, Vector6};
+
+use super::kinematics::{check_frame, forward_kinematics_unchecked, world_from_frame};
+use crate::data::Data;
+use crate::error::Result;
+use crate::model::{FrameId, Model};
+use crate::spatial::Motion;
+
+/// The body-frame Jacobian `J(q)` (6×n) of `frame`: `V = J q̇` with `V = (v, ω)` in the
+/// frame's own coordinates, `v = Rᵀȧ` (paper eq. (2); Pinocchio's LOCAL). Columns of joints
+/// that do not move the frame are zero. Writes the forward kinematics and `data.jacobian`.
+pub fn frame_jacobian<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    frame: FrameId,
+) -> Result<&'a Matrix6xX<f64>> {
+    check_frame(model, frame)?;
+    super::check_q(model, q)?;
+    forward_kinematics_unchecked(model, data, q);
+    frame_jacobian_unchecked(model, data, frame);
+    Ok(&data.jacobian)
+}
+
+/// Fills `data.jacobian` from the poses of the last forward kinematics.
+pub(crate) fn frame_jacobian_unchecked(model: &Model, data: &mut Data, frame: FrameId) {
+    data.jacobian.fill(0.0);
+    let Some(body) = model.frame(frame).body else {
+        return;
+    };
+    let frame_from_world = world_from_frame(model, data, frame).inverse();
+    for &j in model.support(body) {
+        let x = frame_from_world.compose(&data.world_from_body[j]);
+        let col = x.act_motion(model.subspace(j));
+        data.jacobian
+            .fixed_view_mut::<3, 1>(0, j)
+            .copy_from(&col.lin);
+        data.jacobian
+            .fixed_view_mut::<3, 1>(3, j)
+            .copy_from(&col.ang);
+    }
+}
+
+/// `J̇(q, q̇) q̇` (6) of `frame`: the time derivative of the body-frame Jacobian along the
+/// motion, applied to `q̇`, so that `V̇ = J q̈ + J̇ q̇` (paper eq. (12)). It is the frame's
+/// spatial acceleration at `q̈ = 0` (Pinocchio's LOCAL frame acceleration after
+/// `forwardKinematics(q, v, 0)`). Writes the forward kinematics, `data.v` and `data.a`.
+pub fn frame_jdot_qdot(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    frame: FrameId,
+) -> Result<Vector6<f64>> {
+    check_frame(model, frame)?;
+    super::check_qv(model, q, v)?;
+    forward_kinematics_unchecked(model, data, q);
+    Ok(frame_jdot_qdot_unchecked(model, data, v, frame))
+}
+
+/// `J̇ q̇` from the poses of the last forward kinematics (writes `data.v`, `data.a`).
+pub(crate) fn frame_jdot_qdot_unchecked(
+    model: &Model,
+    data: &mut Data,
+    v: &[f64],
+    frame: FrameId,
+) -> Vector6<f64> {
+    for (i, joint) in model.joints().iter().enumerate() {
+        let s = *model.subspace(i) * v[i];
+        let (vp, ap) = match joint.parent {
+            Some(p) => (
+                data.parent_from_body[i].act_inv_motion(&data.v[p]),
+                data.parent_from_body[i].act_inv_motion(&data.a[p]),
+            ),
+            None => (Motion::zero(), Motion::zero()),
+        };
+        let vi = vp + s;
+        data.v[i] = vi;
+        data.a[i] = ap + vi.cross_motion(&s);
+    }
+    let f = model.frame(frame);
+    match f.body {
+        Some(b) => f.body_from_frame.act_inv_motion(&data.a[b]).to_vector(),
+        None => Vector6::zeros(),
+    }
+}

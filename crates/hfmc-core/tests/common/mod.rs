@@ -1,0 +1,135 @@
+//! Random models and states for the tests, all from fixed seeds.
+#![allow(dead_code)]
+
+use hfmc_core::model::{Joint, JointKind, ModelBuilder};
+use hfmc_core::spatial::{Inertia, Se3, axis_angle};
+use hfmc_core::{Data, Model};
+use nalgebra::{Matrix3, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+pub fn rng(seed: u64) -> StdRng {
+    StdRng::seed_from_u64(seed)
+}
+
+pub fn unit(r: &mut StdRng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+            r.random_range(-1.0..1.0),
+        );
+        let n = v.norm();
+        if n > 0.2 && n < 1.0 {
+            return v / n;
+        }
+    }
+}
+
+pub fn placement(r: &mut StdRng) -> Se3 {
+    Se3::new(
+        axis_angle(&unit(r), r.random_range(-3.0..3.0)),
+        Vector3::new(
+            r.random_range(-0.5..0.5),
+            r.random_range(-0.5..0.5),
+            r.random_range(-0.5..0.5),
+        ),
+    )
+}
+
+/// A physical inertia: principal moments from a random mass distribution.
+pub fn inertia(r: &mut StdRng) -> Inertia {
+    let m = r.random_range(0.2..3.0);
+    // principal moments from a box of random sides
+    let (a, b, c): (f64, f64, f64) = (
+        r.random_range(0.05..0.5),
+        r.random_range(0.05..0.5),
+        r.random_range(0.05..0.5),
+    );
+    let d = Vector3::new(b * b + c * c, a * a + c * c, a * a + b * b) * (m / 12.0);
+    let rot = axis_angle(&unit(r), r.random_range(-3.0..3.0));
+    Inertia::new(
+        m,
+        Vector3::new(
+            r.random_range(-0.2..0.2),
+            r.random_range(-0.2..0.2),
+            r.random_range(-0.2..0.2),
+        ),
+        rot * Matrix3::from_diagonal(&d) * rot.transpose(),
+    )
+}
+
+/// A random tree of `n` bodies (revolute, continuous and prismatic joints, arbitrary axes,
+/// branches), with a frame `tool` on the last body and a frame on each body.
+pub fn random_tree(seed: u64, n: usize) -> Model {
+    let mut r = rng(seed);
+    let mut b = ModelBuilder::new(format!("random_{seed}"))
+        .gravity(Vector3::new(0.3, -0.2, -9.81));
+    for i in 0..n {
+        let parent = if i == 0 || r.random_bool(0.15) {
+            None
+        } else {
+            Some(r.random_range(0..i))
+        };
+        let kind = match r.random_range(0..3) {
+            0 => JointKind::Revolute,
+            1 => JointKind::Continuous,
+            _ => JointKind::Prismatic,
+        };
+        let idx = b
+            .add_joint(Joint {
+                name: format!("j{i}"),
+                body_name: format!("b{i}"),
+                parent,
+                parent_from_joint: placement(&mut r),
+                kind,
+                axis: unit(&mut r),
+                inertia: inertia(&mut r),
+                limits: None,
+            })
+            .unwrap();
+        b.add_frame(format!("b{i}"), Some(idx), Se3::identity())
+            .unwrap();
+    }
+    let last = n - 1;
+    let tool = placement(&mut r);
+    b.add_frame("tool", Some(last), tool).unwrap();
+    b.build().unwrap()
+}
+
+pub fn random_vec(r: &mut StdRng, n: usize, scale: f64) -> Vec<f64> {
+    (0..n).map(|_| r.random_range(-scale..scale)).collect()
+}
+
+pub struct State {
+    pub q: Vec<f64>,
+    pub v: Vec<f64>,
+    pub a: Vec<f64>,
+}
+
+pub fn random_state(r: &mut StdRng, model: &Model) -> State {
+    let n = model.dof();
+    State {
+        q: random_vec(r, n, 3.0),
+        v: random_vec(r, n, 2.0),
+        a: random_vec(r, n, 2.0),
+    }
+}
+
+/// Kinetic plus potential energy at (q, v).
+pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> f64 {
+    let m = hfmc_core::algorithms::mass_matrix(model, data, q).unwrap().clone();
+    let vv = nalgebra::DVector::from_column_slice(v);
+    let kinetic = 0.5 * vv.dot(&(&m * &vv));
+    let g = model.gravity();
+    let mut potential = 0.0;
+    for (i, j) in model.joints().iter().enumerate() {
+        let c = data.world_from_body[i].act_point(&j.inertia.com);
+        potential -= j.inertia.mass * g.dot(&c);
+    }
+    kinetic + potential
+}
+
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
