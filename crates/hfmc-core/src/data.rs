@@ -48,6 +48,8 @@ pub struct Data {
     pub mass_factor: DMatrix<f64>,
     /// A frame Jacobian (6×n).
     pub jacobian: Matrix6xX<f64>,
+    /// The time derivative of a frame Jacobian (6×n).
+    pub jacobian_dot: Matrix6xX<f64>,
 }
 
 impl Data {
@@ -74,6 +76,7 @@ impl Data {
             coriolis: DMatrix::zeros(n, n),
             mass_factor: DMatrix::zeros(n, n),
             jacobian: Matrix6xX::zeros(n),
+            jacobian_dot: Matrix6xX::zeros(n),
         }
     }
 }

@@ -175,6 +175,102 @@ pub enum Error {
         /// The pivot value.
         value: f64,
     },
+    /// A square matrix that must be invertible is (numerically) singular.
+    #[error("{what} is singular (pivot {pivot}: {value:e})")]
+    Singular {
+        /// Which matrix.
+        what: &'static str,
+        /// Where the factorisation broke down.
+        pivot: usize,
+        /// The largest remaining pivot candidate.
+        value: f64,
+    },
+    /// A constraint (possibly user-defined) failed to evaluate.
+    #[error("constraint '{constraint}' failed: {reason}")]
+    Constraint {
+        /// Constraint name.
+        constraint: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A controller law (possibly user-defined) failed.
+    #[error("{law} failed: {reason}")]
+    Law {
+        /// Which law.
+        law: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The desired contact force left the contact's wrench cone (policy: refuse).
+    #[error("at t = {t}: the desired contact force leaves the wrench cone (margin {margin:e})")]
+    OutsideWrenchCone {
+        /// Time.
+        t: f64,
+        /// The (negative) cone margin.
+        margin: f64,
+    },
+    /// An invalid parameter of a constraint, controller or reference.
+    #[error("invalid {what}: {reason}")]
+    InvalidParameter {
+        /// Which parameter.
+        what: String,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// A wrench-cone block names a row outside `0..dim`.
+    #[error("wrench cone block {block} names row {row}, but the cone has only {dim} rows")]
+    ConeRowOutOfRange {
+        /// Index of the offending block.
+        block: usize,
+        /// The row it names.
+        row: usize,
+        /// Number of rows of the cone.
+        dim: usize,
+    },
+    /// A wrench-cone row is claimed by two blocks (or twice by one block).
+    #[error("wrench cone row {row} is used by block {first_block} and again by block {second_block}")]
+    ConeRowReused {
+        /// The row.
+        row: usize,
+        /// The first block that uses it.
+        first_block: usize,
+        /// The block that uses it again.
+        second_block: usize,
+    },
+    /// A wrench-cone row that no block describes (declare bilateral rows as `Free`).
+    #[error("wrench cone row {row} is not described by any block (declare bilateral rows as Free)")]
+    ConeRowUncovered {
+        /// The row.
+        row: usize,
+    },
+    /// A second-order wrench-cone block whose slope is not finite and positive.
+    #[error("wrench cone block {block} has slope {slope}, which must be finite and > 0")]
+    InvalidConeSlope {
+        /// Index of the offending block.
+        block: usize,
+        /// The slope given.
+        slope: f64,
+    },
+    /// A second-order wrench-cone block without tangential rows.
+    #[error("second-order wrench cone block {block} has no tangential rows (use NonNegative)")]
+    EmptyConeBlock {
+        /// Index of the offending block.
+        block: usize,
+    },
+    /// The conic solver could not set the projection problem up.
+    #[error("the wrench-cone solver could not be set up: {reason}")]
+    ConeSolverSetup {
+        /// What the solver said.
+        reason: String,
+    },
+    /// The conic solver did not return a usable projection (no number is returned as a force).
+    #[error("the wrench-cone projection failed: solver status {status} after {iterations} iteration(s)")]
+    ConeSolverFailed {
+        /// The solver's status (`MaxIterations`, `MaxTime`, `PrimalInfeasible`, ...).
+        status: String,
+        /// Iterations done.
+        iterations: u32,
+    },
 }
 
 /// `Result` with [`Error`].

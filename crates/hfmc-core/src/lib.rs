@@ -2,10 +2,15 @@
 #![warn(missing_docs)]
 
 pub mod algorithms;
+pub mod cone;
+pub mod constrained;
+pub mod constraints;
+pub mod control;
 pub mod data;
 pub mod error;
 pub mod linalg;
 pub mod model;
+pub mod partition;
 pub mod robots;
 pub mod spatial;
 pub mod urdf;

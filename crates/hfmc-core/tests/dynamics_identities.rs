@@ -122,7 +122,13 @@ fn check_jacobians(model: &Model, seed: u64) {
         // J̇ q̇ = d/dt (J(q + t v)) v
         let jp = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, H), f).unwrap().clone();
         let jm = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, -H), f).unwrap().clone();
-        let jdot_v = (jp - jm) / (2.0 * H) * DVector::from_column_slice(&s.v);
+        let jdot_fd = (jp - jm) / (2.0 * H);
+        let jdot = frame_jacobian_dot(model, &mut d, &s.q, &s.v, f).unwrap().clone();
+        let diff = (&jdot - &jdot_fd).amax();
+        assert!(diff < FD_TOL * jdot_fd.amax().max(1.0), "J̇ vs FD: {diff}");
+        let jdot_v = jdot_fd * DVector::from_column_slice(&s.v);
+        let diff = (&jdot * DVector::from_column_slice(&s.v) - &jdot_v).amax();
+        assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇ q̇ from the matrix: {diff}");
         let jdqd = frame_jdot_qdot(model, &mut d, &s.q, &s.v, f).unwrap();
         let diff = (DVector::from_column_slice(jdqd.as_slice()) - &jdot_v).amax();
         assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇q̇ vs FD: {diff}");

@@ -84,3 +84,57 @@ pub(crate) fn frame_jdot_qdot_unchecked(
         None => Vector6::zeros(),
     }
 }
+
+/// `J̇(q, q̇)` (6×n): the time derivative of the body-frame Jacobian of `frame` along the
+/// motion `(q, q̇)`, so that `J̇ q̇ = frame_jdot_qdot(q, q̇)`. Column `j` is
+/// `(X_{F←j} V_j − V_F) × J_j` with `V_j`, `V_F` the body twists of body `j` and of the frame.
+/// Writes the forward kinematics, `data.v`, `data.jacobian` and `data.jacobian_dot`;
+/// returns `data.jacobian_dot`.
+pub fn frame_jacobian_dot<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    v: &[f64],
+    frame: FrameId,
+) -> Result<&'a Matrix6xX<f64>> {
+    check_frame(model, frame)?;
+    super::check_qv(model, q, v)?;
+    forward_kinematics_unchecked(model, data, q);
+    frame_jacobian_unchecked(model, data, frame);
+    frame_jacobian_dot_unchecked(model, data, v, frame);
+    Ok(&data.jacobian_dot)
+}
+
+/// `J̇` from the poses of the last forward kinematics and `data.jacobian` of `frame`.
+pub(crate) fn frame_jacobian_dot_unchecked(
+    model: &Model,
+    data: &mut Data,
+    v: &[f64],
+    frame: FrameId,
+) {
+    data.jacobian_dot.fill(0.0);
+    let Some(body) = model.frame(frame).body else {
+        return;
+    };
+    for (i, joint) in model.joints().iter().enumerate() {
+        let s = *model.subspace(i) * v[i];
+        data.v[i] = match joint.parent {
+            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
+            None => s,
+        };
+    }
+    let world_from_frame = world_from_frame(model, data, frame);
+    let frame_from_world = world_from_frame.inverse();
+    let vf = model.frame(frame).body_from_frame.act_inv_motion(&data.v[body]);
+    for &j in model.support(body) {
+        let x = frame_from_world.compose(&data.world_from_body[j]);
+        let rel = x.act_motion(&data.v[j]) - vf;
+        let col = Motion::new(
+            data.jacobian.fixed_view::<3, 1>(0, j).into_owned(),
+            data.jacobian.fixed_view::<3, 1>(3, j).into_owned(),
+        );
+        let d = rel.cross_motion(&col);
+        data.jacobian_dot.fixed_view_mut::<3, 1>(0, j).copy_from(&d.lin);
+        data.jacobian_dot.fixed_view_mut::<3, 1>(3, j).copy_from(&d.ang);
+    }
+}

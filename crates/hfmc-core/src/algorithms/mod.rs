@@ -19,7 +19,7 @@ mod rnea;
 pub use coriolis::coriolis_matrix;
 pub use crba::mass_matrix;
 pub use dynamics::forward_dynamics;
-pub use jacobian::{frame_jacobian, frame_jdot_qdot};
+pub use jacobian::{frame_jacobian, frame_jacobian_dot, frame_jdot_qdot};
 pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
@@ -28,7 +28,9 @@ pub(crate) use coriolis::coriolis_matrix_unchecked;
 #[allow(unused_imports)]
 pub(crate) use crba::mass_matrix_unchecked;
 #[allow(unused_imports)]
-pub(crate) use jacobian::{frame_jacobian_unchecked, frame_jdot_qdot_unchecked};
+pub(crate) use jacobian::{
+    frame_jacobian_dot_unchecked, frame_jacobian_unchecked, frame_jdot_qdot_unchecked,
+};
 #[allow(unused_imports)]
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
 #[allow(unused_imports)]

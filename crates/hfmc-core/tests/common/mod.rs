@@ -133,3 +133,20 @@ pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> f64 {
 pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
+
+/// A robot of example-robot-data (`EXAMPLE_ROBOT_DATA_DIR` = its `robots/` folder), or
+/// `None` with a note on stderr when the variable is not set.
+pub fn example_robot(relative: &str) -> Option<Model> {
+    let Some(dir) = std::env::var_os("EXAMPLE_ROBOT_DATA_DIR") else {
+        eprintln!(
+            "EXAMPLE_ROBOT_DATA_DIR is not set: skipping the checks on {relative} \
+             (scripts/test-all.sh sets it after installing example-robot-data)"
+        );
+        return None;
+    };
+    let path = std::path::Path::new(&dir).join(relative);
+    Some(
+        hfmc_core::urdf::from_urdf_file(&path, &hfmc_core::urdf::UrdfOptions::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+}

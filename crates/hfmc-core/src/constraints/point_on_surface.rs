@@ -1,0 +1,130 @@
+use std::sync::Arc;
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Constraint, TwistMatrix, check_positive, check_vec3};
+use crate::cone::WrenchCone;
+use crate::error::{Error, Result};
+use crate::spatial::{Motion, Se3};
+
+/// An implicit surface `ψ(a) = 0`, `ψ > 0` outside (where the tool is), with gradient and
+/// Hessian. Implement it for your own surface (in Python: any object with `value`,
+/// `gradient` and `hessian` methods).
+pub trait ImplicitSurface: Send + Sync {
+    /// `ψ(a)`.
+    fn value(&self, a: &Vector3<f64>) -> Result<f64>;
+    /// `∇ψ(a)`.
+    fn gradient(&self, a: &Vector3<f64>) -> Result<Vector3<f64>>;
+    /// `∇²ψ(a)`.
+    fn hessian(&self, a: &Vector3<f64>) -> Result<Matrix3<f64>>;
+}
+
+/// A sphere as an implicit surface, `ψ(a) = (|a − c|² − r²)/(2r)` (so `|∇ψ| = 1` on it).
+#[derive(Clone, Debug)]
+pub struct Sphere {
+    /// Centre.
+    pub center: Vector3<f64>,
+    /// Radius.
+    pub radius: f64,
+}
+
+impl ImplicitSurface for Sphere {
+    fn value(&self, a: &Vector3<f64>) -> Result<f64> {
+        let r = self.radius;
+        Ok(((a - self.center).norm_squared() - r * r) / (2.0 * r))
+    }
+    fn gradient(&self, a: &Vector3<f64>) -> Result<Vector3<f64>> {
+        Ok((a - self.center) / self.radius)
+    }
+    fn hessian(&self, _a: &Vector3<f64>) -> Result<Matrix3<f64>> {
+        Ok(Matrix3::identity() / self.radius)
+    }
+}
+
+/// The tool point (the origin of `K_E`) on an implicit surface: m = 1,
+/// `Ψ(g) = ψ(a)`, `E_g = (∇ψᵀ R, 0)` (exact at every pose), and
+/// `Ė_g = ((∇²ψ ȧ)ᵀ R + ∇ψᵀ R [ω]×, 0)` with `ȧ = R v`. The normal force `λ ≥ 0`
+/// (the surface pushes along `+∇ψ`, i.e. `D = (λ Rᵀ∇ψ, 0)`).
+#[derive(Clone)]
+pub struct PointOnSurface {
+    surface: Arc<dyn ImplicitSurface>,
+    cone: WrenchCone,
+}
+
+impl std::fmt::Debug for PointOnSurface {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PointOnSurface").finish_non_exhaustive()
+    }
+}
+
+impl PointOnSurface {
+    /// The tool point on `surface`.
+    pub fn new(surface: Arc<dyn ImplicitSurface>) -> Self {
+        Self {
+            surface,
+            cone: WrenchCone::point_on_surface(),
+        }
+    }
+
+    /// The tool point on a sphere.
+    pub fn sphere(center: Vector3<f64>, radius: f64) -> Result<Self> {
+        check_vec3("sphere center", &center)?;
+        check_positive("sphere radius", radius)?;
+        Ok(Self::new(Arc::new(Sphere { center, radius })))
+    }
+
+    fn finite<T: AsRef<[f64]>>(&self, what: &str, x: T) -> Result<T> {
+        if x.as_ref().iter().all(|v| v.is_finite()) {
+            Ok(x)
+        } else {
+            Err(Error::Constraint {
+                constraint: self.name().to_string(),
+                reason: format!("the surface's {what} is not finite"),
+            })
+        }
+    }
+}
+
+impl Constraint for PointOnSurface {
+    fn name(&self) -> &str {
+        "point_on_surface"
+    }
+
+    fn dim(&self) -> usize {
+        1
+    }
+
+    fn residual(&self, pose: &Se3, out: &mut [f64]) -> Result<()> {
+        let v = self.surface.value(&pose.trans)?;
+        out[0] = self.finite("value", [v])?[0];
+        Ok(())
+    }
+
+    fn jacobian(&self, pose: &Se3, out: &mut TwistMatrix) -> Result<()> {
+        let g = self.finite("gradient", self.surface.gradient(&pose.trans)?)?;
+        let row = pose.rot.transpose() * g;
+        out.fill(0.0);
+        for k in 0..3 {
+            out[(0, k)] = row[k];
+        }
+        Ok(())
+    }
+
+    fn jacobian_dot(&self, pose: &Se3, twist: &Motion, out: &mut TwistMatrix) -> Result<()> {
+        let g = self.finite("gradient", self.surface.gradient(&pose.trans)?)?;
+        let h = self.finite("hessian", self.surface.hessian(&pose.trans)?)?;
+        let adot = pose.rot * twist.lin;
+        // d/dt (Rᵀ ∇ψ) = Rᵀ H ȧ − ω × (Rᵀ ∇ψ)
+        let rg = pose.rot.transpose() * g;
+        let row = pose.rot.transpose() * (h * adot) - twist.ang.cross(&rg);
+        out.fill(0.0);
+        for k in 0..3 {
+            out[(0, k)] = row[k];
+        }
+        Ok(())
+    }
+
+    fn cone(&self) -> &WrenchCone {
+        &self.cone
+    }
+}

@@ -1,0 +1,300 @@
+//! Coordinate partitioning (paper §9.1): independent coordinates `u = A q` on the constraint
+//! manifold and the motion-loop dynamics (29)–(30) in them.
+//!
+//! With a constant `A` (f×n) such that `K = [A; E_q]` is regular:
+//! - `B_u = K⁻¹ [I; 0]` (48), so `q̇ = B_u u̇` on `σ_q` and `E_q B_u = 0` (28);
+//! - `Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]` (49), so `q̈ = B_u ü + Ḃ_u u̇` whenever
+//!   `E_q q̈ + Ė_q q̇ = 0`;
+//! - `M_u = B_uᵀ M B_u`, `N_u = B_uᵀ N` and `C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)` (30);
+//! - after a full update, `Ḃ_u = −K⁻¹ [0; Ė_q B_u]` and `C_u = B_uᵀ C B_u + B_uᵀ M Ḃ_u`,
+//!   with `Ṁ_u − 2 C_u` skew-symmetric.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::constrained::{ConstrainedData, ConstrainedRobot};
+use crate::constraints::Constraint;
+use crate::error::{Error, Result};
+use crate::linalg::{cholesky_in_place, lu_in_place, lu_solve_slice};
+
+/// A constant selection matrix `A` (f×n) of independent coordinates `u = A q`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partition {
+    a: DMatrix<f64>,
+}
+
+impl Partition {
+    /// From an explicit `A` (f×n, finite).
+    pub fn new(a: DMatrix<f64>) -> Result<Self> {
+        if let Some(i) = a.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteInput {
+                what: "A",
+                index: i,
+                value: a[i],
+            });
+        }
+        if a.nrows() == 0 || a.nrows() > a.ncols() {
+            return Err(Error::InvalidParameter {
+                what: "partition matrix A".into(),
+                reason: format!("is {}×{}; needs 1 ≤ f ≤ n rows", a.nrows(), a.ncols()),
+            });
+        }
+        Ok(Self { a })
+    }
+
+    /// The rows spanning the null space of `E_q` (m×n, rank m), from its SVD (the paper's
+    /// remark (ii) of §9.1): an orthonormal `A` with `[A; E_q]` regular.
+    pub fn from_constraint_jacobian(e_q: &DMatrix<f64>) -> Result<Self> {
+        let (m, n) = e_q.shape();
+        if m == 0 || m >= n {
+            return Err(Error::InvalidParameter {
+                what: "E_q".into(),
+                reason: format!("is {m}×{n}; a partition needs 1 ≤ m < n"),
+            });
+        }
+        // pad to n×n so that the SVD's Vᵀ is square and holds the null space
+        let mut padded = DMatrix::zeros(n, n);
+        padded.view_mut((0, 0), (m, n)).copy_from(e_q);
+        let svd = padded.svd(false, true);
+        let vt = svd.v_t.as_ref().ok_or_else(|| Error::InvalidParameter {
+            what: "E_q".into(),
+            reason: "SVD failed".into(),
+        })?;
+        let s = &svd.singular_values;
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+        let smax = s.max();
+        if !(s[order[m - 1]] > 1e-10 * smax.max(f64::MIN_POSITIVE)) {
+            return Err(Error::InvalidParameter {
+                what: "E_q".into(),
+                reason: format!("has rank < {m} (singular values {:?})", s.as_slice()),
+            });
+        }
+        let f = n - m;
+        let mut a = DMatrix::zeros(f, n);
+        for (r, &k) in order[m..].iter().enumerate() {
+            a.row_mut(r).copy_from(&vt.row(k));
+        }
+        Self::new(a)
+    }
+
+    /// The partition of a constrained robot at `q`, from the SVD of `E_q(q)`.
+    pub fn at<C: Constraint>(
+        sys: &ConstrainedRobot<C>,
+        cd: &mut ConstrainedData,
+        q: &[f64],
+    ) -> Result<Self> {
+        sys.update_position(cd, q)?;
+        Self::from_constraint_jacobian(&cd.e_q)
+    }
+
+    /// `A` (f×n).
+    pub fn matrix(&self) -> &DMatrix<f64> {
+        &self.a
+    }
+
+    /// Number of independent coordinates f.
+    pub fn free_dof(&self) -> usize {
+        self.a.nrows()
+    }
+}
+
+/// A piecewise-constant partition: `A_k` is used on `[t_k, t_{k+1})` (the first one also
+/// before `t_0`), as the paper recomputes `A` every 0.3 s along the reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartitionSchedule {
+    entries: Vec<(f64, Partition)>,
+}
+
+impl PartitionSchedule {
+    /// From `(t_k, A_k)` pairs with strictly increasing finite `t_k`, all of one shape.
+    pub fn new(entries: Vec<(f64, Partition)>) -> Result<Self> {
+        if entries.is_empty() {
+            return Err(Error::InvalidParameter {
+                what: "partition schedule".into(),
+                reason: "is empty".into(),
+            });
+        }
+        for w in entries.windows(2) {
+            if !(w[1].0 > w[0].0) || !w[1].0.is_finite() {
+                return Err(Error::InvalidParameter {
+                    what: "partition schedule".into(),
+                    reason: format!("times must increase strictly: {} then {}", w[0].0, w[1].0),
+                });
+            }
+            if w[1].1.a.shape() != w[0].1.a.shape() {
+                return Err(Error::InvalidParameter {
+                    what: "partition schedule".into(),
+                    reason: "partitions of different shapes".into(),
+                });
+            }
+        }
+        Ok(Self { entries })
+    }
+
+    /// A single partition for all times.
+    pub fn constant(p: Partition) -> Self {
+        Self {
+            entries: vec![(f64::NEG_INFINITY, p)],
+        }
+    }
+
+    /// The partition in force at `t` and its index.
+    pub fn at(&self, t: f64) -> (usize, &Partition) {
+        let k = self
+            .entries
+            .partition_point(|(tk, _)| *tk <= t)
+            .saturating_sub(1);
+        (k, &self.entries[k].1)
+    }
+
+    /// The switching times `t_k` (k ≥ 1): where the motion torques jump.
+    pub fn switch_times(&self) -> impl Iterator<Item = f64> + '_ {
+        self.entries.iter().skip(1).map(|(t, _)| *t)
+    }
+
+    /// The entries.
+    pub fn entries(&self) -> &[(f64, Partition)] {
+        &self.entries
+    }
+
+    /// Number of independent coordinates f.
+    pub fn free_dof(&self) -> usize {
+        self.entries[0].1.free_dof()
+    }
+}
+
+/// The motion-loop quantities in the coordinates of a [`Partition`], preallocated.
+#[derive(Clone, Debug)]
+pub struct PartitionData {
+    n: usize,
+    f: usize,
+    k_lu: DMatrix<f64>,
+    perm: Vec<usize>,
+    work: DVector<f64>,
+    rhs: DVector<f64>,
+    nf: DMatrix<f64>,
+    /// `u = A q` (f).
+    pub u: DVector<f64>,
+    /// `u̇ = A q̇` (f).
+    pub u_dot: DVector<f64>,
+    /// `B_u` (n×f).
+    pub b_u: DMatrix<f64>,
+    /// `Ḃ_u u̇` (n).
+    pub b_u_dot_u_dot: DVector<f64>,
+    /// `M_u` (f×f).
+    pub m_u: DMatrix<f64>,
+    /// Cholesky factor of `M_u`.
+    pub m_u_factor: DMatrix<f64>,
+    /// `N_u` (f).
+    pub n_u: DVector<f64>,
+    /// `C_u u̇ + N_u` (f).
+    pub c_u_u_dot_plus_n_u: DVector<f64>,
+    /// `Ḃ_u` (n×f), after a full update.
+    pub b_u_dot: DMatrix<f64>,
+    /// `C_u` (f×f), after a full update.
+    pub c_u: DMatrix<f64>,
+    has_full: bool,
+}
+
+impl PartitionData {
+    /// Buffers for n coordinates and f independent ones.
+    pub fn new(n: usize, f: usize) -> Self {
+        Self {
+            n,
+            f,
+            k_lu: DMatrix::zeros(n, n),
+            perm: vec![0; n],
+            work: DVector::zeros(n),
+            rhs: DVector::zeros(n),
+            nf: DMatrix::zeros(n, f),
+            u: DVector::zeros(f),
+            u_dot: DVector::zeros(f),
+            b_u: DMatrix::zeros(n, f),
+            b_u_dot_u_dot: DVector::zeros(n),
+            m_u: DMatrix::zeros(f, f),
+            m_u_factor: DMatrix::zeros(f, f),
+            n_u: DVector::zeros(f),
+            c_u_u_dot_plus_n_u: DVector::zeros(f),
+            b_u_dot: DMatrix::zeros(n, f),
+            c_u: DMatrix::zeros(f, f),
+            has_full: false,
+        }
+    }
+
+    /// Whether `Ḃ_u` and `C_u` are up to date.
+    pub fn has_full_update(&self) -> bool {
+        self.has_full
+    }
+
+    /// Computes everything above from a constrained update (`cd` after
+    /// [`ConstrainedRobot::update`]); `Ḃ_u` and `C_u` too when `cd` had a full update.
+    /// Fails if `[A; E_q]` is singular at this state.
+    pub fn update(&mut self, partition: &Partition, cd: &ConstrainedData) -> Result<()> {
+        let (n, f) = (self.n, self.f);
+        let a = &partition.a;
+        if a.shape() != (f, n) || cd.dof() != n || cd.dim() + f != n {
+            return Err(Error::InvalidParameter {
+                what: "partition matrix A".into(),
+                reason: format!(
+                    "is {}×{}, but the constrained robot needs {}×{n}",
+                    a.nrows(),
+                    a.ncols(),
+                    cd.dof() - cd.dim()
+                ),
+            });
+        }
+        let m = n - f;
+        self.k_lu.view_mut((0, 0), (f, n)).copy_from(a);
+        self.k_lu.view_mut((f, 0), (m, n)).copy_from(&cd.e_q);
+        lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
+        // B_u = K⁻¹ [I; 0]
+        for i in 0..f {
+            self.rhs.fill(0.0);
+            self.rhs[i] = 1.0;
+            lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+            self.b_u.column_mut(i).copy_from(&self.rhs);
+        }
+        // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
+        self.rhs.fill(0.0);
+        for r in 0..m {
+            self.rhs[f + r] = -cd.e_q_dot_qdot[r];
+        }
+        lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+        self.b_u_dot_u_dot.copy_from(&self.rhs);
+        a.mul_to(&cd.q, &mut self.u);
+        a.mul_to(&cd.qd, &mut self.u_dot);
+        // M_u = B_uᵀ M B_u
+        let mass = &cd.data.mass;
+        mass.mul_to(&self.b_u, &mut self.nf);
+        self.b_u.tr_mul_to(&self.nf, &mut self.m_u);
+        self.m_u_factor.copy_from(&self.m_u);
+        cholesky_in_place(&mut self.m_u_factor, "M_u")?;
+        self.b_u.tr_mul_to(&cd.data.gravity, &mut self.n_u);
+        // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)
+        self.work.copy_from(&cd.data.nle);
+        self.work.gemv(1.0, mass, &self.b_u_dot_u_dot, 1.0);
+        self.b_u.tr_mul_to(&self.work, &mut self.c_u_u_dot_plus_n_u);
+        self.has_full = false;
+        if cd.has_full_update() {
+            // Ḃ_u = −K⁻¹ [0; Ė_q B_u]
+            for i in 0..f {
+                self.rhs.fill(0.0);
+                for r in 0..m {
+                    let mut s = 0.0;
+                    for j in 0..n {
+                        s += cd.e_q_dot[(r, j)] * self.b_u[(j, i)];
+                    }
+                    self.rhs[f + r] = -s;
+                }
+                lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+                self.b_u_dot.column_mut(i).copy_from(&self.rhs);
+            }
+            // C_u = B_uᵀ (C B_u + M Ḃ_u)
+            cd.data.coriolis.mul_to(&self.b_u, &mut self.nf);
+            self.nf.gemm(1.0, mass, &self.b_u_dot, 1.0);
+            self.b_u.tr_mul_to(&self.nf, &mut self.c_u);
+            self.has_full = true;
+        }
+        Ok(())
+    }
+}
