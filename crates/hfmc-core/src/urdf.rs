@@ -1,1 +1,697 @@
-//! URDF loading (in progress).
+//! Loading a [`Model`] from a URDF description.
+//!
+//! ```
+//! use hfmc_core::urdf::{from_urdf_str, UrdfOptions};
+//! let xml = r#"<robot name="pendulum">
+//!   <link name="base"/>
+//!   <link name="bob">
+//!     <inertial><origin xyz="0 0 -1"/><mass value="2"/>
+//!       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+//!   </link>
+//!   <joint name="swing" type="continuous">
+//!     <parent link="base"/><child link="bob"/><axis xyz="0 1 0"/>
+//!   </joint>
+//! </robot>"#;
+//! let model = from_urdf_str(xml, &UrdfOptions::default()).unwrap();
+//! assert_eq!(model.dof(), 1);
+//! assert_eq!(model.frame_names(), ["base", "bob"]);
+//! ```
+//!
+//! # How a URDF becomes a [`Model`]
+//!
+//! - The root link (the one link that is no joint's child) is the fixed base: its inertia,
+//!   and that of every link fixed to it, is dropped.
+//! - `revolute` → [`JointKind::Revolute`], `continuous` → [`JointKind::Continuous`] (one
+//!   angle coordinate), `prismatic` → [`JointKind::Prismatic`]; `fixed` joints (and joints
+//!   named in [`UrdfOptions::lock_joints`]) are merged: the child link's inertia is combined
+//!   into the parent body's. `floating`, `planar` and any other type are refused
+//!   ([`Error::UnsupportedJoint`]).
+//! - A link's frame is its parent joint's frame. A missing `<axis>` means `(1, 0, 0)`, in the
+//!   joint frame; axes are normalised.
+//! - `<inertial>`: `origin` places the inertial frame in the link frame, and `ixx … izz` are
+//!   about the centre of mass in the inertial frame's axes, so the link's inertia is
+//!   `Inertia { mass, com: xyz, inertia: R I Rᵀ }` with `R` from `rpy`. A link without
+//!   `<inertial>` has no mass and no inertia.
+//! - Bodies are numbered depth-first from the root, a link's children in the order their
+//!   joints appear in the file. Every link becomes a [`crate::model::Frame`] named after it,
+//!   in the same depth-first order (the root first, on the base at the identity).
+//! - Limits: a `revolute` or `prismatic` joint with a `<limit>` element gets
+//!   [`JointLimits`] (for URDF ≥ 1.2 an omitted bound is ±∞, as urdf-rs reads it); one
+//!   without, and every `continuous` joint, has `limits: None`.
+//!
+//! # Strictness
+//!
+//! urdf-rs accepts `NaN` and `inf` as numbers and silently drops tokens it cannot parse
+//! inside a number list (`xyz="1 abc 2 3"` reads as `(1, 2, 3)`). Before urdf-rs sees the
+//! text, this loader parses the raw XML itself and checks every number it uses (joint origin
+//! `xyz`/`rpy`/`quat_xyzw`, axis `xyz`, limit `lower`/`upper`/`effort`/`velocity`, mimic
+//! `multiplier`/`offset`, inertial origin, mass `value`, inertia `ixx … izz`): each must be
+//! a list of exactly the expected count of numbers ([`Error::InvalidNumber`]), all finite
+//! ([`Error::NonFiniteModel`]). It also refuses duplicate link or joint names
+//! ([`Error::DuplicateName`]), which urdf-rs accepts. Then the tree is checked: missing
+//! links ([`Error::MissingLink`]), a link that is the child of several joints or a cycle
+//! ([`Error::ClosedLoop`]), several roots ([`Error::MultipleRoots`]), no root
+//! ([`Error::NoRoot`]), zero axes ([`Error::ZeroAxis`]), unphysical inertias
+//! ([`Error::NegativeMass`], [`Error::InvalidInertia`], checked for every link whose
+//! inertia enters the model: that of the root and of links fixed to it is dropped unseen),
+//! and a moving subtree without mass ([`Error::MasslessSubtree`]). No input makes the
+//! loader panic.
+//!
+//! # Mimic joints
+//!
+//! With [`MimicPolicy::Independent`] (the default, as Pinocchio does) every mimic joint keeps
+//! its own coordinate and the coupling is listed by [`Model::ignored_mimics`]. Only
+//! couplings between two joints that are coordinates of the model are listed: a locked (or
+//! fixed) mimic joint is no coupling any more, and a coupling whose mimicked joint is locked
+//! or fixed is dropped (its mimic joint stays an independent coordinate). With
+//! [`MimicPolicy::Error`] every joint that carries a `<mimic>` and is a coordinate of the
+//! model is refused ([`Error::MimicRefused`]), whatever its mimicked joint; lock it to load
+//! the robot. A `<mimic>` naming a joint the URDF does not have is
+//! [`Error::UnknownJoint`] under either policy.
+
+use std::collections::{HashMap, HashSet};
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::{Error, Result};
+use crate::model::{
+    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia,
+};
+use crate::spatial::{Inertia, Se3, axis_angle};
+
+/// What to do with URDF `<mimic>` joints.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MimicPolicy {
+    /// Each mimic joint keeps its own coordinate; the coupling is recorded and reported by
+    /// [`Model::ignored_mimics`] (Pinocchio's behaviour).
+    #[default]
+    Independent,
+    /// Refuse any mimic joint that is a coordinate of the model ([`Error::MimicRefused`]).
+    Error,
+}
+
+/// Options of [`from_urdf_str`] and [`from_urdf_file`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct UrdfOptions {
+    /// Gravity in the world (root link) frame. Default `(0, 0, −9.81)`.
+    pub gravity: Vector3<f64>,
+    /// How mimic joints are treated. Default [`MimicPolicy::Independent`].
+    pub mimic: MimicPolicy,
+    /// Joints to lock, each at the given position: the joint becomes a fixed joint whose
+    /// placement is evaluated at that position (a rotation about the axis by `q` for revolute
+    /// and continuous joints, a translation along the axis by `q` for prismatic ones).
+    /// Naming a fixed joint is allowed and changes nothing; a name that is no joint of the
+    /// URDF is [`Error::UnknownJoint`]; a name given twice or a non-finite position is
+    /// [`Error::InvalidOption`]. The position is not checked against the joint's limits.
+    /// Default: none.
+    pub lock_joints: Vec<(String, f64)>,
+}
+
+impl Default for UrdfOptions {
+    fn default() -> Self {
+        Self {
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            mimic: MimicPolicy::Independent,
+            lock_joints: Vec::new(),
+        }
+    }
+}
+
+/// Loads a model from URDF text. See the [module docs](self) for the mapping and the checks.
+pub fn from_urdf_str(xml: &str, options: &UrdfOptions) -> Result<Model> {
+    let raw = prepass(xml)?;
+    let robot = urdf_rs::read_from_string(xml).map_err(|e| Error::UrdfParse {
+        reason: e.to_string(),
+    })?;
+    build(&robot, &raw, options)
+}
+
+/// Loads a model from a URDF file ([`Error::Io`] if it cannot be read). See
+/// [`from_urdf_str`].
+pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
+    let path = path.as_ref();
+    let xml = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    from_urdf_str(&xml, options)
+}
+
+// ---------------------------------------------------------------------------------------
+// Pre-pass over the raw XML: names, joint types and every number we use.
+// ---------------------------------------------------------------------------------------
+
+/// What the pre-pass learns that urdf-rs does not tell.
+struct RawFacts {
+    /// Joints that have a `<limit>` element.
+    limited: HashSet<String>,
+}
+
+fn prepass(xml: &str) -> Result<RawFacts> {
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let doc =
+        roxmltree::Document::parse_with_options(xml, options).map_err(|e| Error::UrdfParse {
+            reason: format!("malformed XML: {e}"),
+        })?;
+    let robot = doc.root_element();
+    if robot.tag_name().name() != "robot" {
+        return Err(Error::UrdfParse {
+            reason: format!(
+                "the root element is <{}>, not <robot>",
+                robot.tag_name().name()
+            ),
+        });
+    }
+    let mut links = HashSet::new();
+    let mut joints = HashSet::new();
+    let mut limited = HashSet::new();
+    let mut n_links = 0usize;
+    for node in robot.children().filter(|n| n.is_element()) {
+        match node.tag_name().name() {
+            "link" => {
+                n_links += 1;
+                let name = required_name(&node, "link", n_links)?;
+                if !links.insert(name) {
+                    return Err(Error::DuplicateName {
+                        kind: "link",
+                        name: name.to_string(),
+                    });
+                }
+                let element = format!("link '{name}'");
+                for inertial in children(&node, "inertial") {
+                    for origin in children(&inertial, "origin") {
+                        check_origin(&origin, &element, "inertial origin")?;
+                    }
+                    for mass in children(&inertial, "mass") {
+                        check_numbers(&mass, "value", 1, &element, "mass value")?;
+                    }
+                    for inertia in children(&inertial, "inertia") {
+                        for a in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"] {
+                            check_numbers(&inertia, a, 1, &element, &format!("inertia {a}"))?;
+                        }
+                    }
+                }
+            }
+            "joint" => {
+                let name = required_name(&node, "joint", joints.len() + 1)?;
+                if !joints.insert(name) {
+                    return Err(Error::DuplicateName {
+                        kind: "joint",
+                        name: name.to_string(),
+                    });
+                }
+                match node.attribute("type") {
+                    Some("revolute" | "continuous" | "prismatic" | "fixed") => {}
+                    Some(kind) => {
+                        return Err(Error::UnsupportedJoint {
+                            joint: name.to_string(),
+                            kind: kind.to_string(),
+                        });
+                    }
+                    None => {
+                        return Err(Error::UrdfParse {
+                            reason: format!("joint '{name}' has no type attribute"),
+                        });
+                    }
+                }
+                let element = format!("joint '{name}'");
+                for origin in children(&node, "origin") {
+                    check_origin(&origin, &element, "origin")?;
+                }
+                for axis in children(&node, "axis") {
+                    check_numbers(&axis, "xyz", 3, &element, "axis xyz")?;
+                }
+                for limit in children(&node, "limit") {
+                    limited.insert(name.to_string());
+                    for a in ["lower", "upper", "effort", "velocity"] {
+                        check_numbers(&limit, a, 1, &element, &format!("limit {a}"))?;
+                    }
+                }
+                for mimic in children(&node, "mimic") {
+                    for a in ["multiplier", "offset"] {
+                        check_numbers(&mimic, a, 1, &element, &format!("mimic {a}"))?;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(RawFacts { limited })
+}
+
+fn children<'a, 'input>(
+    node: &roxmltree::Node<'a, 'input>,
+    tag: &'static str,
+) -> impl Iterator<Item = roxmltree::Node<'a, 'input>> {
+    node.children()
+        .filter(move |n| n.is_element() && n.tag_name().name() == tag)
+}
+
+fn required_name<'a>(
+    node: &roxmltree::Node<'a, '_>,
+    kind: &str,
+    ordinal: usize,
+) -> Result<&'a str> {
+    node.attribute("name").ok_or_else(|| Error::UrdfParse {
+        reason: format!("<{kind}> number {ordinal} has no name attribute"),
+    })
+}
+
+fn check_origin(node: &roxmltree::Node<'_, '_>, element: &str, what: &str) -> Result<()> {
+    check_numbers(node, "xyz", 3, element, &format!("{what} xyz"))?;
+    check_numbers(node, "rpy", 3, element, &format!("{what} rpy"))?;
+    check_numbers(node, "quat_xyzw", 4, element, &format!("{what} quat_xyzw"))
+}
+
+/// Checks that the attribute, if present, is exactly `expected` finite numbers.
+fn check_numbers(
+    node: &roxmltree::Node<'_, '_>,
+    attribute: &str,
+    expected: usize,
+    element: &str,
+    what: &str,
+) -> Result<()> {
+    let Some(text) = node.attribute(attribute) else {
+        return Ok(());
+    };
+    let invalid = || Error::InvalidNumber {
+        element: element.to_string(),
+        attribute: what.to_string(),
+        value: text.to_string(),
+        expected,
+    };
+    let mut values = Vec::with_capacity(expected);
+    for token in text.split_whitespace() {
+        values.push(token.parse::<f64>().map_err(|_| invalid())?);
+    }
+    if values.len() != expected {
+        return Err(invalid());
+    }
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteModel {
+            what: what.to_string(),
+            element: element.to_string(),
+        });
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// From the urdf-rs tree to the model.
+// ---------------------------------------------------------------------------------------
+
+/// Where a link sits: on which body (`None`: the base) and where in that body's frame.
+#[derive(Clone, Copy)]
+struct Place {
+    body: Option<usize>,
+    body_from_link: Se3,
+}
+
+fn pose(p: &urdf_rs::Pose) -> Se3 {
+    let [r, pi, y] = *p.rpy;
+    Se3::new(Se3::rot_from_rpy(r, pi, y), Vector3::from(*p.xyz))
+}
+
+/// A link's inertia in its own frame, and as written in its inertial frame (for the checks,
+/// free of the rotation's round-off).
+struct LinkInertia {
+    in_link: Inertia,
+    as_written: Inertia,
+}
+
+fn link_inertia(link: &urdf_rs::Link) -> LinkInertia {
+    let inertial = &link.inertial;
+    let i = &inertial.inertia;
+    let m = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    let as_written = Inertia::new(inertial.mass.value, Vector3::from(*inertial.origin.xyz), m);
+    let rot = pose(&inertial.origin).rot;
+    let turned = rot * m * rot.transpose();
+    LinkInertia {
+        in_link: Inertia::new(
+            as_written.mass,
+            as_written.com,
+            (turned + turned.transpose()) * 0.5,
+        ),
+        as_written,
+    }
+}
+
+fn is_zero(i: &Inertia) -> bool {
+    i.mass == 0.0 && i.inertia.iter().all(|v| *v == 0.0)
+}
+
+fn unit_axis(joint: &urdf_rs::Joint) -> Result<Vector3<f64>> {
+    let axis = Vector3::from(*joint.axis.xyz);
+    let n = axis.norm();
+    if !n.is_finite() {
+        return Err(Error::NonFiniteModel {
+            what: "axis xyz".into(),
+            element: format!("joint '{}'", joint.name),
+        });
+    }
+    if n < 1e-12 {
+        return Err(Error::ZeroAxis {
+            joint: joint.name.clone(),
+        });
+    }
+    Ok(axis / n)
+}
+
+fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Result<Model> {
+    if robot.links.is_empty() {
+        return Err(Error::UrdfParse {
+            reason: "the robot has no <link>".into(),
+        });
+    }
+    // names (the pre-pass refused duplicates; keep the first if urdf-rs disagrees)
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for (k, l) in robot.links.iter().enumerate() {
+        link_index.entry(l.name.as_str()).or_insert(k);
+    }
+    let mut joint_index: HashMap<&str, usize> = HashMap::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        joint_index.entry(j.name.as_str()).or_insert(k);
+    }
+    // every link's inertia (checked where it is used: the fixed base's is dropped unseen)
+    let inertias: Vec<LinkInertia> = robot.links.iter().map(link_inertia).collect();
+
+    // joint types and links
+    let mut ends = Vec::with_capacity(robot.joints.len());
+    for j in &robot.joints {
+        use urdf_rs::JointType as T;
+        match j.joint_type {
+            T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
+            ref other => {
+                return Err(Error::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                });
+            }
+        }
+        let find = |role: &'static str, link: &str| {
+            link_index
+                .get(link)
+                .copied()
+                .ok_or_else(|| Error::MissingLink {
+                    joint: j.name.clone(),
+                    role,
+                    link: link.to_string(),
+                })
+        };
+        ends.push((
+            find("parent", &j.parent.link)?,
+            find("child", &j.child.link)?,
+        ));
+    }
+
+    // tree: one parent joint per link, one root, no cycle
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    for (k, &(_, child)) in ends.iter().enumerate() {
+        if parent_joint[child].is_some() {
+            let joints: Vec<&str> = ends
+                .iter()
+                .zip(&robot.joints)
+                .filter(|((_, c), _)| *c == child)
+                .map(|(_, j)| j.name.as_str())
+                .collect();
+            return Err(Error::ClosedLoop {
+                link: robot.links[child].name.clone(),
+                joints: joints.join(", "),
+            });
+        }
+        parent_joint[child] = Some(k);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    let root = match roots.as_slice() {
+        [] => return Err(Error::NoRoot),
+        [r] => *r,
+        many => {
+            let names: Vec<&str> = many.iter().map(|&l| robot.links[l].name.as_str()).collect();
+            return Err(Error::MultipleRoots {
+                links: names.join(", "),
+            });
+        }
+    };
+
+    // locks
+    let mut locks: HashMap<usize, f64> = HashMap::new();
+    for (name, q) in &options.lock_joints {
+        let k = *joint_index
+            .get(name.as_str())
+            .ok_or_else(|| Error::UnknownJoint { name: name.clone() })?;
+        if !q.is_finite() {
+            return Err(Error::InvalidOption {
+                option: "lock_joints",
+                value: format!("{name} = {q}"),
+                reason: "the position must be finite".into(),
+            });
+        }
+        if locks.insert(k, *q).is_some() {
+            return Err(Error::InvalidOption {
+                option: "lock_joints",
+                value: name.clone(),
+                reason: "the joint is named twice".into(),
+            });
+        }
+    }
+
+    // depth-first walk: children in file order
+    let mut child_joints: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (k, &(parent, _)) in ends.iter().enumerate() {
+        child_joints[parent].push(k);
+    }
+    let mut places: Vec<Option<Place>> = vec![None; robot.links.len()];
+    let mut frames: Vec<(usize, Place)> = Vec::with_capacity(robot.links.len());
+    let mut bodies: Vec<Joint> = Vec::new();
+    // which model coordinate each URDF joint became
+    let mut coordinate: Vec<Option<usize>> = vec![None; robot.joints.len()];
+    let root_place = Place {
+        body: None,
+        body_from_link: Se3::identity(),
+    };
+    places[root] = Some(root_place);
+    frames.push((root, root_place));
+    let mut stack: Vec<usize> = child_joints[root].iter().rev().copied().collect();
+    while let Some(k) = stack.pop() {
+        let j = &robot.joints[k];
+        let (parent, child) = ends[k];
+        let Some(at) = places[parent] else {
+            // unreachable: a joint is pushed only once its parent link is placed
+            return Err(Error::ClosedLoop {
+                link: robot.links[parent].name.clone(),
+                joints: j.name.clone(),
+            });
+        };
+        let joint_frame = at.body_from_link.compose(&pose(&j.origin));
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
+            urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
+            urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+            _ => None,
+        };
+        let place = match (kind, locks.get(&k)) {
+            (None, _) => Place {
+                body: at.body,
+                body_from_link: joint_frame,
+            },
+            (Some(kind), Some(&q)) => {
+                let axis = unit_axis(j)?;
+                let motion = match kind {
+                    JointKind::Prismatic => Se3::new(Matrix3::identity(), axis * q),
+                    _ => Se3::new(axis_angle(&axis, q), Vector3::zeros()),
+                };
+                Place {
+                    body: at.body,
+                    body_from_link: joint_frame.compose(&motion),
+                }
+            }
+            (Some(kind), None) => {
+                let axis = unit_axis(j)?;
+                let limits = (kind != JointKind::Continuous && raw.limited.contains(&j.name))
+                    .then_some(JointLimits {
+                        lower: j.limit.lower,
+                        upper: j.limit.upper,
+                        effort: j.limit.effort,
+                        velocity: j.limit.velocity,
+                    });
+                coordinate[k] = Some(bodies.len());
+                bodies.push(Joint {
+                    name: j.name.clone(),
+                    body_name: robot.links[child].name.clone(),
+                    parent: at.body,
+                    parent_from_joint: joint_frame,
+                    kind,
+                    axis,
+                    inertia: Inertia::zero(),
+                    limits,
+                });
+                Place {
+                    body: Some(bodies.len() - 1),
+                    body_from_link: Se3::identity(),
+                }
+            }
+        };
+        if let Some(b) = place.body {
+            check_inertia(&inertias[child].as_written, &robot.links[child].name)?;
+            let own = &inertias[child].in_link;
+            if coordinate[k] == Some(b) {
+                bodies[b].inertia = *own;
+            } else if !is_zero(own) {
+                let moved = own.transformed(&place.body_from_link);
+                bodies[b].inertia = bodies[b].inertia.combined(&moved);
+            }
+        }
+        places[child] = Some(place);
+        frames.push((child, place));
+        stack.extend(child_joints[child].iter().rev());
+    }
+    if let Some(lost) = places.iter().position(Option::is_none) {
+        // every link has one parent, so a link the walk missed lies on a cycle
+        return Err(cycle_through(robot, &ends, &parent_joint, lost));
+    }
+
+    // mimics
+    let mut mimics = Vec::new();
+    for (k, j) in robot.joints.iter().enumerate() {
+        let Some(m) = &j.mimic else { continue };
+        let Some(&followed) = joint_index.get(m.joint.as_str()) else {
+            return Err(Error::UnknownJoint {
+                name: m.joint.clone(),
+            });
+        };
+        let Some(i) = coordinate[k] else { continue };
+        if options.mimic == MimicPolicy::Error {
+            return Err(Error::MimicRefused {
+                joint: j.name.clone(),
+                mimicked: m.joint.clone(),
+            });
+        }
+        if coordinate[followed].is_some() {
+            mimics.push((
+                i,
+                MimicCoupling {
+                    joint: j.name.clone(),
+                    mimicked: m.joint.clone(),
+                    multiplier: m.multiplier.unwrap_or(1.0),
+                    offset: m.offset.unwrap_or(0.0),
+                },
+            ));
+        }
+    }
+    mimics.sort_by_key(|(i, _)| *i);
+
+    let mut b = ModelBuilder::new(robot.name.clone()).gravity(options.gravity);
+    for joint in bodies {
+        b.add_joint(joint)?;
+    }
+    for (link, place) in frames {
+        b.add_frame(
+            robot.links[link].name.clone(),
+            place.body,
+            place.body_from_link,
+        )?;
+    }
+    for (_, m) in mimics {
+        b.add_ignored_mimic(m);
+    }
+    b.build()
+}
+
+/// The [`Error::ClosedLoop`] for the cycle that `start` (a link the walk from the root did
+/// not reach) hangs from.
+fn cycle_through(
+    robot: &urdf_rs::Robot,
+    ends: &[(usize, usize)],
+    parent_joint: &[Option<usize>],
+    start: usize,
+) -> Error {
+    // walk up until a link repeats: that link lies on the cycle
+    let mut seen = vec![false; robot.links.len()];
+    let mut link = start;
+    while !seen[link] {
+        seen[link] = true;
+        match parent_joint[link] {
+            Some(k) => link = ends[k].0,
+            None => break, // cannot happen for an unreached link
+        }
+    }
+    let on_cycle = link;
+    let mut joints = Vec::new();
+    let mut l = on_cycle;
+    while let Some(k) = parent_joint[l] {
+        joints.push(robot.joints[k].name.as_str());
+        l = ends[k].0;
+        if l == on_cycle || joints.len() > robot.joints.len() {
+            break;
+        }
+    }
+    joints.reverse();
+    Error::ClosedLoop {
+        link: robot.links[on_cycle].name.clone(),
+        joints: joints.join(", "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_joint(origin: &str) -> String {
+        format!(
+            r#"<robot name="r"><link name="a"/><link name="b"/>
+            <joint name="j" type="fixed"><origin xyz="{origin}"/>
+            <parent link="a"/><child link="b"/></joint></robot>"#
+        )
+    }
+
+    /// Why the pre-pass exists: what urdf-rs 0.10 itself does with bad numbers.
+    #[test]
+    fn urdf_rs_accepts_nan_inf_and_skips_junk() {
+        let r = urdf_rs::read_from_string(&one_joint("NaN inf -inf")).unwrap();
+        let xyz = r.joints[0].origin.xyz;
+        assert!(xyz[0].is_nan() && xyz[1] == f64::INFINITY && xyz[2] == f64::NEG_INFINITY);
+        // a junk token inside a list is dropped silently
+        let r = urdf_rs::read_from_string(&one_joint("1 abc 2 3")).unwrap();
+        assert_eq!(*r.joints[0].origin.xyz, [1.0, 2.0, 3.0]);
+        // ... and only a wrong count after dropping is an error
+        assert!(urdf_rs::read_from_string(&one_joint("1 abc 2")).is_err());
+        // duplicate names pass
+        let dup = r#"<robot name="r"><link name="a"/><link name="a"/></robot>"#;
+        assert_eq!(urdf_rs::read_from_string(dup).unwrap().links.len(), 2);
+    }
+
+    #[test]
+    fn loader_refuses_what_urdf_rs_accepts() {
+        let o = UrdfOptions::default();
+        assert!(matches!(
+            from_urdf_str(&one_joint("NaN 0 0"), &o),
+            Err(Error::NonFiniteModel { .. })
+        ));
+        assert!(matches!(
+            from_urdf_str(&one_joint("1 abc 2 3"), &o),
+            Err(Error::InvalidNumber { expected: 3, .. })
+        ));
+        assert!(matches!(
+            from_urdf_str(&one_joint("1 2"), &o),
+            Err(Error::InvalidNumber { expected: 3, .. })
+        ));
+    }
+
+    #[test]
+    fn rpy_is_z_y_x() {
+        let (r, p, y) = (0.3, -0.4, 1.1);
+        let m = Se3::rot_from_rpy(r, p, y);
+        let ex = axis_angle(&Vector3::z(), y)
+            * axis_angle(&Vector3::y(), p)
+            * axis_angle(&Vector3::x(), r);
+        assert!((m - ex).norm() < 1e-15);
+    }
+}
