@@ -234,10 +234,9 @@ impl<C: Constraint> ConstrainedRobot<C> {
     pub fn dynamics(&self, cd: &mut ConstrainedData, tau: &[f64]) -> Result<()> {
         Self::need_velocity(cd)?;
         check_vector("tau", tau, self.dof())?;
-        let n = self.dof();
         // w = M⁻¹ (C q̇ + N − τ)
-        for i in 0..n {
-            cd.tmp_n[i] = cd.data.nle[i] - tau[i];
+        for ((w, nle), t) in cd.tmp_n.iter_mut().zip(cd.data.nle.iter()).zip(tau) {
+            *w = nle - t;
         }
         cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
         // t = E_q w − Ė_q q̇ ; λ = M_λ t
@@ -291,8 +290,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         self.update_position(cd, q)?;
         beta_t_apply(cd, tau);
         cd.tau_force.copy_from(&cd.tmp_n);
-        for i in 0..self.dof() {
-            cd.tau_motion[i] = tau[i] - cd.tau_force[i];
+        for ((m, t), f) in cd.tau_motion.iter_mut().zip(tau).zip(cd.tau_force.iter()) {
+            *m = t - f;
         }
         Ok((&cd.tau_motion, &cd.tau_force))
     }

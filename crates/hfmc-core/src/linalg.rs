@@ -13,7 +13,7 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()>
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return Err(Error::NotPositiveDefinite {
                 what,
                 pivot: j,
@@ -84,7 +84,7 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
                 piv = i;
             }
         }
-        if !(best > 1e-13 * scale) {
+        if best.is_nan() || best <= 1e-13 * scale {
             return Err(Error::Singular {
                 what,
                 pivot: k,

@@ -63,7 +63,8 @@ impl Partition {
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
         let smax = s.max();
-        if !(s[order[m - 1]] > 1e-10 * smax.max(f64::MIN_POSITIVE)) {
+        let smallest = s[order[m - 1]];
+        if smallest.is_nan() || smallest <= 1e-10 * smax.max(f64::MIN_POSITIVE) {
             return Err(Error::InvalidParameter {
                 what: "E_q".into(),
                 reason: format!("has rank < {m} (singular values {:?})", s.as_slice()),
@@ -115,7 +116,7 @@ impl PartitionSchedule {
             });
         }
         for w in entries.windows(2) {
-            if !(w[1].0 > w[0].0) || !w[1].0.is_finite() {
+            if w[1].0.is_nan() || w[1].0 <= w[0].0 || !w[1].0.is_finite() {
                 return Err(Error::InvalidParameter {
                     what: "partition schedule".into(),
                     reason: format!("times must increase strictly: {} then {}", w[0].0, w[1].0),

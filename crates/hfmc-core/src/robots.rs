@@ -59,7 +59,8 @@ fn build_paper_arm() -> Result<Model> {
     let x = Vector3::x();
     let y = Vector3::y();
     let z = Vector3::z();
-    let specs: [(&str, &str, Option<usize>, Se3, Vector3<f64>, Inertia); 6] = [
+    type Spec<'a> = (&'a str, &'a str, Option<usize>, Se3, Vector3<f64>, Inertia);
+    let specs: [Spec; 6] = [
         ("joint1", "link1", None, Se3::identity(), z, hollow_cylinder(ri, ra, l1, rho, 2)),
         (
             "joint2",

@@ -115,10 +115,10 @@ fn check_jacobians(model: &Model, seed: u64) {
         let m = frame_pose(model, &mut d, &offset(&s.q, &s.v, -H), f).unwrap();
         let fd = twist_fd(&p, &m, &x, H);
         let jv = &j * DVector::from_column_slice(&s.v);
-        assert!((jv.clone() - fd).amax() < FD_TOL * jv.amax().max(1.0), "J q̇ vs FD");
+        assert!((jv - fd).amax() < FD_TOL * jv.amax().max(1.0), "J q̇ vs FD");
         // frame_velocity agrees with J q̇
         let vel = frame_velocity(model, &mut d, &s.q, &s.v, f).unwrap().to_vector();
-        assert!((vel - &jv).amax() < ID_TOL * jv.amax().max(1.0));
+        assert!((vel - jv).amax() < ID_TOL * jv.amax().max(1.0));
         // J̇ q̇ = d/dt (J(q + t v)) v
         let jp = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, H), f).unwrap().clone();
         let jm = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, -H), f).unwrap().clone();
@@ -127,10 +127,10 @@ fn check_jacobians(model: &Model, seed: u64) {
         let diff = (&jdot - &jdot_fd).amax();
         assert!(diff < FD_TOL * jdot_fd.amax().max(1.0), "J̇ vs FD: {diff}");
         let jdot_v = jdot_fd * DVector::from_column_slice(&s.v);
-        let diff = (&jdot * DVector::from_column_slice(&s.v) - &jdot_v).amax();
+        let diff = (&jdot * DVector::from_column_slice(&s.v) - jdot_v).amax();
         assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇ q̇ from the matrix: {diff}");
         let jdqd = frame_jdot_qdot(model, &mut d, &s.q, &s.v, f).unwrap();
-        let diff = (DVector::from_column_slice(jdqd.as_slice()) - &jdot_v).amax();
+        let diff = (DVector::from_column_slice(jdqd.as_slice()) - jdot_v).amax();
         assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇q̇ vs FD: {diff}");
     }
 }

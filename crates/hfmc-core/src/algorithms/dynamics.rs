@@ -28,8 +28,8 @@ pub fn forward_dynamics<'a>(
     data.nle.copy_from(&data.tau);
     data.mass_factor.copy_from(&data.mass);
     cholesky_in_place(&mut data.mass_factor, "mass matrix")?;
-    for i in 0..model.dof() {
-        data.qdd[i] = tau[i] - data.nle[i];
+    for ((qdd, t), nle) in data.qdd.iter_mut().zip(tau).zip(data.nle.iter()) {
+        *qdd = t - nle;
     }
     cholesky_solve_in_place(&data.mass_factor, &mut data.qdd);
     Ok(&data.qdd)
