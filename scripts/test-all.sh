@@ -13,7 +13,7 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-  "maturin>=1.7,<2" numpy scipy pytest pin example-robot-data matplotlib mcap
+  "maturin>=1.7,<2" numpy scipy pytest pin example-robot-data matplotlib mcap mypy
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps .
 
 site=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")

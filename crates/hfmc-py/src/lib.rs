@@ -1,1 +1,17 @@
-use pyo3::prelude::*; #[pymodule] fn _hfmc(_m: &Bound<'_, PyModule>) -> PyResult<()> { Ok(()) }
+//! `hfmc._hfmc`: the thin pyo3 layer over `hfmc-core` (registration only; see
+//! `conversions.rs`, `errors.rs` and `robot.rs`).
+
+mod conversions;
+mod errors;
+mod robot;
+
+use pyo3::prelude::*;
+
+/// The extension module `hfmc._hfmc`; `import hfmc` re-exports it.
+#[pymodule]
+fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<robot::PyRobot>()?;
+    Ok(())
+}

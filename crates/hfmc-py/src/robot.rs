@@ -1,0 +1,333 @@
+//! `hfmc.Robot`: a [`Model`] with its [`Data`] workspace.
+
+use std::path::PathBuf;
+
+use hfmc_core::algorithms;
+use hfmc_core::urdf::{self, MimicPolicy, UrdfOptions};
+use hfmc_core::{Data, FrameId, Model};
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::conversions::{finite_float, matrix_out, vector, vector_out, vector3};
+use crate::errors::{core_err, input_error};
+
+/// A robot manipulator: its kinematic tree and the workspace of the dynamics algorithms.
+///
+/// Build one with `Robot.from_urdf(path)`, `Robot.from_urdf_string(xml)` or
+/// `Robot.paper_arm()`. Every method takes array-likes (converted as
+/// `numpy.asarray(x, dtype=float64)`) and returns new float64 arrays; a wrong shape, NaN or
+/// infinity raises `hfmc.InputError`.
+#[pyclass(name = "Robot", module = "hfmc")]
+pub struct PyRobot {
+    model: Model,
+    data: Data,
+}
+
+impl PyRobot {
+    /// Wraps a model, allocating its workspace.
+    pub fn new(model: Model) -> Self {
+        let data = Data::new(&model);
+        Self { model, data }
+    }
+
+    /// The wrapped model.
+    #[allow(dead_code)]
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    fn frame(&self, frame: &str) -> PyResult<FrameId> {
+        self.model.frame_id(frame).map_err(core_err)
+    }
+
+    fn q(&self, q: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        vector(q, "q", self.model.dof())
+    }
+
+    fn v(&self, v: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        vector(v, "v", self.model.dof())
+    }
+}
+
+/// URDF loading options from the Python arguments.
+fn urdf_options(
+    gravity: Option<&Bound<'_, PyAny>>,
+    mimic: &str,
+    lock_joints: Option<&Bound<'_, PyAny>>,
+) -> PyResult<UrdfOptions> {
+    let mut options = UrdfOptions::default();
+    if let Some(g) = gravity {
+        options.gravity = vector3(g, "gravity")?;
+    }
+    options.mimic = match mimic {
+        "independent" => MimicPolicy::Independent,
+        "error" => MimicPolicy::Error,
+        other => {
+            return Err(input_error(format!(
+                "mimic is '{other}', expected 'independent' or 'error'"
+            )));
+        }
+    };
+    if let Some(locks) = lock_joints {
+        options.lock_joints = lock_joint_list(locks)?;
+    }
+    Ok(options)
+}
+
+/// `{joint name: position}` (any mapping, or an iterable of `(name, position)` pairs).
+fn lock_joint_list(locks: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
+    let pairs = if locks.hasattr("items")? {
+        locks.call_method0("items")?
+    } else {
+        locks.clone()
+    };
+    let mut out = Vec::new();
+    for item in pairs
+        .try_iter()
+        .map_err(|_| input_error("lock_joints must be a mapping {joint name: position}"))?
+    {
+        let (name, position): (String, Bound<'_, PyAny>) = item?
+            .extract()
+            .map_err(|_| input_error("lock_joints must be a mapping {joint name: position}"))?;
+        let position = finite_float(&position, &format!("lock_joints['{name}']"))?;
+        out.push((name, position));
+    }
+    Ok(out)
+}
+
+#[pymethods]
+impl PyRobot {
+    /// Loads a robot from a URDF file.
+    ///
+    /// `gravity` is in the root link's frame; `mimic` is "independent" (each mimic joint
+    /// keeps its own coordinate, as Pinocchio does) or "error" (refuse mimic joints);
+    /// `lock_joints` maps joint names to the positions at which they are made fixed.
+    #[staticmethod]
+    #[pyo3(
+        signature = (path, gravity = None, mimic = "independent", lock_joints = None),
+        text_signature = "(path, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None)"
+    )]
+    fn from_urdf(
+        path: PathBuf,
+        gravity: Option<&Bound<'_, PyAny>>,
+        mimic: &str,
+        lock_joints: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let options = urdf_options(gravity, mimic, lock_joints)?;
+        let model = urdf::from_urdf_file(&path, &options).map_err(core_err)?;
+        Ok(Self::new(model))
+    }
+
+    /// Loads a robot from URDF text; the options are those of `from_urdf`.
+    #[staticmethod]
+    #[pyo3(
+        signature = (xml, gravity = None, mimic = "independent", lock_joints = None),
+        text_signature = "(xml, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None)"
+    )]
+    fn from_urdf_string(
+        xml: &str,
+        gravity: Option<&Bound<'_, PyAny>>,
+        mimic: &str,
+        lock_joints: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let options = urdf_options(gravity, mimic, lock_joints)?;
+        let model = urdf::from_urdf_str(xml, &options).map_err(core_err)?;
+        Ok(Self::new(model))
+    }
+
+    /// The six-joint arm of the paper (end-effector frame "ee").
+    #[staticmethod]
+    fn paper_arm() -> Self {
+        Self::new(hfmc_core::robots::paper_arm())
+    }
+
+    /// Robot name (the URDF's `<robot name=...>`).
+    #[getter]
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+
+    /// Number of joint coordinates n (a continuous joint has one angle).
+    #[getter]
+    fn dof(&self) -> usize {
+        self.model.dof()
+    }
+
+    /// Joint names, in coordinate order.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.model.joint_names()
+    }
+
+    /// Frame names: every URDF link, fixed-joint children included.
+    #[getter]
+    fn frame_names(&self) -> Vec<String> {
+        self.model.frame_names()
+    }
+
+    /// Gravity in the world frame, (3,).
+    #[getter]
+    fn gravity_vector<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vector_out(py, self.model.gravity().as_slice())
+    }
+
+    /// The mimic couplings `q[joint] = multiplier * q[mimicked] + offset` that the model
+    /// does not enforce: a list of dicts with keys joint, mimicked, multiplier, offset.
+    #[getter]
+    fn ignored_mimics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for m in self.model.ignored_mimics() {
+            let d = PyDict::new(py);
+            d.set_item("joint", &m.joint)?;
+            d.set_item("mimicked", &m.mimicked)?;
+            d.set_item("multiplier", m.multiplier)?;
+            d.set_item("offset", m.offset)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// Inverse dynamics `M(q) a + C(q, v) v + N(q)`, (n,).
+    fn rnea<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        a: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let a = vector(a, "a", self.model.dof())?;
+        let tau = algorithms::rnea(&self.model, &mut self.data, &q, &v, &a).map_err(core_err)?;
+        Ok(vector_out(py, tau.as_slice()))
+    }
+
+    /// Mass matrix `M(q)`, (n, n).
+    fn mass_matrix<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = self.q(q)?;
+        let m = algorithms::mass_matrix(&self.model, &mut self.data, &q).map_err(core_err)?;
+        Ok(matrix_out(py, m))
+    }
+
+    /// Coriolis matrix `C(q, v)`, (n, n): `C v` is the Coriolis vector, `Ṁ − 2C` is skew.
+    fn coriolis_matrix<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let c =
+            algorithms::coriolis_matrix(&self.model, &mut self.data, &q, &v).map_err(core_err)?;
+        Ok(matrix_out(py, c))
+    }
+
+    /// Gravity torques `N(q)`, (n,).
+    fn gravity<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = self.q(q)?;
+        let g = algorithms::gravity(&self.model, &mut self.data, &q).map_err(core_err)?;
+        Ok(vector_out(py, g.as_slice()))
+    }
+
+    /// Nonlinear effects `C(q, v) v + N(q)`, (n,).
+    fn nonlinear_effects<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let nle =
+            algorithms::nonlinear_effects(&self.model, &mut self.data, &q, &v).map_err(core_err)?;
+        Ok(vector_out(py, nle.as_slice()))
+    }
+
+    /// Forward dynamics `M⁻¹ (τ − C v − N)`, (n,).
+    fn forward_dynamics<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let tau = vector(tau, "tau", self.model.dof())?;
+        let qdd = algorithms::forward_dynamics(&self.model, &mut self.data, &q, &v, &tau)
+            .map_err(core_err)?;
+        Ok(vector_out(py, qdd.as_slice()))
+    }
+
+    /// Pose of `frame`, (4, 4): the homogeneous transform world ← frame.
+    fn frame_pose<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = self.q(q)?;
+        let id = self.frame(frame)?;
+        let pose = algorithms::frame_pose(&self.model, &mut self.data, &q, id).map_err(core_err)?;
+        Ok(matrix_out(py, &pose.to_homogeneous()))
+    }
+
+    /// Jacobian of `frame`, (6, n): its twist `V = (v, ω) = J q̇` in its own coordinates.
+    fn frame_jacobian<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = self.q(q)?;
+        let id = self.frame(frame)?;
+        let j =
+            algorithms::frame_jacobian(&self.model, &mut self.data, &q, id).map_err(core_err)?;
+        Ok(matrix_out(py, j))
+    }
+
+    /// `(d/dt J(q)) q̇` of `frame`, (6,), in its own coordinates.
+    fn frame_jdot_qdot<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let id = self.frame(frame)?;
+        let a = algorithms::frame_jdot_qdot(&self.model, &mut self.data, &q, &v, id)
+            .map_err(core_err)?;
+        Ok(vector_out(py, a.as_slice()))
+    }
+
+    /// Twist `V = (v, ω)` of `frame` at `(q, v)`, (6,), in its own coordinates.
+    fn frame_velocity<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        v: &Bound<'py, PyAny>,
+        frame: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (q, v) = (self.q(q)?, self.v(v)?);
+        let id = self.frame(frame)?;
+        let twist = algorithms::frame_velocity(&self.model, &mut self.data, &q, &v, id)
+            .map_err(core_err)?;
+        Ok(vector_out(py, twist.to_vector().as_slice()))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Robot(name='{}', dof={}, frames={})",
+            self.model.name(),
+            self.model.dof(),
+            self.model.frames().len()
+        )
+    }
+}

@@ -1,0 +1,20 @@
+"""hfmc: hybrid force/motion control of robot manipulators.
+
+The dynamics run in Rust (``hfmc._hfmc``); every function takes array-likes and returns
+new float64 numpy arrays. See ``specs/python-api.md`` for the surface.
+"""
+
+from __future__ import annotations
+
+# _errors first: the extension module imports the exception classes from it at init.
+from ._errors import HfmcError, InputError, ModelError, SolverError
+from ._hfmc import Robot, __version__
+
+__all__ = [
+    "HfmcError",
+    "InputError",
+    "ModelError",
+    "Robot",
+    "SolverError",
+    "__version__",
+]
