@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector, Matrix6xX, Vector6};
 
 use crate::algorithms::{
     coriolis_matrix_unchecked, forward_kinematics_unchecked, frame_jacobian_dot_unchecked,
-    frame_jacobian_unchecked, frame_jdot_qdot_unchecked, gravity_unchecked,
+    frame_jacobian_unchecked, gravity_unchecked,
     mass_matrix_unchecked, rnea_unchecked, world_from_frame,
 };
 use crate::constraints::{Constraint, TwistMatrix};
@@ -154,8 +154,18 @@ impl<C: Constraint> ConstrainedRobot<C> {
         gravity_unchecked(model, d);
         rnea_unchecked(model, d, v, None, true);
         d.nle.copy_from(&d.tau);
-        let jdqd = frame_jdot_qdot_unchecked(model, d, v, self.frame);
-        cd.jdot_qdot = jdqd;
+        // J̇ q̇ is the frame's acceleration at q̈ = 0 without gravity: RNEA's body
+        // accelerations carry the base's upward −g, (−Rᵀg, 0) in body coordinates
+        let frame = model.frame(self.frame);
+        let b = frame.body.expect("checked in new");
+        let g_body = Motion::new(
+            -(d.world_from_body[b].rot.transpose() * model.gravity()),
+            nalgebra::Vector3::zeros(),
+        );
+        cd.jdot_qdot = frame
+            .body_from_frame
+            .act_inv_motion(&(d.a[b] - g_body))
+            .to_vector();
         let vv = &cd.jacobian * &cd.qd;
         cd.twist = Motion::from_vector(&Vector6::from_column_slice(vv.as_slice()));
         self.constraint

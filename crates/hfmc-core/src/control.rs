@@ -509,6 +509,14 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         &self.cd
     }
 
+    /// Mutable access to the constrained quantities of the last step, for a plant that
+    /// shares the controller's model and evaluates its own dynamics (18) at the same state
+    /// (see `hfmc_sim::simulation::ClosedLoop`). Changing them does not affect the next
+    /// step, which recomputes everything.
+    pub fn constrained_data_mut(&mut self) -> &mut ConstrainedData {
+        &mut self.cd
+    }
+
     /// The partition quantities of the last step.
     pub fn partition_data(&self) -> &PartitionData {
         &self.pd
