@@ -10,7 +10,13 @@ use hfmc_core::cone::{ProjectorOptions, WrenchCone, WrenchProjector, cone_margin
 
 fn bench(c: &mut Criterion) {
     let cone = WrenchCone::disc_on_sphere(0.050063).unwrap();
-    let mut p = WrenchProjector::new(cone.clone(), ProjectorOptions::default()).unwrap();
+    // Default options but a 1 s time limit: on a loaded machine a descheduled sample can exceed
+    // the default 1 ms and come back `MaxTime`, which would abort the benchmark.
+    let opts = ProjectorOptions {
+        time_limit: 1.0,
+        ..Default::default()
+    };
+    let mut p = WrenchProjector::new(cone.clone(), opts).unwrap();
     let mut out = [0.0; 3];
     let inside = [10.0, 0.2, -0.3];
     let outside = [10.0, 1.0, -0.5];

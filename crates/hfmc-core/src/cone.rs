@@ -38,11 +38,12 @@
 //! * The solver's answer is then polished, using only facts that hold exactly for a product
 //!   cone (the Euclidean projection decomposes block by block): free rows and blocks that
 //!   `λ_d` already satisfies are copied from `λ_d` unchanged, a violated non-negative row is
-//!   exactly `0`, a second-order block whose solution is within
-//!   [`ProjectorOptions::apex_tol`]`· s` of the apex is set to exactly zero (the apex), and a
-//!   second-order block that the interior-point method left a rounding error outside the cone
-//!   is pulled radially onto it. The returned `λ` therefore always satisfies
-//!   `cone_margin(λ) ≥ 0`.
+//!   exactly `0`, a violated second-order block whose `λ_d` lies in the polar cone
+//!   (`λ_axis + μ‖λ_tangential‖ ≤ 0`, the exact condition for its projection to be the apex) is
+//!   set to exactly zero, and a second-order block that the interior-point method left a
+//!   rounding error outside the cone is pulled radially onto it. The solver's answer is thus
+//!   what is returned for a second-order block projected onto its lateral surface; the
+//!   returned `λ` always satisfies `cone_margin(λ) ≥ 0`, and [`Projection::on_apex`] is exact.
 //!
 //! # Solver outcomes
 //!
@@ -66,8 +67,8 @@
 //! lost — `λ_d` just outside the cone, or just at the boundary of the polar cone (the region
 //! that projects to the apex) — the error grows towards `√tol · ‖λ_d‖` (the strong-convexity
 //! bound `‖λ − λ*‖² ≤ 2·gap`): measured up to `1.7e-5 · ‖λ_d‖`; the result is still in the
-//! cone. There [`Projection::on_apex`] may also miss an apex that lies within that error.
-//! (The Euclidean projection onto a product of these cones also has a closed form, block by
+//! cone. An `AlmostSolved` result (e.g. after a timeout) is only accurate to Clarabel's reduced
+//! tolerances (~`1e-4` relative). An apex is always exact (see above). (The Euclidean projection onto a product of these cones also has a closed form, block by
 //! block; the tests use it as the oracle.)
 //!
 //! # Allocation
@@ -142,17 +143,26 @@ impl ConeBlock {
                 tangential,
                 slope,
             } => {
-                let t = tangential_norm(tangential, lambda);
+                let t = rows_norm(tangential, lambda);
                 (slope * lambda[*axis] - t) / (1.0 + slope * slope).sqrt()
             }
         }
     }
 }
 
-/// `‖(lambda[r])_{r ∈ rows}‖`.
-fn tangential_norm(rows: &[usize], lambda: &[f64]) -> f64 {
-    rows.iter()
-        .map(|&r| lambda[r] * lambda[r])
+/// `‖(lambda[r])_{r ∈ rows}‖`, without overflow for huge finite entries.
+fn rows_norm(rows: &[usize], lambda: &[f64]) -> f64 {
+    let sum = rows.iter().map(|&r| lambda[r] * lambda[r]).sum::<f64>();
+    if sum.is_finite() {
+        return sum.sqrt();
+    }
+    let amax = rows.iter().map(|&r| lambda[r].abs()).fold(0.0, f64::max);
+    if !amax.is_finite() {
+        return sum.sqrt(); // an infinite or NaN entry
+    }
+    amax * rows
+        .iter()
+        .map(|&r| (lambda[r] / amax) * (lambda[r] / amax))
         .sum::<f64>()
         .sqrt()
 }
@@ -328,10 +338,12 @@ pub fn cone_margin(cone: &WrenchCone, lambda: &[f64]) -> f64 {
 /// in a 1 kHz loop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProjectorOptions {
-    /// Interior-point iteration limit (≥ 1). Default 50 (a 3-row projection takes ~10).
+    /// Interior-point iteration limit (≥ 1). Default 50 (a 3-row projection takes 6–13).
     pub max_iter: u32,
     /// Wall-time limit per solve in seconds (> 0, may be `+∞`). Default `1e-3` (one 1 kHz
-    /// period).
+    /// period; a sphere-cone solve takes ~15 µs in a release build). A solve that runs out of
+    /// time (e.g. the thread was descheduled) ends as `MaxTime` → [`Error::ConeSolverFailed`],
+    /// or as `AlmostSolved` if Clarabel finds the last iterate within its reduced tolerances.
     pub time_limit: f64,
     /// Absolute duality-gap tolerance on the rescaled (unit-size) program. Default `1e-9`.
     pub tol_gap_abs: f64,
@@ -339,9 +351,6 @@ pub struct ProjectorOptions {
     pub tol_gap_rel: f64,
     /// Primal/dual feasibility tolerance. Default `1e-9`.
     pub tol_feas: f64,
-    /// A second-order block of the solution whose norm is at most `apex_tol · ‖λ_d‖` is set to
-    /// exactly zero and flagged [`Projection::on_apex`] (≥ 0). Default `1e-7`.
-    pub apex_tol: f64,
     /// Whether Clarabel's `AlmostSolved` (reduced accuracy) is returned as
     /// [`ProjectionStatus::AlmostSolved`] (`true`, default) or as
     /// [`Error::ConeSolverFailed`] (`false`).
@@ -358,7 +367,6 @@ impl Default for ProjectorOptions {
             tol_gap_abs: 1e-9,
             tol_gap_rel: 1e-9,
             tol_feas: 1e-9,
-            apex_tol: 1e-7,
             accept_almost_solved: true,
             verbose: false,
         }
@@ -389,9 +397,6 @@ impl ProjectorOptions {
                 return Err(bad(name, v, "must be finite and > 0"));
             }
         }
-        if !(self.apex_tol.is_finite() && self.apex_tol >= 0.0) {
-            return Err(bad("apex_tol", self.apex_tol, "must be finite and >= 0"));
-        }
         Ok(())
     }
 
@@ -420,6 +425,8 @@ pub enum ProjectionStatus {
     Inside,
     /// Clarabel solved the projection to the requested tolerances.
     Solved,
+    /// Projected block by block in closed form ([`project_exact`]); no solver.
+    ClosedForm,
     /// Clarabel only reached its reduced tolerances (`AlmostSolved`); the result is still
     /// polished into the cone. Only with [`ProjectorOptions::accept_almost_solved`].
     AlmostSolved,
@@ -440,6 +447,9 @@ pub struct ProjectionReport {
     pub distance: f64,
     /// Interior-point iterations (0 if the solver was not called).
     pub iterations: u32,
+    /// Wall time of the solve in seconds as Clarabel measures it (0 if the solver was not
+    /// called).
+    pub solve_time: f64,
     /// How the result was obtained.
     pub status: ProjectionStatus,
 }
@@ -460,6 +470,9 @@ pub struct Projection {
     pub distance: f64,
     /// Interior-point iterations (0 if the solver was not called).
     pub iterations: u32,
+    /// Wall time of the solve in seconds as Clarabel measures it (0 if the solver was not
+    /// called).
+    pub solve_time: f64,
     /// How the result was obtained.
     pub status: ProjectionStatus,
 }
@@ -473,6 +486,7 @@ impl Projection {
             lifts_off: r.lifts_off,
             distance: r.distance,
             iterations: r.iterations,
+            solve_time: r.solve_time,
             status: r.status,
         }
     }
@@ -485,6 +499,7 @@ impl Projection {
             lifts_off: self.lifts_off,
             distance: self.distance,
             iterations: self.iterations,
+            solve_time: self.solve_time,
             status: self.status,
         }
     }
@@ -588,7 +603,7 @@ impl WrenchProjector {
         let p = CscMatrix::identity(n);
         let q = vec![0.0; n];
         let b = vec![0.0; k];
-        let mut solver =
+        let solver =
             DefaultSolver::new(&p, &q, &a, &b, &cones, options.settings()?).map_err(|e| {
                 Error::ConeSolverSetup {
                     reason: e.to_string(),
@@ -653,12 +668,13 @@ impl WrenchProjector {
                 lifts_off,
                 distance: 0.0,
                 iterations: 0,
+                solve_time: 0.0,
                 status: ProjectionStatus::Inside,
             });
         }
         let result = self.solve(lambda_d, out);
         match result {
-            Ok((iterations, status)) => {
+            Ok((iterations, solve_time, status)) => {
                 let distance = lambda_d
                     .iter()
                     .zip(out.iter())
@@ -671,6 +687,7 @@ impl WrenchProjector {
                     lifts_off,
                     distance,
                     iterations,
+                    solve_time,
                     status,
                 })
             }
@@ -682,17 +699,14 @@ impl WrenchProjector {
     }
 
     /// Runs Clarabel on an outside `lambda_d` and writes the polished solution into `out`.
-    fn solve(&mut self, lambda_d: &[f64], out: &mut [f64]) -> Result<(u32, ProjectionStatus)> {
+    fn solve(&mut self, lambda_d: &[f64], out: &mut [f64]) -> Result<(u32, f64, ProjectionStatus)> {
         // An outside point violates a constrained block, so a program exists.
         let Some(prog) = self.program.as_mut() else {
             unreachable!("a cone without constrained rows contains every λ");
         };
-        let scale = prog
-            .var_rows
-            .iter()
-            .map(|&r| lambda_d[r] * lambda_d[r])
-            .sum::<f64>()
-            .sqrt();
+        // Π(sλ) = sΠ(λ) for any s > 0: use the Euclidean norm (> 0 as an outside λ_d is not
+        // 0), computed without overflow
+        let scale = rows_norm(&prog.var_rows, lambda_d);
         for (q, &r) in prog.q.iter_mut().zip(&prog.var_rows) {
             *q = -lambda_d[r] / scale;
         }
@@ -739,8 +753,8 @@ impl WrenchProjector {
         for (&x, &r) in sol.x.iter().zip(&prog.var_rows) {
             out[r] = x * scale;
         }
-        polish(&self.cone, lambda_d, out, self.options.apex_tol * scale);
-        Ok((iterations, status))
+        polish(&self.cone, lambda_d, out);
+        Ok((iterations, sol.solve_time, status))
     }
 
     fn any_apex(&self, lambda: &[f64]) -> bool {
@@ -752,9 +766,90 @@ impl WrenchProjector {
     }
 }
 
+/// The nearest `λ ∈ K` to `lambda_d` in closed form, block by block (the cone is a product,
+/// so its projection is the product of the blocks' projections): a free row is kept, a
+/// non-negative row clipped at 0, and for `‖t‖ ≤ μ a` a point with `‖t‖ ≤ μ a` is kept, one
+/// with `a + μ‖t‖ ≤ 0` (the polar cone) goes to the apex, and any other to
+/// `a* = (a + μ‖t‖)/(1 + μ²)`, `t* = μ a* t/‖t‖`. Exact, allocation-free and a few
+/// nanoseconds: what the controller's [`ConePolicy::ProjectExact`](crate::control::ConePolicy)
+/// uses in the loop; [`WrenchProjector`] solves the same problem with Clarabel.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] / [`Error::NonFiniteInput`] for a bad `lambda_d`, or an
+/// `out` of the wrong size.
+pub fn project_exact(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64]) -> Result<ProjectionReport> {
+    let m = cone.dim;
+    check_vector("lambda_d", lambda_d, m)?;
+    if out.len() != m {
+        return Err(Error::DimensionMismatch {
+            what: "out",
+            expected: m,
+            got: out.len(),
+        });
+    }
+    out.copy_from_slice(lambda_d);
+    let mut on_apex = false;
+    for block in &cone.blocks {
+        match block {
+            ConeBlock::Free { .. } => {}
+            ConeBlock::NonNegative { row } => {
+                if out[*row] <= 0.0 {
+                    out[*row] = 0.0;
+                    on_apex = true;
+                }
+            }
+            ConeBlock::SecondOrder {
+                axis,
+                tangential,
+                slope,
+            } => {
+                let a = lambda_d[*axis];
+                let t = rows_norm(tangential, lambda_d);
+                if t <= slope * a {
+                    on_apex |= t == 0.0 && a == 0.0;
+                    continue;
+                }
+                if a + slope * t <= 0.0 {
+                    for r in block.rows() {
+                        out[r] = 0.0;
+                    }
+                    on_apex = true;
+                    continue;
+                }
+                let a_star = (a + slope * t) / (1.0 + slope * slope);
+                out[*axis] = a_star;
+                let k = slope * a_star / t;
+                for &r in tangential {
+                    out[r] = lambda_d[r] * k;
+                }
+            }
+        }
+    }
+    let distance = lambda_d
+        .iter()
+        .zip(out.iter())
+        .map(|(d, l)| (l - d) * (l - d))
+        .sum::<f64>()
+        .sqrt();
+    let moved = out != lambda_d;
+    Ok(ProjectionReport {
+        moved,
+        on_apex,
+        lifts_off: cone.lifts_off(lambda_d),
+        distance,
+        iterations: 0,
+        solve_time: 0.0,
+        status: if moved {
+            ProjectionStatus::ClosedForm
+        } else {
+            ProjectionStatus::Inside
+        },
+    })
+}
+
 /// Makes the solver's `out` exact where the block structure of the projection says so, and
 /// pushes rounding errors back into the cone (see the module docs).
-fn polish(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64], apex_abs: f64) {
+fn polish(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64]) {
     for block in &cone.blocks {
         if block.margin(lambda_d) >= 0.0 {
             // satisfied (or free) block: its projection is itself
@@ -771,9 +866,12 @@ fn polish(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64], apex_abs: f64) {
                 tangential,
                 slope,
             } => {
+                // λ_d in the polar cone: the projection is exactly the apex
+                let polar = lambda_d[*axis] + slope * rows_norm(tangential, lambda_d) <= 0.0;
                 let a = out[*axis];
-                let t = tangential_norm(tangential, out);
-                if (a * a + t * t).sqrt() <= apex_abs || a <= 0.0 {
+                let t = rows_norm(tangential, out);
+                // (a ≤ 0: only the apex of the cone has a non-positive axis)
+                if polar || a <= 0.0 {
                     for r in block.rows() {
                         out[r] = 0.0;
                     }
@@ -786,7 +884,7 @@ fn polish(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64], apex_abs: f64) {
                         for &r in tangential {
                             out[r] *= shrink;
                         }
-                        t = tangential_norm(tangential, out);
+                        t = rows_norm(tangential, out);
                     }
                 }
             }

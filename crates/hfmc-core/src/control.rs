@@ -13,7 +13,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
-use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin};
+use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin, project_exact};
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{Error, Result, check_vector};
@@ -409,8 +409,12 @@ pub enum ConePolicy {
     /// Use `λ_d` as it is; only report the margin (the default).
     #[default]
     Report,
-    /// Replace `λ_d` by its projection into the cone (Clarabel).
+    /// Replace `λ_d` by its projection into the cone, solved by Clarabel (one allocation
+    /// inside Clarabel per solve, i.e. per step whose `λ_d` leaves the cone).
     Project(ProjectorOptions),
+    /// Replace `λ_d` by its projection into the cone in closed form
+    /// ([`project_exact`](crate::cone::project_exact)): exact and allocation-free.
+    ProjectExact,
     /// Fail with [`Error::OutsideWrenchCone`] when `λ_d` leaves the cone.
     Refuse,
 }
@@ -585,6 +589,14 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
                         t,
                         margin: out.cone_margin,
                     });
+                }
+                ConePolicy::ProjectExact => {
+                    let report = project_exact(
+                        cone,
+                        out.lambda_ref_raw.as_slice(),
+                        out.lambda_ref.as_mut_slice(),
+                    )?;
+                    out.projected = report.moved;
                 }
                 ConePolicy::Project(_) => {
                     let projector = self.projector.as_mut().expect("projector for Project policy");

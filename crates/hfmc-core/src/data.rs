@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX};
 
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
+use crate::spatial::{Force, Motion, OriginInertia, Se3};
 
 /// Every buffer the algorithms write, allocated once by [`Data::new`]; no algorithm
 /// allocates afterwards. Fields are public for reading; their content is whatever the last
@@ -21,7 +21,7 @@ pub struct Data {
     /// Body wrenches (RNEA), in body coordinates.
     pub f: Vec<Force>,
     /// Composite inertias (CRBA), in body coordinates.
-    pub composite: Vec<Inertia>,
+    pub composite: Vec<OriginInertia>,
     /// Joint axes `S` in world coordinates (Coriolis matrix).
     pub world_subspace: Vec<Motion>,
     /// `d/dt` of the world joint axes (Coriolis matrix).
@@ -62,7 +62,7 @@ impl Data {
             v: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             f: vec![Force::zero(); n],
-            composite: vec![Inertia::zero(); n],
+            composite: vec![OriginInertia::zero(); n],
             world_subspace: vec![Motion::zero(); n],
             world_subspace_dot: vec![Motion::zero(); n],
             world_v: vec![Motion::zero(); n],

@@ -413,8 +413,93 @@ impl Inertia {
     }
 }
 
+/// A spatial inertia about the frame origin: mass `m`, first moment `h = m c` and rotational
+/// inertia `I_o = I_c − m [c]×²` about the origin. Sums of bodies are plain sums, so this is
+/// the form composite inertias are accumulated in (CRBA).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    /// Mass.
+    pub mass: f64,
+    /// First moment of mass `m c`.
+    pub first_moment: Vector3<f64>,
+    /// Rotational inertia about the frame origin.
+    pub inertia: Matrix3<f64>,
+}
+
+impl OriginInertia {
+    /// No mass.
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            first_moment: Vector3::zeros(),
+            inertia: Matrix3::zeros(),
+        }
+    }
+
+    /// The momentum `I V`.
+    #[inline]
+    pub fn apply(&self, m: &Motion) -> Force {
+        Force {
+            lin: m.lin * self.mass - self.first_moment.cross(&m.ang),
+            ang: self.inertia * m.ang + self.first_moment.cross(&m.lin),
+        }
+    }
+
+    /// The same inertia described in frame `b` (`self` given in `a`), for `b_from_a`.
+    #[inline]
+    pub fn transformed(&self, b_from_a: &Se3) -> OriginInertia {
+        let r = &b_from_a.rot;
+        let p = &b_from_a.trans;
+        let hy = r * self.first_moment;
+        // R I_o Rᵀ − (h pᵀ + p hᵀ) − m p pᵀ + (2 h·p + m |p|²) I, with h = R (m c)
+        let mut io = r * self.inertia * r.transpose();
+        let cross = hy * p.transpose();
+        io -= cross + cross.transpose() + p * p.transpose() * self.mass;
+        let d = 2.0 * hy.dot(p) + self.mass * p.norm_squared();
+        io[(0, 0)] += d;
+        io[(1, 1)] += d;
+        io[(2, 2)] += d;
+        OriginInertia {
+            mass: self.mass,
+            first_moment: hy + p * self.mass,
+            inertia: io,
+        }
+    }
+}
+
+impl From<&Inertia> for OriginInertia {
+    fn from(i: &Inertia) -> Self {
+        let c = skew(&i.com);
+        OriginInertia {
+            mass: i.mass,
+            first_moment: i.com * i.mass,
+            inertia: i.inertia - c * c * i.mass,
+        }
+    }
+}
+
+impl std::ops::AddAssign for OriginInertia {
+    #[inline]
+    fn add_assign(&mut self, o: OriginInertia) {
+        self.mass += o.mass;
+        self.first_moment += o.first_moment;
+        self.inertia += o.inertia;
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn origin_inertia_agrees_with_com_form() {
+        let (x, m, _, i) = sample();
+        let o = OriginInertia::from(&i);
+        assert!((o.apply(&m).to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
+        let ot = o.transformed(&x);
+        let it = OriginInertia::from(&i.transformed(&x));
+        assert!((ot.apply(&m).to_vector() - it.apply(&m).to_vector()).norm() < 1e-13);
+        assert!((ot.inertia - it.inertia).norm() < 1e-13);
+    }
+
     use super::*;
 
     fn sample() -> (Se3, Motion, Force, Inertia) {

@@ -243,6 +243,14 @@ impl WrenchField for Tip {
     }
 }
 
+/// Clarabel options with a time limit no loaded test machine reaches.
+fn generous() -> hfmc_core::cone::ProjectorOptions {
+    hfmc_core::cone::ProjectorOptions {
+        time_limit: 10.0,
+        ..Default::default()
+    }
+}
+
 fn controller_with(
     s: &Setup,
     field: Box<dyn WrenchField>,
@@ -269,10 +277,14 @@ fn a_pulling_reference_is_caught() {
     assert!(out.cone_margin < 0.0 && out.lifts_off && !out.projected);
     assert_eq!(out.lambda_ref, out.lambda_ref_raw);
     // Project: onto the apex (no force at all)
-    let mut ctl = controller_with(s, Box::new(Pull), ConePolicy::Project(Default::default()));
+    let mut ctl = controller_with(s, Box::new(Pull), ConePolicy::Project(generous()));
     let out = ctl.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap();
     assert!(out.projected && out.lifts_off);
     assert!(out.lambda_ref.amax() < 1e-7, "apex: {}", out.lambda_ref);
+    let mut ctl = controller_with(s, Box::new(Pull), ConePolicy::ProjectExact);
+    let out = ctl.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap();
+    assert!(out.projected && out.lifts_off);
+    assert_eq!(out.lambda_ref.amax(), 0.0, "exactly the apex");
     // Refuse: a typed error
     let mut ctl = controller_with(s, Box::new(Pull), ConePolicy::Refuse);
     let e = ctl.step(&s.sys, 0.25, &s.q, &s.v, &reference).unwrap_err();
@@ -283,13 +295,18 @@ fn a_pulling_reference_is_caught() {
 fn a_tipping_reference_is_projected_onto_the_cone() {
     let s = &setups(6)[0];
     let reference = JointReference { q: &s.q_ref, qd: &s.qd_ref, qdd: &s.qdd_ref };
-    let mut ctl = controller_with(s, Box::new(Tip), ConePolicy::Project(Default::default()));
+    let mut ctl = controller_with(s, Box::new(Tip), ConePolicy::Project(generous()));
     let out = ctl.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap().clone();
     assert!(out.projected && !out.lifts_off && out.cone_margin < 0.0);
     let tan_a = s.sys.constraint().tan_alpha();
     let l = &out.lambda_ref;
     let t = (l[1] * l[1] + l[2] * l[2]).sqrt();
     assert!((t - tan_a * l[0]).abs() < 1e-7, "on the cone's boundary");
+    // the closed-form projection agrees with Clarabel's
+    let mut exact = controller_with(s, Box::new(Tip), ConePolicy::ProjectExact);
+    let out_exact = exact.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap();
+    assert!(out_exact.projected);
+    assert!((&out_exact.lambda_ref - l).amax() < 1e-7 * 20.0, "exact {} vs Clarabel {l}", out_exact.lambda_ref);
     // and the plant then really holds the projected force
     let mut cd = ConstrainedData::new(&s.sys);
     let (_, lambda) = s.sys.forward_dynamics(&mut cd, &s.q, &s.v, out.tau.as_slice()).unwrap();

@@ -19,7 +19,7 @@ pub fn mass_matrix<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&
 pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
     let n = model.dof();
     for (i, joint) in model.joints().iter().enumerate() {
-        data.composite[i] = joint.inertia;
+        data.composite[i] = (&joint.inertia).into();
     }
     for i in (0..n).rev() {
         let s = model.subspace(i);
@@ -35,7 +35,7 @@ pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
         }
         if let Some(p) = model.parent(i) {
             let moved = data.composite[i].transformed(&data.parent_from_body[i]);
-            data.composite[p] = data.composite[p].combined(&moved);
+            data.composite[p] += moved;
         }
     }
     // entries between bodies on different branches are zero
