@@ -1,1 +1,13 @@
 //! hfmc-sim
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod ik;
+pub mod integrators;
+pub mod log;
+pub mod reference;
+pub mod result;
+pub mod scenarios;
+pub mod simulation;
+
+pub use error::{Error, Result};

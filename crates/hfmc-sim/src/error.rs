@@ -1,0 +1,108 @@
+//! The error type of `hfmc-sim` (everything except the integrators, which report
+//! [`IntegrationError`](crate::integrators::IntegrationError)s).
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `hfmc-sim`'s references, inverse kinematics and
+/// scenarios. Errors of `hfmc-core` are wrapped unchanged in [`Error::Core`].
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An error of `hfmc-core` (bad input, unknown frame, singular matrix, ...).
+    #[error(transparent)]
+    Core(#[from] hfmc_core::Error),
+    /// The inverse kinematics did not reach its tolerance.
+    #[error(
+        "inverse kinematics did not converge: residual {residual:e} (tolerance {tolerance:e}) \
+         after {iterations} iteration(s): {reason}"
+    )]
+    IkNotConverged {
+        /// Norm of the pose error (body-frame SE(3) log) at the best configuration found.
+        residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+        /// Newton iterations done (accepted and rejected steps).
+        iterations: usize,
+        /// Why it stopped (iteration limit, damping limit, non-finite values).
+        reason: &'static str,
+    },
+    /// No inverse-kinematics solution on the requested branch was found.
+    #[error(
+        "no inverse-kinematics solution on the branch {branch} was found ({tried} seed(s) tried, {converged} converged)"
+    )]
+    BranchNotFound {
+        /// Which branch.
+        branch: &'static str,
+        /// Number of seeds tried.
+        tried: usize,
+        /// Number of seeds whose Newton iteration converged (to another branch).
+        converged: usize,
+    },
+    /// The continuation of the inverse kinematics along a path left the branch it started
+    /// on or jumped (a step of the joint coordinates much larger than the predictor).
+    #[error("inverse-kinematics continuation failed at t = {t}: {reason}")]
+    Continuation {
+        /// Time of the failed step.
+        t: f64,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The MCAP log could not be created or written (see [`crate::log`]).
+    #[error("MCAP log {path}: {reason}")]
+    Log {
+        /// The log file.
+        path: String,
+        /// What the OS or the MCAP writer said.
+        reason: String,
+    },
+    /// A value to be logged is NaN or infinite, which JSON cannot hold; nothing of the
+    /// sample was written.
+    #[error("cannot log the non-finite value {value} of {field} on {topic}")]
+    LogNonFinite {
+        /// The topic (`/hfmc/state`, ...).
+        topic: &'static str,
+        /// The field, with its index (`q[3]`, `gap`, `transforms[2].rotation.w`).
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// An array to be logged has the wrong length (n, m and f = n − m are fixed by the first
+    /// sample); nothing of the sample was written.
+    #[error("cannot log {field} on {topic}: length {got}, expected {expected}")]
+    LogShape {
+        /// The topic.
+        topic: &'static str,
+        /// The field.
+        field: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        got: usize,
+    },
+    /// A sample time that is not a finite, non-negative number of nanoseconds below 2⁶⁴.
+    #[error("cannot log a sample at t = {t}: the log time must be finite, >= 0 and below 2^64 ns")]
+    LogTime {
+        /// The time given (s).
+        t: f64,
+    },
+    /// The integrator could not be set up or failed outside a run.
+    #[error("integration failed: {reason}")]
+    Integration {
+        /// What the integrator said.
+        reason: String,
+    },
+    /// A run stopped part way (the integrator failed); `partial` holds every sample
+    /// recorded before the failure (its log can still be written).
+    #[error("the run aborted at t = {t}: {reason}")]
+    RunAborted {
+        /// Last output time reached.
+        t: f64,
+        /// What the integrator said.
+        reason: String,
+        /// The samples up to the failure.
+        partial: Box<crate::result::SimResult>,
+    },
+}
+
+/// `Result` with [`enum@Error`].
+pub type Result<T> = std::result::Result<T, Error>;
