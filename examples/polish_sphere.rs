@@ -79,7 +79,14 @@ fn main() -> ExitCode {
         eprintln!("error writing {out}: {e}");
         return ExitCode::FAILURE;
     }
-    print!("{}", hfmc::summary(&result, prepared.sigma_min(), total));
+    let sigma = match prepared.sigma_min() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    print!("{}", hfmc::summary(&result, sigma, total));
     println!("log: {out}");
     match failure {
         Some(msg) => {

@@ -8,12 +8,27 @@ from __future__ import annotations
 
 # _errors first: the extension module imports the exception classes from it at init.
 from ._errors import HfmcError, InputError, ModelError, SolverError
-from ._hfmc import Robot, __version__
+from ._hfmc import (
+    ConstrainedRobot,
+    Constraint,
+    DiscOnPlane,
+    DiscOnSphere,
+    HybridController,
+    PointOnSurface,
+    Robot,
+    __version__,
+)
 
 __all__ = [
+    "ConstrainedRobot",
+    "Constraint",
+    "DiscOnPlane",
+    "DiscOnSphere",
     "HfmcError",
+    "HybridController",
     "InputError",
     "ModelError",
+    "PointOnSurface",
     "Robot",
     "SolverError",
     "__version__",

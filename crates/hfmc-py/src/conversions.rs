@@ -5,7 +5,8 @@
 //! names the argument and both shapes, a NaN or infinity an `InputError` that names the
 //! argument and the index. Outputs are new, C-contiguous float64 arrays.
 
-use nalgebra::{Dim, Matrix, RawStorage, Vector3};
+use hfmc_core::spatial::{Motion, Se3};
+use nalgebra::{DMatrix, Dim, Matrix, Matrix3, RawStorage, Vector3, Vector6};
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -109,4 +110,72 @@ where
 {
     let array = Array2::from_shape_fn(m.shape(), |(i, j)| m[(i, j)]);
     PyArray2::from_owned_array(py, array)
+}
+
+/// A finite float64 array of any shape: its shape and its entries in row-major order.
+pub fn float_array(x: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let array = as_float_array(x, name)?;
+    let shape = array.shape().to_vec();
+    let values: Vec<f64> = array.as_array().iter().copied().collect();
+    check_finite(name, &values)?;
+    Ok((shape, values))
+}
+
+/// A finite `(rows, cols)` matrix.
+pub fn matrix(
+    x: &Bound<'_, PyAny>,
+    name: &str,
+    rows: usize,
+    cols: usize,
+) -> PyResult<DMatrix<f64>> {
+    let array = as_float_array(x, name)?;
+    let shape = array.shape();
+    if shape != [rows, cols] {
+        return Err(input_error(format!(
+            "{name} has shape {}, expected ({rows}, {cols})",
+            fmt_shape(shape)
+        )));
+    }
+    let values: Vec<f64> = array.as_array().iter().copied().collect();
+    check_finite(name, &values)?;
+    Ok(DMatrix::from_row_slice(rows, cols, &values))
+}
+
+/// Largest deviation from a rotation (`‖RᵀR − I‖∞`) or from the bottom row `(0, 0, 0, 1)`
+/// that a pose may have: poses from `Robot.frame_pose` are orthonormal to ~1e-15; 1e-6 also
+/// takes poses that went through float32 or were typed with 7 digits.
+const POSE_TOL: f64 = 1e-6;
+
+/// A homogeneous transform `(4, 4)`, finite, with bottom row `(0, 0, 0, 1)` and an
+/// orthonormal, right-handed rotation block (to [`POSE_TOL`]).
+pub fn pose(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Se3> {
+    let m = matrix(x, name, 4, 4)?;
+    let bottom = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)] - 1.0];
+    if bottom.iter().any(|v| v.abs() > POSE_TOL) {
+        return Err(input_error(format!(
+            "{name} is not a homogeneous transform: its last row is {:?}, expected [0, 0, 0, 1]",
+            [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]]
+        )));
+    }
+    let rot = Matrix3::from_fn(|i, j| m[(i, j)]);
+    let deviation = (rot.transpose() * rot - Matrix3::identity()).amax();
+    if deviation > POSE_TOL || rot.determinant() < 0.0 {
+        return Err(input_error(format!(
+            "{name}[:3, :3] is not a rotation matrix (|RᵀR − I| = {deviation:.3e}, det = {:.6})",
+            rot.determinant()
+        )));
+    }
+    let trans = Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
+    Ok(Se3::new(rot, trans))
+}
+
+/// A body twist `(v, ω)`, shape `(6,)`.
+pub fn twist(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Motion> {
+    let v = vector(x, name, 6)?;
+    Ok(Motion::from_vector(&Vector6::from_column_slice(&v)))
+}
+
+/// A wrench `(ρ, l)`, shape `(6,)`.
+pub fn vector6(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector6<f64>> {
+    Ok(Vector6::from_column_slice(&vector(x, name, 6)?))
 }

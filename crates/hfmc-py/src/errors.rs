@@ -12,9 +12,32 @@
 //!   an unreadable URDF file is a bad robot description too (`ModelError`, not `OSError`);
 //! - a bad argument (wrong size, NaN/inf, unknown frame or joint name, bad option value)
 //!   → `InputError`;
-//! - `NotPositiveDefinite` (the Cholesky factorisation of `M(q)` broke down numerically)
-//!   → `SolverError`: the inputs were valid and finite, the linear solve failed;
+//! - an invalid constraint, controller or cone parameter (`InvalidParameter`, the wrench-cone
+//!   block errors; e.g. a rim radius not below the sphere radius, a partition matrix of the
+//!   wrong shape, a configuration where `E_q` loses rank) → `InputError`;
+//! - `NotPositiveDefinite` (the Cholesky factorisation of `M(q)` or `M_u` broke down
+//!   numerically), `Singular` (`[A; E_q]` is singular), `ConeSolverSetup` and
+//!   `ConeSolverFailed` (Clarabel returned no usable projection) → `SolverError`: the inputs
+//!   were valid and finite, a numerical solve failed;
+//! - `OutsideWrenchCone` (the controller's policy `cone="refuse"` met a desired contact force
+//!   outside the wrench cone) → `SolverError`: every argument was valid, it is the state
+//!   reached at run time that the controller refuses to act on (raised from inside a
+//!   simulation it stops the run, as a solver failure does); a `ValueError` would wrongly
+//!   say that the caller passed a bad value;
+//! - `Constraint` and `Law` errors caused by a user's Python callback (an implicit surface,
+//!   a motion or force law, a wrench field) → the **original Python exception**, re-raised
+//!   unchanged (same object, traceback into the callback; on Python ≥ 3.11 with a note
+//!   naming the callback, see [`with_note`]); a callback that returned a value of the wrong
+//!   shape, NaN or infinity → `InputError` naming the callback; `Constraint`/`Law` errors of
+//!   the Rust laws and constraints themselves → the root `HfmcError`;
 //! - any variant added later → the root `HfmcError`.
+//!
+//! The original exception travels through `hfmc-core` (whose errors are plain values) in a
+//! thread-local slot: the callback wrapper stores the `PyErr` ([`store_callback_error`]) and
+//! returns a `Constraint`/`Law` error; [`core_err`] takes it back out. [`core_call`] clears
+//! the slot before each core call, so a stale exception is never raised by a later call.
+
+use std::cell::RefCell;
 
 use hfmc_core::Error;
 use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
@@ -117,15 +140,71 @@ pub fn kind_of(e: &Error) -> Kind {
         | Error::UnknownFrame { .. }
         | Error::InvalidOption { .. }
         | Error::DimensionMismatch { .. }
-        | Error::NonFiniteInput { .. } => Kind::Input,
-        Error::NotPositiveDefinite { .. } => Kind::Solver,
+        | Error::NonFiniteInput { .. }
+        | Error::InvalidParameter { .. }
+        | Error::ConeRowOutOfRange { .. }
+        | Error::ConeRowReused { .. }
+        | Error::ConeRowUncovered { .. }
+        | Error::InvalidConeSlope { .. }
+        | Error::EmptyConeBlock { .. } => Kind::Input,
+        Error::NotPositiveDefinite { .. }
+        | Error::Singular { .. }
+        | Error::ConeSolverSetup { .. }
+        | Error::ConeSolverFailed { .. }
+        | Error::OutsideWrenchCone { .. } => Kind::Solver,
         _ => Kind::Hfmc,
     }
 }
 
-/// Raises an [`hfmc_core::Error`] as its class of the tree, with its `Display` text.
+thread_local! {
+    /// The exception of the last failed Python callback on this thread, waiting for
+    /// [`core_err`] to re-raise it.
+    static CALLBACK_ERROR: RefCell<Option<PyErr>> = const { RefCell::new(None) };
+}
+
+/// Keeps `err`, raised by (or about) a user's Python callback, to be re-raised by
+/// [`core_err`] when the core error it caused comes back out of `hfmc-core`.
+fn store_callback_error(err: PyErr) {
+    CALLBACK_ERROR.with(|slot| *slot.borrow_mut() = Some(err));
+}
+
+fn take_callback_error() -> Option<PyErr> {
+    CALLBACK_ERROR.with(|slot| slot.borrow_mut().take())
+}
+
+/// Stores `err` (see [`store_callback_error`]) and returns the text that the core error
+/// standing for it carries (`"<callback> raised ValueError: boom"`).
+pub fn callback_failure(callback: &str, err: PyErr) -> String {
+    let text = format!("{callback} raised {err}");
+    store_callback_error(err);
+    text
+}
+
+/// Raises an [`hfmc_core::Error`] as its class of the tree, with its `Display` text; a
+/// `Constraint` or `Law` error caused by a Python callback re-raises the callback's own
+/// exception instead (see the module docs).
 pub fn core_err(e: Error) -> PyErr {
+    let pending = take_callback_error();
+    if let (Error::Constraint { .. } | Error::Law { .. }, Some(err)) = (&e, pending) {
+        return err;
+    }
     new_err(kind_of(&e), e.to_string())
+}
+
+/// `err` with a PEP 678 note (Python ≥ 3.11; on older versions `err` is returned as it is).
+pub fn with_note(py: Python<'_>, err: PyErr, note: String) -> PyErr {
+    let value = err.value(py);
+    if value.hasattr("add_note").unwrap_or(false) {
+        let _ = value.call_method1("add_note", (note,));
+    }
+    err
+}
+
+/// Runs a call into `hfmc-core` that may evaluate Python callbacks: clears the callback
+/// slot first, and raises a failure through [`core_err`].
+pub fn core_call<T>(f: impl FnOnce() -> hfmc_core::Result<T>) -> PyResult<T> {
+    drop(take_callback_error());
+    f().map_err(core_err)
 }
 
 /// Imports the four classes (so that raising never has to) and adds them to the module,

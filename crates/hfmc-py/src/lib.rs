@@ -1,6 +1,8 @@
 //! `hfmc._hfmc`: the thin pyo3 layer over `hfmc-core` (registration only; see
-//! `conversions.rs`, `errors.rs` and `robot.rs`).
+//! `conversions.rs`, `errors.rs`, `robot.rs`, `constraints.rs` and `control.rs`).
 
+mod constraints;
+mod control;
 mod conversions;
 mod errors;
 mod robot;
@@ -13,5 +15,11 @@ fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     m.add_class::<robot::PyRobot>()?;
+    m.add_class::<constraints::PyConstraint>()?;
+    m.add_class::<constraints::PyDiscOnSphere>()?;
+    m.add_class::<constraints::PyDiscOnPlane>()?;
+    m.add_class::<constraints::PyPointOnSurface>()?;
+    m.add_class::<constraints::PyConstrainedRobot>()?;
+    m.add_class::<control::PyHybridController>()?;
     Ok(())
 }

@@ -602,8 +602,8 @@ impl IkSolver {
             }
         };
         self.q_trial = q_trial;
-        // Leave the forward kinematics of `data` at the returned q (a rejected trial may
-        // have been evaluated last); `self.jac` is J(q) in any case.
+        // `self.jac` is J at the returned q (`self.data` may hold a rejected trial's
+        // kinematics; nothing relies on it).
         result
     }
 

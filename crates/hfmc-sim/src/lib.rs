@@ -5,6 +5,7 @@ pub mod error;
 pub mod ik;
 pub mod integrators;
 pub mod log;
+pub mod paper_arm_ik;
 pub mod reference;
 pub mod result;
 pub mod scenarios;

@@ -110,7 +110,7 @@ pub fn path_parameter(t: f64) -> (f64, f64, f64) {
 
 /// One great-circle arc of the polishing path.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Arc {
+struct ArcSegment {
     /// Fixed axis `k` (world) about which the contact normal turns.
     axis: Vector3<f64>,
     /// `R_transport(t_arc)`: the orientation at the arc's start without the spin.
@@ -121,7 +121,7 @@ struct Arc {
     kappa0: Vector3<f64>,
 }
 
-impl Arc {
+impl ArcSegment {
     fn new(axis: Vector3<f64>, transport: Matrix3<f64>) -> Self {
         Self {
             axis,
@@ -175,7 +175,7 @@ pub struct PolishSphereReference {
     center: Vector3<f64>,
     radius: f64,
     spin_rate: f64,
-    arcs: [Arc; 3],
+    arcs: [ArcSegment; 3],
 }
 
 impl Default for PolishSphereReference {
@@ -212,9 +212,9 @@ impl PolishSphereReference {
             radius,
             spin_rate,
             arcs: [
-                Arc::new(-Vector3::y(), t1),
-                Arc::new(Vector3::z(), t2),
-                Arc::new(-Vector3::x(), t3),
+                ArcSegment::new(-Vector3::y(), t1),
+                ArcSegment::new(Vector3::z(), t2),
+                ArcSegment::new(-Vector3::x(), t3),
             ],
         })
     }

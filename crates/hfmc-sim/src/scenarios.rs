@@ -20,9 +20,7 @@ use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::robots::paper_arm;
 
 use crate::error::{Error, Result};
-use crate::ik::{
-    JointSample, JointTrajectory, JointTrajectoryOptions, paper_polish_trajectory,
-};
+use crate::paper_arm_ik::PaperArmReference;
 use crate::integrators::{
     Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, SolveReport, Stats,
 };
@@ -133,7 +131,8 @@ pub struct PolishSphere {
     /// Mass of the plant's disc (kg); the controller's model keeps the nominal 2 kg, so a
     /// value other than 2 is a model error (the paper's exact model: 2).
     pub plant_disc_mass: f64,
-    /// Grid spacing of the precomputed inverse kinematics along the path (s).
+    /// Grid spacing of the table that keeps the closed-form inverse kinematics continuous
+    /// along the path (s).
     pub ik_grid_step: f64,
     /// What to record.
     pub recording: Recording,
@@ -160,32 +159,19 @@ impl Default for PolishSphere {
     }
 }
 
-/// The joint reference of the polishing run, from the precomputed IK trajectory.
-pub struct TrajectoryReference {
-    trajectory: JointTrajectory<PolishSphereReference>,
-    sample: JointSample,
-}
-
-impl JointReferenceSource for TrajectoryReference {
-    fn eval(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<()> {
-        self.trajectory.eval_into(t, &mut self.sample)?;
-        q.copy_from_slice(self.sample.q.as_slice());
-        qd.copy_from_slice(self.sample.qd.as_slice());
-        qdd.copy_from_slice(self.sample.qdd.as_slice());
-        Ok(())
-    }
-}
+/// The joint reference of the polishing run: the paper arm's closed-form inverse
+/// kinematics along the reference ([`PaperArmReference`]).
+pub type PolishReference = PaperArmReference<PolishSphereReference>;
 
 /// A run's set-up: everything built before integrating (reference, IK, partitions,
 /// controller), reusable for several integrations.
 pub struct PreparedRun {
     config: PolishSphere,
-    closed_loop: ClosedLoop<DiscOnSphere, Box<dyn MotionLaw>, Box<dyn ForceLaw>, TrajectoryReference>,
+    closed_loop: ClosedLoop<DiscOnSphere, Box<dyn MotionLaw>, Box<dyn ForceLaw>, PolishReference>,
     reference: PolishSphereReference,
     z0: Vec<f64>,
     outputs: Vec<f64>,
     discontinuities: Vec<f64>,
-    sigma_min: (f64, f64),
 }
 
 impl PolishSphere {
@@ -278,20 +264,12 @@ impl PolishSphere {
     /// controller.
     pub fn prepare(&self) -> Result<PreparedRun> {
         self.validate()?;
-        let trajectory = paper_polish_trajectory(&JointTrajectoryOptions {
-            grid_step: self.ik_grid_step,
-            ..Default::default()
-        })?;
-        let sigma_min = trajectory.min_sigma();
-        let reference = trajectory.reference().clone();
+        let reference = PolishSphereReference::paper();
+        let mut traj_ref = PaperArmReference::new(reference.clone(), (0.0, 3.0), self.ik_grid_step)?;
         let model = paper_arm();
         let sys = ConstrainedRobot::with_frame_name(model.clone(), DiscOnSphere::paper(), "ee")?;
         // A_k from the SVD of E_q(q_d(t_k)), t_k = 0, 0.3, …
         let mut cd = ConstrainedData::new(&sys);
-        let mut traj_ref = TrajectoryReference {
-            sample: trajectory.new_sample(),
-            trajectory,
-        };
         let n = sys.dof();
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let mut entries = Vec::new();
@@ -354,7 +332,6 @@ impl PolishSphere {
             z0,
             outputs,
             discontinuities,
-            sigma_min,
         })
     }
 
@@ -410,9 +387,21 @@ impl PreparedRun {
         &self.config
     }
 
-    /// The smallest singular value of the Jacobian along the reference `(t, σ_min)`.
-    pub fn sigma_min(&self) -> (f64, f64) {
-        self.sigma_min
+    /// `(t, σ_min)`: the smallest singular value of the Jacobian along the joint
+    /// reference, sampled on the output grid.
+    pub fn sigma_min(&mut self) -> Result<(f64, f64)> {
+        let times = self.outputs.clone();
+        self.closed_loop.reference_mut().sigma_min(times)
+    }
+
+    /// The initial state `z0 = (q_d(0), 0)`.
+    pub fn initial_state(&self) -> &[f64] {
+        &self.z0
+    }
+
+    /// One evaluation of the closed loop's right-hand side `ż = f(t, z)`.
+    pub fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) -> Result<()> {
+        self.closed_loop.evaluate(t, z, Some(dz))
     }
 
     /// Declared discontinuities of the right-hand side (partition switches, arc corners).

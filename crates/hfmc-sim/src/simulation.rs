@@ -126,6 +126,11 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
         &self.controller
     }
 
+    /// The joint reference.
+    pub fn reference_mut(&mut self) -> &mut R {
+        &mut self.reference
+    }
+
     /// The stabilisation parameter γ.
     pub fn gamma(&self) -> f64 {
         self.gamma

@@ -1,0 +1,39 @@
+//! `simulate/polish_sphere`: the whole 3 s polishing run of `specs/polish-sphere.md`
+//! (reference and IK set-up, partitions, Adams at 1e-6, states on the 1 ms grid; no
+//! logging, no re-evaluation of the outputs). `simulate/polish_sphere_integrate`: the
+//! integration alone, on a prepared run. `simulate/rhs`: one right-hand-side evaluation.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hfmc_sim::scenarios::{PolishSphere, Recording};
+
+fn bench(c: &mut Criterion) {
+    let cfg = PolishSphere {
+        recording: Recording::States,
+        ..Default::default()
+    };
+    c.bench_function("simulate/polish_sphere", |b| {
+        b.iter(|| black_box(cfg.run().unwrap()))
+    });
+    let mut prepared = cfg.prepare().unwrap();
+    c.bench_function("simulate/polish_sphere_integrate", |b| {
+        b.iter(|| black_box(prepared.run().unwrap()))
+    });
+    let mut prepared = cfg.prepare().unwrap();
+    let (t, z) = (0.37, prepared.initial_state().to_vec());
+    let mut dz = vec![0.0; z.len()];
+    c.bench_function("simulate/rhs", |b| {
+        b.iter(|| prepared.rhs(black_box(t), black_box(&z), &mut dz).unwrap())
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(20)
+        .warm_up_time(std::time::Duration::from_millis(500))
+        .measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);
