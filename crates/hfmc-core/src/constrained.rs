@@ -27,7 +27,7 @@ use crate::algorithms::{
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
 use crate::error::{Error, Result, check_vector};
-use crate::linalg::{cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice};
+use crate::linalg::{cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice, gram_rows};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
 
@@ -121,6 +121,15 @@ impl<C: Constraint> ConstrainedRobot<C> {
             .residual(&cd.pose, cd.residual.as_mut_slice())?;
         self.constraint.jacobian(&cd.pose, &mut cd.e_g)?;
         cd.e_g.mul_to(&cd.jacobian, &mut cd.e_q);
+        // E_q = E_g J must keep rank m: its rows' Gram matrix, scaled by ‖E_g‖ ‖J‖, must be
+        // well away from singular (else M_λ blows up without any error)
+        gram_rows(&cd.e_q, &mut cd.m_lambda_factor);
+        let scale = cd.e_g.norm() * cd.jacobian.norm();
+        let rank_ok = cholesky_in_place(&mut cd.m_lambda_factor, "E_q E_qᵀ").is_ok()
+            && (0..cd.m).all(|i| cd.m_lambda_factor[(i, i)] > 1e-9 * scale);
+        if !rank_ok {
+            return Err(self.rank_error());
+        }
         mass_matrix_unchecked(model, d);
         d.mass_factor.copy_from(&d.mass);
         cholesky_in_place(&mut d.mass_factor, "mass matrix")?;

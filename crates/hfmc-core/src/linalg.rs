@@ -8,11 +8,21 @@ use crate::error::{Error, Result};
 /// (`a = L Lᵀ`); the strict upper triangle is zeroed. Fails on a non-positive pivot.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()> {
     let n = a.nrows();
+    let data = a.as_mut_slice();
+    // column-major: a[(i, j)] = data[i + j n]; left-looking, column by column
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let (done, rest) = data.split_at_mut(j * n);
+        let col = &mut rest[..n];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let ck = &done[k * n..(k + 1) * n];
+            let l_jk = ck[j];
+            if l_jk != 0.0 {
+                for (x, l) in col[j..].iter_mut().zip(&ck[j..]) {
+                    *x -= l_jk * l;
+                }
+            }
         }
+        let d = col[j];
         if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return Err(Error::NotPositiveDefinite {
                 what,
@@ -21,14 +31,13 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()>
             });
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-            a[(j, i)] = 0.0;
+        col[j] = d;
+        let inv = 1.0 / d;
+        for x in &mut col[j + 1..] {
+            *x *= inv;
+        }
+        for x in &mut col[..j] {
+            *x = 0.0;
         }
     }
     Ok(())
@@ -50,19 +59,37 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 /// [`cholesky_solve_in_place`] on a slice of length n.
 pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[(i, k)] * b[k];
+    let data = l.as_slice();
+    let b = &mut b[..n];
+    // L y = b, column-oriented
+    for k in 0..n {
+        let col = &data[k * n..(k + 1) * n];
+        let y = b[k] / col[k];
+        b[k] = y;
+        for (x, l) in b[k + 1..].iter_mut().zip(&col[k + 1..]) {
+            *x -= l * y;
         }
-        b[i] = s / l[(i, i)];
     }
+    // Lᵀ x = y: row i of Lᵀ is column i of L
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= l[(k, i)] * b[k];
+        let col = &data[i * n..(i + 1) * n];
+        let s: f64 = col[i + 1..].iter().zip(&b[i + 1..]).map(|(l, x)| l * x).sum();
+        b[i] = (b[i] - s) / col[i];
+    }
+}
+
+/// `out = a aᵀ` (the Gram matrix of the rows of `a`), without allocating.
+pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let (m, n) = a.shape();
+    for i in 0..m {
+        for j in 0..=i {
+            let mut s = 0.0;
+            for k in 0..n {
+                s += a[(i, k)] * a[(j, k)];
+            }
+            out[(i, j)] = s;
+            out[(j, i)] = s;
         }
-        b[i] = s / l[(i, i)];
     }
 }
 
@@ -75,12 +102,13 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
     for (i, p) in perm.iter_mut().enumerate() {
         *p = i;
     }
+    let data = a.as_mut_slice();
     for k in 0..n {
-        let mut piv = k;
-        let mut best = a[(k, k)].abs();
-        for i in (k + 1)..n {
-            if a[(i, k)].abs() > best {
-                best = a[(i, k)].abs();
+        let colk = &data[k * n..(k + 1) * n];
+        let (mut piv, mut best) = (k, colk[k].abs());
+        for (i, v) in colk.iter().enumerate().skip(k + 1) {
+            if v.abs() > best {
+                best = v.abs();
                 piv = i;
             }
         }
@@ -92,16 +120,24 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
             });
         }
         if piv != k {
-            a.swap_rows(k, piv);
+            for j in 0..n {
+                data.swap(k + j * n, piv + j * n);
+            }
             perm.swap(k, piv);
         }
-        let d = a[(k, k)];
+        let d = data[k + k * n];
+        let inv = 1.0 / d;
         for i in (k + 1)..n {
-            let l = a[(i, k)] / d;
-            a[(i, k)] = l;
-            if l != 0.0 {
-                for j in (k + 1)..n {
-                    a[(i, j)] -= l * a[(k, j)];
+            data[i + k * n] *= inv;
+        }
+        // rank-1 update of the trailing block, column by column
+        let (left, right) = data.split_at_mut((k + 1) * n);
+        let lcol = &left[k * n..(k + 1) * n];
+        for col in right.chunks_exact_mut(n) {
+            let u = col[k];
+            if u != 0.0 {
+                for (x, l) in col[k + 1..].iter_mut().zip(&lcol[k + 1..]) {
+                    *x -= l * u;
                 }
             }
         }
@@ -113,24 +149,31 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
 /// `work` is scratch of length n.
 pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &mut [f64]) {
     let n = lu.nrows();
-    for i in 0..n {
-        work[i] = b[perm[i]];
+    let data = lu.as_slice();
+    let w = &mut work[..n];
+    for (wi, &p) in w.iter_mut().zip(perm) {
+        *wi = b[p];
     }
-    for i in 0..n {
-        let mut s = work[i];
-        for k in 0..i {
-            s -= lu[(i, k)] * work[k];
+    // L y = P b (unit diagonal), column-oriented
+    for k in 0..n {
+        let y = w[k];
+        if y != 0.0 {
+            let col = &data[k * n..(k + 1) * n];
+            for (x, l) in w[k + 1..].iter_mut().zip(&col[k + 1..]) {
+                *x -= l * y;
+            }
         }
-        work[i] = s;
     }
-    for i in (0..n).rev() {
-        let mut s = work[i];
-        for k in (i + 1)..n {
-            s -= lu[(i, k)] * work[k];
+    // U x = y, column-oriented from the back
+    for k in (0..n).rev() {
+        let col = &data[k * n..(k + 1) * n];
+        let x = w[k] / col[k];
+        w[k] = x;
+        for (v, u) in w[..k].iter_mut().zip(&col[..k]) {
+            *v -= u * x;
         }
-        work[i] = s / lu[(i, i)];
     }
-    b.copy_from_slice(&work[..n]);
+    b[..n].copy_from_slice(w);
 }
 
 #[cfg(test)]

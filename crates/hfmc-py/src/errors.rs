@@ -32,6 +32,22 @@
 //!   the Rust laws and constraints themselves → the root `HfmcError`;
 //! - any variant added later → the root `HfmcError`.
 //!
+//! Mapping of [`hfmc_sim::Error`] (the scenarios, their runs and their logs, see
+//! [`sim_err`]):
+//! - `Core(e)` → the mapping of `e` above (an invalid scenario option such as `rtol <= 0`
+//!   or an unknown integrator name is a core `InvalidParameter` → `InputError`);
+//! - `IkNotConverged`, `BranchNotFound`, `Continuation` (the joint reference could not be
+//!   computed), `Integration` (the integrator could not be set up) → `SolverError`;
+//! - `RunAborted` (the integrator gave up part way) → `SolverError` whose attribute
+//!   `partial` is an `hfmc.SimResult` with every sample recorded before the failure (its
+//!   `save_mcap` still works);
+//! - `Log`, `LogNonFinite`, `LogShape`, `LogTime` (the MCAP log could not be created or
+//!   written: a missing directory, no permission, a full disk, or a sample the log cannot
+//!   hold) → the root `HfmcError`, with the path and the OS's reason in the message. Not an
+//!   `OSError`: the tree has no class that is both, and every error hfmc raises is an
+//!   `HfmcError` (as an unreadable URDF is a `ModelError`, not an `OSError`);
+//! - any variant added later → the root `HfmcError`.
+//!
 //! The original exception travels through `hfmc-core` (whose errors are plain values) in a
 //! thread-local slot: the callback wrapper stores the `PyErr` ([`store_callback_error`]) and
 //! returns a `Constraint`/`Law` error; [`core_err`] takes it back out. [`core_call`] clears
@@ -215,4 +231,45 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add(kind.name(), kind.class(py)?)?;
     }
     Ok(())
+}
+
+/// The class an [`hfmc_sim::Error`] is raised as (see the module docs).
+pub fn sim_kind_of(e: &hfmc_sim::Error) -> Kind {
+    use hfmc_sim::Error as S;
+    match e {
+        S::Core(core) => kind_of(core),
+        S::IkNotConverged { .. }
+        | S::BranchNotFound { .. }
+        | S::Continuation { .. }
+        | S::Integration { .. }
+        | S::RunAborted { .. } => Kind::Solver,
+        S::Log { .. } | S::LogNonFinite { .. } | S::LogShape { .. } | S::LogTime { .. } => {
+            Kind::Hfmc
+        }
+        _ => Kind::Hfmc,
+    }
+}
+
+/// Raises an [`hfmc_sim::Error`] as its class of the tree, with its `Display` text. A core
+/// error goes through [`core_err`]; `RunAborted` becomes a `SolverError` carrying the
+/// partial record as its attribute `partial` (an `hfmc.SimResult`).
+pub fn sim_err(e: hfmc_sim::Error) -> PyErr {
+    match e {
+        hfmc_sim::Error::Core(core) => core_err(core),
+        aborted @ hfmc_sim::Error::RunAborted { .. } => {
+            let err = new_err(Kind::Solver, aborted.to_string());
+            let hfmc_sim::Error::RunAborted { partial, .. } = aborted else {
+                unreachable!("matched above")
+            };
+            Python::attach(|py| {
+                let result = Py::new(py, crate::scenarios::PySimResult::from(*partial))
+                    .and_then(|r| err.value(py).setattr("partial", r));
+                match result {
+                    Ok(()) => err,
+                    Err(e) => e,
+                }
+            })
+        }
+        other => new_err(sim_kind_of(&other), other.to_string()),
+    }
 }

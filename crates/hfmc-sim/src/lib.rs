@@ -1,6 +1,7 @@
 //! hfmc-sim
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod error;
 pub mod ik;
 pub mod integrators;

@@ -13,7 +13,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector6};
 
-use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot};
+use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot_from_poses};
 use hfmc_core::robots::{PAPER_ARM_LENGTHS, paper_arm, paper_arm_wrist_rotation};
 use hfmc_core::spatial::Se3;
 use hfmc_core::{Data, FrameId, Model};
@@ -170,7 +170,13 @@ impl<R: PoseReference> PaperArmReference<R> {
 
     /// `q_d(t)` alone (continued), into `q`.
     pub fn position(&self, t: f64, q: &mut [f64]) -> Result<()> {
-        let raw = paper_arm_ik(&self.reference.eval(t)?.pose)?;
+        let pose = self.reference.eval(t)?.pose;
+        self.position_of(t, &pose, q)
+    }
+
+    /// The continued solution at `t` for the reference pose `pose` (= `g_d(t)`).
+    fn position_of(&self, t: f64, pose: &Se3, q: &mut [f64]) -> Result<()> {
+        let raw = paper_arm_ik(pose)?;
         let k = self
             .table_t
             .partition_point(|&x| x <= t)
@@ -192,8 +198,8 @@ impl<R: PoseReference> PaperArmReference<R> {
 
 impl<R: PoseReference + Send> JointReferenceSource for PaperArmReference<R> {
     fn eval(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<()> {
-        self.position(t, q)?;
         let g = self.reference.eval(t)?;
+        self.position_of(t, &g.pose, q)?;
         let jac = frame_jacobian(&self.model, &mut self.data, q, self.frame)?;
         let mut j6 = Matrix6::zeros();
         j6.copy_from(jac);
@@ -207,7 +213,7 @@ impl<R: PoseReference + Send> JointReferenceSource for PaperArmReference<R> {
             })
         })?;
         qd.copy_from_slice(x.as_slice());
-        let jdqd = frame_jdot_qdot(&self.model, &mut self.data, q, qd, self.frame)?;
+        let jdqd = frame_jdot_qdot_from_poses(&self.model, &mut self.data, qd, self.frame)?;
         let rhs: Vector6<f64> = g.twist_dot.to_vector() - jdqd;
         let y = lu.solve(&rhs).expect("same factorisation as above");
         qdd.copy_from_slice(y.as_slice());

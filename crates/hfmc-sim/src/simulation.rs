@@ -14,7 +14,7 @@ use nalgebra::{DMatrix, DVector};
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{ControlOutput, ForceLaw, HybridController, JointReference, MotionLaw};
-use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice};
+use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, gram_rows};
 
 use crate::error::Result;
 use crate::integrators::{OdeSystem, RhsError};
@@ -188,7 +188,7 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
         let e = &cd.e_q;
-        e.mul_to(&e.transpose(), &mut self.eet);
+        gram_rows(e, &mut self.eet);
         cholesky_in_place(&mut self.eet, "E_q E_qᵀ")?;
         let (dq, dv) = dz.split_at_mut(n);
         self.tmp_m.copy_from(&cd.residual);

@@ -58,6 +58,20 @@ pub fn frame_jdot_qdot(
     Ok(frame_jdot_qdot_unchecked(model, data, v, frame))
 }
 
+/// [`frame_jdot_qdot`] reusing the poses that the last forward kinematics (or
+/// [`frame_jacobian`], ...) left in `data` — call it at the same `q` to save a pass, e.g.
+/// after `frame_jacobian` when `q̇` comes from solving with `J`. Writes `data.v`, `data.a`.
+pub fn frame_jdot_qdot_from_poses(
+    model: &Model,
+    data: &mut Data,
+    v: &[f64],
+    frame: FrameId,
+) -> Result<Vector6<f64>> {
+    check_frame(model, frame)?;
+    crate::error::check_vector("v", v, model.dof())?;
+    Ok(frame_jdot_qdot_unchecked(model, data, v, frame))
+}
+
 /// `J̇ q̇` from the poses of the last forward kinematics (writes `data.v`, `data.a`).
 pub(crate) fn frame_jdot_qdot_unchecked(
     model: &Model,
