@@ -194,15 +194,15 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
         self.tmp_m.copy_from(&cd.residual);
         cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for i in 0..n {
-            dq[i] = v[i] - self.gamma * self.tmp_n[i];
+        for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
+            *d = vi - self.gamma * c;
         }
         let vv = nalgebra::DVectorView::from_slice(v, n);
         e.mul_to(&vv, &mut self.tmp_m);
         cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for i in 0..n {
-            dv[i] = cd.qdd[i] - self.gamma * self.tmp_n[i];
+        for ((d, a), c) in dv.iter_mut().zip(cd.qdd.iter()).zip(self.tmp_n.iter()) {
+            *d = a - self.gamma * c;
         }
         Ok(())
     }
@@ -269,6 +269,8 @@ impl Table {
 
     /// Column `j` as a vector.
     pub fn column(&self, j: usize) -> Vec<f64> {
-        (0..self.rows()).map(|i| self.data[i * self.width + j]).collect()
+        (0..self.rows())
+            .map(|i| self.data[i * self.width + j])
+            .collect()
     }
 }
