@@ -31,8 +31,16 @@ fn bench(c: &mut Criterion) {
         let gains = Gains::paper(sys.free_dof());
         let field = || Box::new(ConstantWrench::normal_force(20.0)) as Box<dyn WrenchField>;
         let q_ref: Vec<f64> = q.iter().map(|x| x + 0.01).collect();
-        let reference = JointReference { q: &q_ref, qd: &v, qdd: &a };
-        let id = if r.name == "ur5" { "ur5_sphere" } else { r.name };
+        let reference = JointReference {
+            q: &q_ref,
+            qd: &v,
+            qdd: &a,
+        };
+        let id = if r.name == "ur5" {
+            "ur5_sphere"
+        } else {
+            r.name
+        };
         let mut ct = HybridController::new(
             &sys,
             ComputedTorque::new(gains.clone()),
@@ -44,7 +52,8 @@ fn bench(c: &mut Criterion) {
         .unwrap();
         c.bench_function(&format!("control_step/{id}"), |b| {
             b.iter(|| {
-                ct.step(&sys, 0.1, black_box(&q), black_box(&v), &reference).unwrap();
+                ct.step(&sys, 0.1, black_box(&q), black_box(&v), &reference)
+                    .unwrap();
             })
         });
         let mut apd = HybridController::new(
@@ -58,7 +67,8 @@ fn bench(c: &mut Criterion) {
         .unwrap();
         c.bench_function(&format!("control_step_apd/{id}"), |b| {
             b.iter(|| {
-                apd.step(&sys, 0.1, black_box(&q), black_box(&v), &reference).unwrap();
+                apd.step(&sys, 0.1, black_box(&q), black_box(&v), &reference)
+                    .unwrap();
             })
         });
     }

@@ -66,9 +66,10 @@ fn main() -> ExitCode {
     };
     let (result, failure) = match prepared.run() {
         Ok(r) => (r, None),
-        Err(hfmc::sim::Error::RunAborted { t, reason, partial }) => {
-            (*partial, Some(format!("the run aborted at t = {t}: {reason}")))
-        }
+        Err(hfmc::sim::Error::RunAborted { t, reason, partial }) => (
+            *partial,
+            Some(format!("the run aborted at t = {t}: {reason}")),
+        ),
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::FAILURE;

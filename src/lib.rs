@@ -22,23 +22,45 @@ pub fn summary(r: &SimResult, sigma_min: (f64, f64), wall_total: f64) -> String 
         .iter()
         .zip(&r.lam_ref.data)
         .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
-    let _ = writeln!(s, "samples: {} (t = 0 … {:.3} s)", r.len(), r.t.last().copied().unwrap_or(0.0));
-    let _ = writeln!(s, "max drift-off: |a − a0| − r = {gap:.3e} m, axis angle = {angle:.3e} rad");
+    let _ = writeln!(
+        s,
+        "samples: {} (t = 0 … {:.3} s)",
+        r.len(),
+        r.t.last().copied().unwrap_or(0.0)
+    );
+    let _ = writeln!(
+        s,
+        "max drift-off: |a − a0| − r = {gap:.3e} m, axis angle = {angle:.3e} rad"
+    );
     let _ = writeln!(s, "max |λ − λ_d|: {dl:.3e}");
     for t in [1.0, 2.0, 3.0] {
         if let Some(i) = r.t.iter().position(|&x| (x - t).abs() < 1e-9)
             && r.omega.rows() > i
         {
-            let _ = writeln!(s, "ω3(t = {t}) = {:.9} rad/s (reference 20π = {:.9})", r.omega.row(i)[2], 20.0 * std::f64::consts::PI);
+            let _ = writeln!(
+                s,
+                "ω3(t = {t}) = {:.9} rad/s (reference 20π = {:.9})",
+                r.omega.row(i)[2],
+                20.0 * std::f64::consts::PI
+            );
         }
     }
-    let _ = writeln!(s, "σ_min(J) along the reference: {:.4} (at t = {:.3} s)", sigma_min.1, sigma_min.0);
+    let _ = writeln!(
+        s,
+        "σ_min(J) along the reference: {:.4} (at t = {:.3} s)",
+        sigma_min.1, sigma_min.0
+    );
     let st = &r.stats;
     let _ = writeln!(
         s,
         "solver: {} steps, {} rejected, {} right-hand-side evaluations, {} restarts",
         st.steps, st.rejected, st.rhs_evals, st.restarts
     );
-    let _ = writeln!(s, "wall time: integration {:.2} ms, total {:.1} ms", st.wall_s * 1e3, wall_total * 1e3);
+    let _ = writeln!(
+        s,
+        "wall time: integration {:.2} ms, total {:.1} ms",
+        st.wall_s * 1e3,
+        wall_total * 1e3
+    );
     s
 }

@@ -44,8 +44,16 @@ fn the_reference_wrench_is_tracked_identically() {
     for i in 0..r.len() {
         let f = r.force.row(i);
         let l = r.torque.row(i);
-        assert!(f[0].abs() <= 1e-9 && f[1].abs() <= 1e-9 && (f[2] - 20.0).abs() <= 1e-9, "ρ = {f:?} at t = {}", r.t[i]);
-        assert!(max_abs(l.iter().copied()) <= 1e-9, "l = {l:?} at t = {}", r.t[i]);
+        assert!(
+            f[0].abs() <= 1e-9 && f[1].abs() <= 1e-9 && (f[2] - 20.0).abs() <= 1e-9,
+            "ρ = {f:?} at t = {}",
+            r.t[i]
+        );
+        assert!(
+            max_abs(l.iter().copied()) <= 1e-9,
+            "l = {l:?} at t = {}",
+            r.t[i]
+        );
         assert!(r.cone_margin[i] > 0.0);
     }
 }
@@ -75,12 +83,19 @@ fn closed_form_error(r: &SimResult) -> f64 {
 fn the_run_matches_the_closed_form_solution() {
     let r = paper_run();
     let e = closed_form_error(r);
-    assert!(e < 1e-4, "max joint error against the closed form: {e:e} rad");
+    assert!(
+        e < 1e-4,
+        "max joint error against the closed form: {e:e} rad"
+    );
     // ω3 = 20π − φ̇ converges to 20π
     for i in 0..r.len() {
         let w3 = r.omega.row(i)[2];
         let expect = 20.0 * PI - phi_dot(r.t[i]);
-        assert!((w3 - expect).abs() < 1e-3, "ω3({}) = {w3}, closed form {expect}", r.t[i]);
+        assert!(
+            (w3 - expect).abs() < 1e-3,
+            "ω3({}) = {w3}, closed form {expect}",
+            r.t[i]
+        );
     }
     let last = r.omega.row(r.len() - 1)[2];
     assert!((last - 20.0 * PI).abs() < 0.05, "ω3(3) = {last}");
@@ -96,7 +111,10 @@ fn the_run_matches_the_closed_form_at_tight_tolerances() {
     };
     let r = cfg.run().unwrap();
     let e = closed_form_error(&r);
-    assert!(e < 1e-8, "max joint error against the closed form at 1e-10: {e:e} rad");
+    assert!(
+        e < 1e-8,
+        "max joint error against the closed form at 1e-10: {e:e} rad"
+    );
 }
 
 #[test]
@@ -142,18 +160,32 @@ fn torques_superpose_and_only_the_motion_torques_kink_at_the_corners() {
     let r = paper_run();
     for i in 0..r.len() {
         for j in 0..6 {
-            let (t, m, f) = (r.tau.row(i)[j], r.tau_motion.row(i)[j], r.tau_force.row(i)[j]);
+            let (t, m, f) = (
+                r.tau.row(i)[j],
+                r.tau_motion.row(i)[j],
+                r.tau_force.row(i)[j],
+            );
             assert!((t - m - f).abs() <= 1e-12 * t.abs().max(1.0));
         }
     }
     for t in [0.5, 1.0, 1.5, 2.0, 2.5] {
-        println!("t = {t}: slope jumps τ_motion {:.4}, τ_force {:.4}", slope_jump(r, &r.tau_motion, t), slope_jump(r, &r.tau_force, t));
+        println!(
+            "t = {t}: slope jumps τ_motion {:.4}, τ_force {:.4}",
+            slope_jump(r, &r.tau_motion, t),
+            slope_jump(r, &r.tau_force, t)
+        );
     }
     for corner in [1.0, 2.0] {
         let jm = slope_jump(r, &r.tau_motion, corner);
         let jf = slope_jump(r, &r.tau_force, corner);
-        assert!(jm > 10.0, "τ_motion's slope jumps by only {jm} N·m/s at t = {corner}");
-        assert!(jf < 1.0, "τ_force's slope jumps by {jf} N·m/s at t = {corner}");
+        assert!(
+            jm > 10.0,
+            "τ_motion's slope jumps by only {jm} N·m/s at t = {corner}"
+        );
+        assert!(
+            jf < 1.0,
+            "τ_force's slope jumps by {jf} N·m/s at t = {corner}"
+        );
     }
     // away from the corners the motion torques are smooth too (the detector is not trivial)
     assert!(slope_jump(r, &r.tau_motion, 1.5) < 1.0);
@@ -181,14 +213,23 @@ fn augmented_pd_and_rk45_runs_work_the_same_way() {
         .run()
         .unwrap();
         let dl = max_abs(r.lam.data.iter().zip(&r.lam_ref.data).map(|(a, b)| a - b));
-        assert!(dl <= 1e-9, "{controller:?}/{integrator:?}: max |λ − λ_d| = {dl:e}");
+        assert!(
+            dl <= 1e-9,
+            "{controller:?}/{integrator:?}: max |λ − λ_d| = {dl:e}"
+        );
         assert!(max_abs(r.gap.iter().copied()) < 1e-5);
         let last = r.omega.row(r.len() - 1)[2];
-        assert!((last - 20.0 * PI).abs() < 0.5, "{controller:?}: ω3(3) = {last}");
+        assert!(
+            (last - 20.0 * PI).abs() < 0.5,
+            "{controller:?}: ω3(3) = {last}"
+        );
         // the spin error decays from its peak (≈ 20π/(√10 e) ≈ 7.3 rad for computed torque)
         let peak = max_abs(r.e_u.data.iter().copied());
         let e_end = max_abs(r.e_u.row(r.len() - 1).iter().copied());
-        assert!(e_end < 0.01 * peak, "{controller:?}: e_u(3) = {e_end}, peak {peak}");
+        assert!(
+            e_end < 0.01 * peak,
+            "{controller:?}: e_u(3) = {e_end}, peak {peak}"
+        );
     }
 }
 
@@ -205,7 +246,15 @@ fn the_log_has_every_channel_at_every_sample() {
         let m = m.unwrap();
         *counts.entry(m.channel.topic.clone()).or_insert(0usize) += 1;
     }
-    for topic in ["/hfmc/state", "/hfmc/reference", "/hfmc/torque", "/hfmc/contact", "/hfmc/tracking", "/hfmc/solver", "/tf"] {
+    for topic in [
+        "/hfmc/state",
+        "/hfmc/reference",
+        "/hfmc/torque",
+        "/hfmc/contact",
+        "/hfmc/tracking",
+        "/hfmc/solver",
+        "/tf",
+    ] {
         assert_eq!(counts.get(topic), Some(&3001), "{topic}: {counts:?}");
     }
     std::fs::remove_dir_all(&dir).ok();
@@ -214,10 +263,22 @@ fn the_log_has_every_channel_at_every_sample() {
 #[test]
 fn bad_configurations_are_typed_errors() {
     for cfg in [
-        PolishSphere { rtol: -1.0, ..Default::default() },
-        PolishSphere { gamma: f64::NAN, ..Default::default() },
-        PolishSphere { t_end: 4.0, ..Default::default() },
-        PolishSphere { output_dt: 0.0, ..Default::default() },
+        PolishSphere {
+            rtol: -1.0,
+            ..Default::default()
+        },
+        PolishSphere {
+            gamma: f64::NAN,
+            ..Default::default()
+        },
+        PolishSphere {
+            t_end: 4.0,
+            ..Default::default()
+        },
+        PolishSphere {
+            output_dt: 0.0,
+            ..Default::default()
+        },
     ] {
         assert!(cfg.run().is_err());
     }

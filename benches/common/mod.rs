@@ -39,7 +39,11 @@ pub fn robots() -> Vec<BenchRobot> {
     if let Some(dir) = example_robot_data() {
         for (name, file, tool) in [
             ("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0"),
-            ("panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp"),
+            (
+                "panda",
+                "panda_description/urdf/panda.urdf",
+                "panda_hand_tcp",
+            ),
         ] {
             let model = from_urdf_file(dir.join(file), &UrdfOptions::default())
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -52,9 +56,13 @@ pub fn robots() -> Vec<BenchRobot> {
 
 /// A fixed-seed state (a small LCG, so the benches need no extra dependency).
 pub fn state(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     let mut next = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     };
     let q = (0..n).map(|_| 3.0 * next()).collect();

@@ -777,7 +777,11 @@ impl WrenchProjector {
 /// # Errors
 /// [`Error::DimensionMismatch`] / [`Error::NonFiniteInput`] for a bad `lambda_d`, or an
 /// `out` of the wrong size.
-pub fn project_exact(cone: &WrenchCone, lambda_d: &[f64], out: &mut [f64]) -> Result<ProjectionReport> {
+pub fn project_exact(
+    cone: &WrenchCone,
+    lambda_d: &[f64],
+    out: &mut [f64],
+) -> Result<ProjectionReport> {
     let m = cone.dim;
     check_vector("lambda_d", lambda_d, m)?;
     if out.len() != m {

@@ -21,8 +21,8 @@ use nalgebra::{DMatrix, DVector, Matrix6xX, Vector6};
 
 use crate::algorithms::{
     coriolis_matrix_unchecked, forward_kinematics_unchecked, frame_jacobian_dot_unchecked,
-    frame_jacobian_unchecked, gravity_unchecked,
-    mass_matrix_unchecked, rnea_unchecked, world_from_frame,
+    frame_jacobian_unchecked, gravity_unchecked, mass_matrix_unchecked, rnea_unchecked,
+    world_from_frame,
 };
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
@@ -204,7 +204,10 @@ impl<C: Constraint> ConstrainedRobot<C> {
 
     fn rank_error(&self) -> Error {
         Error::InvalidParameter {
-            what: format!("constraint '{}' at this configuration", self.constraint.name()),
+            what: format!(
+                "constraint '{}' at this configuration",
+                self.constraint.name()
+            ),
             reason: "E_q = E_g J has lost rank (a singular configuration)".into(),
         }
     }
@@ -382,7 +385,12 @@ impl<C: Constraint> ConstrainedRobot<C> {
     }
 
     /// The contact torques `D_q = E_qᵀ λ` (n, eq. (16)), into `out`.
-    pub fn contact_torques(&self, cd: &ConstrainedData, lambda: &DVector<f64>, out: &mut DVector<f64>) {
+    pub fn contact_torques(
+        &self,
+        cd: &ConstrainedData,
+        lambda: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) {
         cd.e_q.tr_mul_to(lambda, out);
     }
 }

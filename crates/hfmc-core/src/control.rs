@@ -115,10 +115,7 @@ impl Gains {
 
     /// `K_P = kp·I`, `K_D = kd·I` (f×f).
     pub fn diagonal(f: usize, kp: f64, kd: f64) -> Result<Self> {
-        Self::new(
-            DMatrix::identity(f, f) * kp,
-            DMatrix::identity(f, f) * kd,
-        )
+        Self::new(DMatrix::identity(f, f) * kp, DMatrix::identity(f, f) * kd)
     }
 
     /// The paper's gains (§11): critically damped, `K_P = 10 I`, `K_D = 2√10 I`.
@@ -599,9 +596,12 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
                     out.projected = report.moved;
                 }
                 ConePolicy::Project(_) => {
-                    let projector = self.projector.as_mut().expect("projector for Project policy");
-                    let report =
-                        projector.project_into(out.lambda_ref_raw.as_slice(), &mut self.tmp_lambda)?;
+                    let projector = self
+                        .projector
+                        .as_mut()
+                        .expect("projector for Project policy");
+                    let report = projector
+                        .project_into(out.lambda_ref_raw.as_slice(), &mut self.tmp_lambda)?;
                     out.lambda_ref.copy_from_slice(&self.tmp_lambda);
                     out.projected = report.moved;
                 }
@@ -639,7 +639,14 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         for (what, x) in [("tau_u", &out.tau_u), ("tau_lambda", &out.tau_lambda)] {
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(Error::Law {
-                    law: format!("{} ({what})", if what == "tau_u" { self.motion.name() } else { self.force.name() }),
+                    law: format!(
+                        "{} ({what})",
+                        if what == "tau_u" {
+                            self.motion.name()
+                        } else {
+                            self.force.name()
+                        }
+                    ),
                     reason: format!("returned a non-finite entry at index {i}"),
                 });
             }

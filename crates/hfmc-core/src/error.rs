@@ -21,7 +21,9 @@ pub enum Error {
         reason: String,
     },
     /// A joint type hfmc does not model (floating, planar).
-    #[error("joint '{joint}' has type {kind}, which hfmc does not support (only revolute, continuous, prismatic and fixed)")]
+    #[error(
+        "joint '{joint}' has type {kind}, which hfmc does not support (only revolute, continuous, prismatic and fixed)"
+    )]
     UnsupportedJoint {
         /// Joint name.
         joint: String,
@@ -107,13 +109,17 @@ pub enum Error {
         reason: String,
     },
     /// A moving body whose subtree carries no mass or inertia along its joint: M is singular.
-    #[error("joint '{joint}' moves a subtree without mass or inertia along its axis: the mass matrix would be singular")]
+    #[error(
+        "joint '{joint}' moves a subtree without mass or inertia along its axis: the mass matrix would be singular"
+    )]
     MasslessSubtree {
         /// Joint name.
         joint: String,
     },
     /// A mimic joint while mimic joints are refused.
-    #[error("joint '{joint}' mimics joint '{mimicked}', and mimic joints were refused (mimic=\"error\")")]
+    #[error(
+        "joint '{joint}' mimics joint '{mimicked}', and mimic joints were refused (mimic=\"error\")"
+    )]
     MimicRefused {
         /// The mimic joint.
         joint: String,
@@ -228,7 +234,9 @@ pub enum Error {
         dim: usize,
     },
     /// A wrench-cone row is claimed by two blocks (or twice by one block).
-    #[error("wrench cone row {row} is used by block {first_block} and again by block {second_block}")]
+    #[error(
+        "wrench cone row {row} is used by block {first_block} and again by block {second_block}"
+    )]
     ConeRowReused {
         /// The row.
         row: usize,
@@ -264,7 +272,9 @@ pub enum Error {
         reason: String,
     },
     /// The conic solver did not return a usable projection (no number is returned as a force).
-    #[error("the wrench-cone projection failed: solver status {status} after {iterations} iteration(s)")]
+    #[error(
+        "the wrench-cone projection failed: solver status {status} after {iterations} iteration(s)"
+    )]
     ConeSolverFailed {
         /// The solver's status (`MaxIterations`, `MaxTime`, `PrimalInfeasible`, ...).
         status: String,

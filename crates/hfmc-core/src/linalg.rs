@@ -73,7 +73,11 @@ pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     // Lᵀ x = y: row i of Lᵀ is column i of L
     for i in (0..n).rev() {
         let col = &data[i * n..(i + 1) * n];
-        let s: f64 = col[i + 1..].iter().zip(&b[i + 1..]).map(|(l, x)| l * x).sum();
+        let s: f64 = col[i + 1..]
+            .iter()
+            .zip(&b[i + 1..])
+            .map(|(l, x)| l * x)
+            .sum();
         b[i] = (b[i] - s) / col[i];
     }
 }
@@ -180,7 +184,9 @@ pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &m
 mod tests {
     #[test]
     fn lu_solves_general_system() {
-        let a = DMatrix::from_fn(5, 5, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 0.5 } else { 0.0 });
+        let a = DMatrix::from_fn(5, 5, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 2.0 + if i == j { 0.5 } else { 0.0 }
+        });
         let mut lu = a.clone();
         let mut perm = [0usize; 5];
         lu_in_place(&mut lu, &mut perm, "test").unwrap();

@@ -308,7 +308,10 @@ impl ModelBuilder {
             });
         }
         if self.frames.iter().any(|f| f.name == name) {
-            return Err(Error::DuplicateName { kind: "frame", name });
+            return Err(Error::DuplicateName {
+                kind: "frame",
+                name,
+            });
         }
         check_placement(&body_from_frame, &format!("frame '{name}'"))?;
         self.frames.push(Frame {

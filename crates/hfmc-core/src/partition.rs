@@ -252,7 +252,12 @@ impl PartitionData {
         for i in 0..f {
             self.rhs.fill(0.0);
             self.rhs[i] = 1.0;
-            lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+            lu_solve_slice(
+                &self.k_lu,
+                &self.perm,
+                self.rhs.as_mut_slice(),
+                self.work.as_mut_slice(),
+            );
             self.b_u.column_mut(i).copy_from(&self.rhs);
         }
         // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
@@ -260,7 +265,12 @@ impl PartitionData {
         for r in 0..m {
             self.rhs[f + r] = -cd.e_q_dot_qdot[r];
         }
-        lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+        lu_solve_slice(
+            &self.k_lu,
+            &self.perm,
+            self.rhs.as_mut_slice(),
+            self.work.as_mut_slice(),
+        );
         self.b_u_dot_u_dot.copy_from(&self.rhs);
         a.mul_to(&cd.q, &mut self.u);
         a.mul_to(&cd.qd, &mut self.u_dot);
@@ -287,7 +297,12 @@ impl PartitionData {
                     }
                     self.rhs[f + r] = -s;
                 }
-                lu_solve_slice(&self.k_lu, &self.perm, self.rhs.as_mut_slice(), self.work.as_mut_slice());
+                lu_solve_slice(
+                    &self.k_lu,
+                    &self.perm,
+                    self.rhs.as_mut_slice(),
+                    self.work.as_mut_slice(),
+                );
                 self.b_u_dot.column_mut(i).copy_from(&self.rhs);
             }
             // C_u = B_uᵀ (C B_u + M Ḃ_u)

@@ -61,7 +61,14 @@ fn build_paper_arm() -> Result<Model> {
     let z = Vector3::z();
     type Spec<'a> = (&'a str, &'a str, Option<usize>, Se3, Vector3<f64>, Inertia);
     let specs: [Spec; 6] = [
-        ("joint1", "link1", None, Se3::identity(), z, hollow_cylinder(ri, ra, l1, rho, 2)),
+        (
+            "joint1",
+            "link1",
+            None,
+            Se3::identity(),
+            z,
+            hollow_cylinder(ri, ra, l1, rho, 2),
+        ),
         (
             "joint2",
             "link2",
@@ -86,7 +93,14 @@ fn build_paper_arm() -> Result<Model> {
             x,
             Inertia::zero(),
         ),
-        ("joint5", "link5", Some(3), Se3::identity(), y, Inertia::zero()),
+        (
+            "joint5",
+            "link5",
+            Some(3),
+            Se3::identity(),
+            y,
+            Inertia::zero(),
+        ),
         ("joint6", "link6", Some(4), Se3::identity(), z, disc),
     ];
     let mut b = ModelBuilder::new("paper_arm");

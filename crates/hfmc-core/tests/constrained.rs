@@ -37,7 +37,9 @@ fn random_q(r: &mut StdRng, model: &Model, frame: &str) -> Vec<f64> {
     let f = model.frame_id(frame).unwrap();
     loop {
         let q = random_vec(r, model.dof(), 2.5);
-        let j = algorithms::frame_jacobian(model, &mut d, &q, f).unwrap().clone();
+        let j = algorithms::frame_jacobian(model, &mut d, &q, f)
+            .unwrap()
+            .clone();
         let s = j.svd(false, false).singular_values;
         if s.min() > 0.05 {
             return q;
@@ -105,7 +107,12 @@ fn amax(x: &DVector<f64>) -> f64 {
 fn residual_vanishes_on_sigma_and_v_in_sigma() {
     for mut c in cases(1, 4) {
         c.sys.update(&mut c.cd, &c.q, &c.v, false).unwrap();
-        assert!(c.cd.residual.amax() < 1e-12, "{}: Ψ = {}", c.sys.constraint().name(), c.cd.residual);
+        assert!(
+            c.cd.residual.amax() < 1e-12,
+            "{}: Ψ = {}",
+            c.sys.constraint().name(),
+            c.cd.residual
+        );
         let ev = &c.cd.e_q * DVector::from_column_slice(&c.v);
         assert!(ev.amax() < 1e-12);
     }
@@ -125,7 +132,11 @@ fn note_6_1_force_space_torques_leave_accelerations_unchanged() {
         let tau = &tau0 + c.cd.e_q.transpose() * &l;
         c.sys.dynamics(&mut c.cd, tau.as_slice()).unwrap();
         let diff = (&c.cd.qdd - &qdd0).amax();
-        assert!(diff < TOL * amax(&qdd0), "{}: q̈ changed by {diff}", c.sys.constraint().name());
+        assert!(
+            diff < TOL * amax(&qdd0),
+            "{}: q̈ changed by {diff}",
+            c.sys.constraint().name()
+        );
         // the contact force takes the added torque up (λ decreases by l)
         assert!((&c.cd.lambda - (&lambda0 - &l)).amax() < TOL * amax(&lambda0));
     }
@@ -147,7 +158,11 @@ fn note_6_2_complement_torques_leave_contact_force_unchanged() {
         let lambda0 = c.cd.lambda.clone();
         c.sys.dynamics(&mut c.cd, (&tau0 + &tm).as_slice()).unwrap();
         let diff = (&c.cd.lambda - &lambda0).amax();
-        assert!(diff < TOL * amax(&lambda0), "{}: λ changed by {diff}", c.sys.constraint().name());
+        assert!(
+            diff < TOL * amax(&lambda0),
+            "{}: λ changed by {diff}",
+            c.sys.constraint().name()
+        );
         // E_q M⁻¹ τ_motion = 0, and τ_force ∈ range(E_qᵀ)
         let minv = c.cd.data.mass.clone().try_inverse().unwrap();
         assert!((&c.cd.e_q * &minv * &tm).amax() < TOL * amax(&tm));
@@ -164,14 +179,19 @@ fn projectors_beta_alpha() {
         c.sys.update_position(&mut c.cd, &c.q).unwrap();
         let mut beta = DMatrix::zeros(n, n);
         c.sys.beta_t(&c.cd, &mut beta);
-        assert!((&beta * &beta - &beta).amax() < TOL * beta.amax().max(1.0), "β² = β");
+        assert!(
+            (&beta * &beta - &beta).amax() < TOL * beta.amax().max(1.0),
+            "β² = β"
+        );
         let alpha = DMatrix::identity(n, n) - &beta;
         assert!((&alpha * &alpha - &alpha).amax() < TOL * alpha.amax().max(1.0));
         assert!((&alpha + &beta - DMatrix::identity(n, n)).amax() < 1e-14 * beta.amax().max(1.0));
         // α_qᵀ E_qᵀ = 0 (Note 6.1's proof) and β_qᵀ from (15) directly
         assert!((&alpha * c.cd.e_q.transpose()).amax() < TOL);
         let minv = c.cd.data.mass.clone().try_inverse().unwrap();
-        let ml = (&c.cd.e_q * &minv * c.cd.e_q.transpose()).try_inverse().unwrap();
+        let ml = (&c.cd.e_q * &minv * c.cd.e_q.transpose())
+            .try_inverse()
+            .unwrap();
         let beta15 = c.cd.e_q.transpose() * ml * &c.cd.e_q * minv;
         assert!((&beta15 - &beta).amax() < TOL * beta.amax().max(1.0));
     }
@@ -189,7 +209,8 @@ fn forward_dynamics_agrees_with_kkt() {
         let (qdd, lambda) = (qdd.clone(), lambda.clone());
         let mut kkt = DMatrix::zeros(n + m, n + m);
         kkt.view_mut((0, 0), (n, n)).copy_from(&c.cd.data.mass);
-        kkt.view_mut((0, n), (n, m)).copy_from(&c.cd.e_q.transpose());
+        kkt.view_mut((0, n), (n, m))
+            .copy_from(&c.cd.e_q.transpose());
         kkt.view_mut((n, 0), (m, n)).copy_from(&c.cd.e_q);
         let mut rhs = DVector::zeros(n + m);
         for i in 0..n {
@@ -237,12 +258,21 @@ fn decoupled_loops_35_36_with_torques_34() {
         let udd = p.matrix() * &c.cd.qdd;
         // (35): M_u ü + C_u u̇ + N_u = τ_u, with C_u u̇ both from the vector and the matrix
         let lhs = &pd.m_u * &udd + &pd.c_u_u_dot_plus_n_u;
-        assert!((&lhs - &tau_u).amax() < TOL * amax(&tau_u), "(35): {}", (&lhs - &tau_u).amax());
+        assert!(
+            (&lhs - &tau_u).amax() < TOL * amax(&tau_u),
+            "(35): {}",
+            (&lhs - &tau_u).amax()
+        );
         let lhs2 = &pd.m_u * &udd + &pd.c_u * &pd.u_dot + &pd.n_u;
-        assert!((&lhs2 - &tau_u).amax() < TOL * amax(&tau_u), "(35) with C_u");
+        assert!(
+            (&lhs2 - &tau_u).amax() < TOL * amax(&tau_u),
+            "(35) with C_u"
+        );
         // (36): −λ + C_λ q̇ + N_λ = τ_λ
         let mut cl = DVector::zeros(m);
-        c.sys.c_lambda_qdot_plus_n_lambda(&mut c.cd, &mut cl).unwrap();
+        c.sys
+            .c_lambda_qdot_plus_n_lambda(&mut c.cd, &mut cl)
+            .unwrap();
         let lhs = -&c.cd.lambda + cl;
         assert!((&lhs - &tau_l).amax() < TOL * amax(&tau_l), "(36)");
         // q̈ = B_u ü + Ḃ_u u̇
@@ -269,7 +299,11 @@ fn mdot_u_minus_2c_u_is_skew() {
         pd.update(&p, &c.cd).unwrap();
         let s = &mdot - &pd.c_u * 2.0;
         let scale = mdot.amax().max(1.0);
-        assert!((&s + s.transpose()).amax() < FD_TOL * scale, "{}: Ṁ_u − 2C_u not skew", c.sys.constraint().name());
+        assert!(
+            (&s + s.transpose()).amax() < FD_TOL * scale,
+            "{}: Ṁ_u − 2C_u not skew",
+            c.sys.constraint().name()
+        );
         assert!((&mdot - &pd.c_u - pd.c_u.transpose()).amax() < FD_TOL * scale);
         // Ḃ_u matrix against finite differences of B_u, and Ḃ_u u̇
         let bu_at = |c: &mut Case, pd: &mut PartitionData, q: &[f64]| {
@@ -295,10 +329,21 @@ fn lambda_desired_reproduces_the_reference_wrench() {
                 // the point-on-surface normal force: ∇ψ has unit length on this sphere
                 (Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), vec![20.0])
             }
-            _ => (Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), vec![20.0, 0.0, 0.0]),
+            _ => (
+                Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
+                vec![20.0, 0.0, 0.0],
+            ),
         };
-        let ld = c.sys.lambda_desired(&mut c.cd, &c.q, &wrench).unwrap().clone();
-        assert!(max_abs_diff(ld.as_slice(), &expect) < TOL * 20.0, "{}: λ_d = {ld}", c.sys.constraint().name());
+        let ld = c
+            .sys
+            .lambda_desired(&mut c.cd, &c.q, &wrench)
+            .unwrap()
+            .clone();
+        assert!(
+            max_abs_diff(ld.as_slice(), &expect) < TOL * 20.0,
+            "{}: λ_d = {ld}",
+            c.sys.constraint().name()
+        );
         let d = c.sys.contact_wrench(&c.cd, &ld);
         assert!((d - wrench).amax() < TOL * 20.0);
     }
@@ -312,8 +357,16 @@ fn constraint_geometry_matches_finite_differences() {
         let rot = axis_angle(&unit(&mut r), r.random_range(-3.0..3.0));
         let pose = Se3::new(rot, Vector3::new(0.3, -0.2, 0.5));
         let tw = Motion::new(
-            Vector3::new(r.random_range(-1.0..1.0), r.random_range(-1.0..1.0), r.random_range(-1.0..1.0)),
-            Vector3::new(r.random_range(-2.0..2.0), r.random_range(-2.0..2.0), r.random_range(-2.0..2.0)),
+            Vector3::new(
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+                r.random_range(-1.0..1.0),
+            ),
+            Vector3::new(
+                r.random_range(-2.0..2.0),
+                r.random_range(-2.0..2.0),
+                r.random_range(-2.0..2.0),
+            ),
         );
         let exp = |t: f64| -> Se3 {
             // exp of a constant body twist, by many small Euler–Rodrigues steps (exact enough
@@ -331,7 +384,12 @@ fn constraint_geometry_matches_finite_differences() {
             let ev = &e * tw.to_vector();
             for i in 0..m {
                 let fd = (psi_p[i] - psi_m[i]) / (2.0 * H);
-                assert!((fd - ev[i]).abs() < FD_TOL, "{} row {i}: dΨ/dt {fd} vs E_g V {}", c.name(), ev[i]);
+                assert!(
+                    (fd - ev[i]).abs() < FD_TOL,
+                    "{} row {i}: dΨ/dt {fd} vs E_g V {}",
+                    c.name(),
+                    ev[i]
+                );
             }
             // Ė_g: d/dt E_g(g(t)) along the motion
             let mut ep = TwistMatrix::zeros(m);
@@ -350,12 +408,18 @@ fn constraint_geometry_matches_finite_differences() {
 fn se3_exp(x: &Motion) -> Se3 {
     let w = x.ang;
     let th = w.norm();
-    let rot = if th < 1e-12 { Matrix3::identity() } else { axis_angle(&(w / th), th) };
+    let rot = if th < 1e-12 {
+        Matrix3::identity()
+    } else {
+        axis_angle(&(w / th), th)
+    };
     let wx = hfmc_core::spatial::skew(&w);
     let v = if th < 1e-12 {
         Matrix3::identity() + wx * 0.5
     } else {
-        Matrix3::identity() + wx * ((1.0 - th.cos()) / (th * th)) + wx * wx * ((th - th.sin()) / (th * th * th))
+        Matrix3::identity()
+            + wx * ((1.0 - th.cos()) / (th * th))
+            + wx * wx * ((th - th.sin()) / (th * th * th))
     };
     Se3::new(rot, v * x.lin)
 }
@@ -365,10 +429,20 @@ fn bad_inputs_are_typed_errors() {
     let arm = hfmc_core::robots::paper_arm();
     let sys = ConstrainedRobot::with_frame_name(arm.clone(), DiscOnSphere::paper(), "ee").unwrap();
     let mut cd = ConstrainedData::new(&sys);
-    let e = sys.forward_dynamics(&mut cd, &[0.0; 5], &[0.0; 6], &[0.0; 6]).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::DimensionMismatch { what: "q", .. }));
-    let e = sys.forward_dynamics(&mut cd, &[0.0; 6], &[f64::NAN; 6], &[0.0; 6]).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::NonFiniteInput { what: "v", .. }));
+    let e = sys
+        .forward_dynamics(&mut cd, &[0.0; 5], &[0.0; 6], &[0.0; 6])
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        hfmc_core::Error::DimensionMismatch { what: "q", .. }
+    ));
+    let e = sys
+        .forward_dynamics(&mut cd, &[0.0; 6], &[f64::NAN; 6], &[0.0; 6])
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        hfmc_core::Error::NonFiniteInput { what: "v", .. }
+    ));
     assert!(ConstrainedRobot::with_frame_name(arm.clone(), DiscOnSphere::paper(), "nope").is_err());
     assert!(ConstrainedRobot::with_frame_name(arm, DiscOnSphere::paper(), "base_link").is_err());
     assert!(DiscOnSphere::new(Vector3::new(f64::NAN, 0.0, 0.0), 0.4, 0.02).is_err());
@@ -376,7 +450,12 @@ fn bad_inputs_are_typed_errors() {
     assert!(DiscOnSphere::new(Vector3::zeros(), 0.4, 0.5).is_err());
     assert!(DiscOnPlane::new(Vector3::zeros(), Vector3::zeros(), 0.05).is_err());
     // velocity update before position update
-    let sys2 = ConstrainedRobot::with_frame_name(hfmc_core::robots::paper_arm(), DiscOnSphere::paper(), "ee").unwrap();
+    let sys2 = ConstrainedRobot::with_frame_name(
+        hfmc_core::robots::paper_arm(),
+        DiscOnSphere::paper(),
+        "ee",
+    )
+    .unwrap();
     let mut cd2 = ConstrainedData::new(&sys2);
     assert!(sys2.update_velocity(&mut cd2, &[0.0; 6], false).is_err());
     assert!(sys2.dynamics(&mut cd2, &[0.0; 6]).is_err());

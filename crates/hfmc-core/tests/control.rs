@@ -37,7 +37,9 @@ fn setups(seed: u64) -> Vec<Setup> {
             let mut d = Data::new(&model);
             let q = loop {
                 let q = random_vec(&mut r, model.dof(), 2.5);
-                let j = algorithms::frame_jacobian(&model, &mut d, &q, f).unwrap().clone();
+                let j = algorithms::frame_jacobian(&model, &mut d, &q, f)
+                    .unwrap()
+                    .clone();
                 if j.svd(false, false).singular_values.min() > 0.05 {
                     break q;
                 }
@@ -83,7 +85,10 @@ fn run<ML: MotionLaw, FL: ForceLaw>(
         qd: &s.qd_ref,
         qdd: &s.qdd_ref,
     };
-    let out = ctl.step(&s.sys, 0.5, &s.q, &s.v, &reference).unwrap().clone();
+    let out = ctl
+        .step(&s.sys, 0.5, &s.q, &s.v, &reference)
+        .unwrap()
+        .clone();
     let mut cd = ConstrainedData::new(&s.sys);
     let (qdd, lambda) = s
         .sys
@@ -117,12 +122,21 @@ fn computed_torque_closes_39_and_40_exactly() {
         let scale = e_ddot.amax().max(1.0);
         assert!(resid.amax() < TOL * scale, "(39): {}", resid.amax());
         // (40): λ = λ_d, and λ_d = (20, 0, 0) for D_d = (20 e3, 0)
-        assert!((&lambda - &out.lambda_ref).amax() < TOL * 20.0, "(40): λ = {lambda}, λ_d = {}", out.lambda_ref);
+        assert!(
+            (&lambda - &out.lambda_ref).amax() < TOL * 20.0,
+            "(40): λ = {lambda}, λ_d = {}",
+            out.lambda_ref
+        );
         assert!((&out.lambda_ref - DVector::from_vec(vec![20.0, 0.0, 0.0])).amax() < TOL * 20.0);
         // (31)–(33): the split, and each part in its subspace
-        assert!((&out.tau - &out.tau_motion - &out.tau_force).amax() <= 1e-14 * out.tau.amax().max(1.0));
+        assert!(
+            (&out.tau - &out.tau_motion - &out.tau_force).amax() <= 1e-14 * out.tau.amax().max(1.0)
+        );
         let mut cd = ConstrainedData::new(&s.sys);
-        let (tm, tf) = s.sys.split_torque(&mut cd, &s.q, out.tau.as_slice()).unwrap();
+        let (tm, tf) = s
+            .sys
+            .split_torque(&mut cd, &s.q, out.tau.as_slice())
+            .unwrap();
         assert!((tm - &out.tau_motion).amax() < TOL * out.tau.amax().max(1.0));
         assert!((tf - &out.tau_force).amax() < TOL * out.tau.amax().max(1.0));
         assert!(out.cone_margin > 0.0 && !out.projected && !out.lifts_off);
@@ -147,7 +161,10 @@ fn augmented_pd_closes_43() {
         let pd = ctl.partition_data();
         let a = s.schedule.at(0.5).1.matrix().clone();
         let e_ddot = &a * &qdd - &out.u_ddot_ref;
-        let resid = &pd.m_u * &e_ddot + &pd.c_u * &out.e_u_dot + &gains.kd * &out.e_u_dot + &gains.kp * &out.e_u;
+        let resid = &pd.m_u * &e_ddot
+            + &pd.c_u * &out.e_u_dot
+            + &gains.kd * &out.e_u_dot
+            + &gains.kp * &out.e_u;
         let scale = (&pd.m_u * &e_ddot).amax().max(1.0);
         assert!(resid.amax() < TOL * scale, "(43): {}", resid.amax());
         assert!((&lambda - &out.lambda_ref).amax() < TOL * 20.0);
@@ -184,7 +201,11 @@ impl MotionLaw for UserLaw {
     fn name(&self) -> &str {
         "user"
     }
-    fn compute(&mut self, ctx: &MotionContext<'_>, tau_u: &mut DVector<f64>) -> hfmc_core::Result<()> {
+    fn compute(
+        &mut self,
+        ctx: &MotionContext<'_>,
+        tau_u: &mut DVector<f64>,
+    ) -> hfmc_core::Result<()> {
         tau_u.copy_from(ctx.n_u);
         tau_u.axpy(-self.k, ctx.e_u, 1.0);
         Ok(())
@@ -197,7 +218,11 @@ impl ForceLaw for UserForce {
     fn name(&self) -> &str {
         "user_force"
     }
-    fn compute(&mut self, ctx: &ForceContext<'_>, tau_lambda: &mut DVector<f64>) -> hfmc_core::Result<()> {
+    fn compute(
+        &mut self,
+        ctx: &ForceContext<'_>,
+        tau_lambda: &mut DVector<f64>,
+    ) -> hfmc_core::Result<()> {
         // (38) with twice the reference force
         tau_lambda.copy_from(ctx.c_lambda_q_dot_plus_n_lambda);
         tau_lambda.axpy(-2.0, ctx.lambda_ref, 1.0);
@@ -227,7 +252,11 @@ fn user_laws_plug_in() {
 struct Pull;
 
 impl WrenchField for Pull {
-    fn wrench(&self, _pose: &hfmc_core::spatial::Se3, out: &mut Vector6<f64>) -> hfmc_core::Result<()> {
+    fn wrench(
+        &self,
+        _pose: &hfmc_core::spatial::Se3,
+        out: &mut Vector6<f64>,
+    ) -> hfmc_core::Result<()> {
         *out = Vector6::new(0.0, 0.1, -5.0, 0.0, 0.0, 0.0);
         Ok(())
     }
@@ -236,7 +265,11 @@ impl WrenchField for Pull {
 struct Tip;
 
 impl WrenchField for Tip {
-    fn wrench(&self, _pose: &hfmc_core::spatial::Se3, out: &mut Vector6<f64>) -> hfmc_core::Result<()> {
+    fn wrench(
+        &self,
+        _pose: &hfmc_core::spatial::Se3,
+        out: &mut Vector6<f64>,
+    ) -> hfmc_core::Result<()> {
         // a tangential force through the rim cone's boundary: ‖(λ2, λ3)‖ = 3 > tan α · 20
         *out = Vector6::new(3.0, 0.0, 20.0, 0.0, -0.4 * 3.0, 0.0);
         Ok(())
@@ -270,7 +303,11 @@ fn controller_with(
 #[test]
 fn a_pulling_reference_is_caught() {
     let s = &setups(5)[0];
-    let reference = JointReference { q: &s.q_ref, qd: &s.qd_ref, qdd: &s.qdd_ref };
+    let reference = JointReference {
+        q: &s.q_ref,
+        qd: &s.qd_ref,
+        qdd: &s.qdd_ref,
+    };
     // Report: margin < 0, λ_d used as is, lift-off flagged
     let mut ctl = controller_with(s, Box::new(Pull), ConePolicy::Report);
     let out = ctl.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap();
@@ -294,9 +331,16 @@ fn a_pulling_reference_is_caught() {
 #[test]
 fn a_tipping_reference_is_projected_onto_the_cone() {
     let s = &setups(6)[0];
-    let reference = JointReference { q: &s.q_ref, qd: &s.qd_ref, qdd: &s.qdd_ref };
+    let reference = JointReference {
+        q: &s.q_ref,
+        qd: &s.qd_ref,
+        qdd: &s.qdd_ref,
+    };
     let mut ctl = controller_with(s, Box::new(Tip), ConePolicy::Project(generous()));
-    let out = ctl.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap().clone();
+    let out = ctl
+        .step(&s.sys, 0.0, &s.q, &s.v, &reference)
+        .unwrap()
+        .clone();
     assert!(out.projected && !out.lifts_off && out.cone_margin < 0.0);
     let tan_a = s.sys.constraint().tan_alpha();
     let l = &out.lambda_ref;
@@ -306,10 +350,17 @@ fn a_tipping_reference_is_projected_onto_the_cone() {
     let mut exact = controller_with(s, Box::new(Tip), ConePolicy::ProjectExact);
     let out_exact = exact.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap();
     assert!(out_exact.projected);
-    assert!((&out_exact.lambda_ref - l).amax() < 1e-7 * 20.0, "exact {} vs Clarabel {l}", out_exact.lambda_ref);
+    assert!(
+        (&out_exact.lambda_ref - l).amax() < 1e-7 * 20.0,
+        "exact {} vs Clarabel {l}",
+        out_exact.lambda_ref
+    );
     // and the plant then really holds the projected force
     let mut cd = ConstrainedData::new(&s.sys);
-    let (_, lambda) = s.sys.forward_dynamics(&mut cd, &s.q, &s.v, out.tau.as_slice()).unwrap();
+    let (_, lambda) = s
+        .sys
+        .forward_dynamics(&mut cd, &s.q, &s.v, out.tau.as_slice())
+        .unwrap();
     assert!((lambda - l).amax() < TOL * 20.0);
 }
 
@@ -318,18 +369,30 @@ fn bad_inputs_and_mismatched_setups_are_typed_errors() {
     let s = &setups(7)[0];
     let mut ctl = controller_with(s, wrench(), ConePolicy::Report);
     let short = vec![0.0; 5];
-    let bad = JointReference { q: &short, qd: &s.qd_ref, qdd: &s.qdd_ref };
+    let bad = JointReference {
+        q: &short,
+        qd: &s.qd_ref,
+        qdd: &s.qdd_ref,
+    };
     assert!(matches!(
         ctl.step(&s.sys, 0.0, &s.q, &s.v, &bad).unwrap_err(),
         Error::DimensionMismatch { what: "q_ref", .. }
     ));
-    let reference = JointReference { q: &s.q_ref, qd: &s.qd_ref, qdd: &s.qdd_ref };
+    let reference = JointReference {
+        q: &s.q_ref,
+        qd: &s.qd_ref,
+        qdd: &s.qdd_ref,
+    };
     assert!(ctl.step(&s.sys, f64::NAN, &s.q, &s.v, &reference).is_err());
     let mut nan_q = s.q.clone();
     nan_q[2] = f64::INFINITY;
     assert!(matches!(
         ctl.step(&s.sys, 0.0, &nan_q, &s.v, &reference).unwrap_err(),
-        Error::NonFiniteInput { what: "q", index: 2, .. }
+        Error::NonFiniteInput {
+            what: "q",
+            index: 2,
+            ..
+        }
     ));
     // gains of the wrong size
     let mut wrong = HybridController::new(
@@ -341,18 +404,23 @@ fn bad_inputs_and_mismatched_setups_are_typed_errors() {
         ConePolicy::Report,
     )
     .unwrap();
-    assert!(matches!(wrong.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap_err(), Error::Law { .. }));
+    assert!(matches!(
+        wrong.step(&s.sys, 0.0, &s.q, &s.v, &reference).unwrap_err(),
+        Error::Law { .. }
+    ));
     // a partition of the wrong shape
     let p = Partition::new(DMatrix::identity(2, 6)).unwrap();
-    assert!(HybridController::new(
-        &s.sys,
-        ComputedTorque::new(Gains::paper(3)),
-        ForceComputedTorque,
-        PartitionSchedule::constant(p),
-        wrench(),
-        ConePolicy::Report,
-    )
-    .is_err());
+    assert!(
+        HybridController::new(
+            &s.sys,
+            ComputedTorque::new(Gains::paper(3)),
+            ForceComputedTorque,
+            PartitionSchedule::constant(p),
+            wrench(),
+            ConePolicy::Report,
+        )
+        .is_err()
+    );
     assert!(Gains::diagonal(3, f64::NAN, 1.0).is_err());
     // a point-on-surface contact (m = 1) works with f = n − 1
     let arm = hfmc_core::robots::paper_arm();
@@ -373,7 +441,11 @@ fn bad_inputs_and_mismatched_setups_are_typed_errors() {
     )
     .unwrap();
     let z = [0.0; 6];
-    let reference = JointReference { q: &q, qd: &z, qdd: &z };
+    let reference = JointReference {
+        q: &q,
+        qd: &z,
+        qdd: &z,
+    };
     let out = ctl.step(&sys, 0.0, &q, &z, &reference).unwrap();
     assert!((out.lambda_ref[0] - 20.0).abs() < 1e-9);
 }

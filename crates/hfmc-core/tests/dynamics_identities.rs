@@ -55,7 +55,9 @@ fn check_identities(model: &Model, seed: u64) {
         let g2 = rnea(model, &mut d, &s.q, &zero, &zero).unwrap().clone();
         assert!(max_abs_diff(g.as_slice(), g2.as_slice()) < ID_TOL * scale_of(g.as_slice()));
         // nle = rnea(q, v, 0)
-        let nle = nonlinear_effects(model, &mut d, &s.q, &s.v).unwrap().clone();
+        let nle = nonlinear_effects(model, &mut d, &s.q, &s.v)
+            .unwrap()
+            .clone();
         let nle2 = rnea(model, &mut d, &s.q, &s.v, &zero).unwrap().clone();
         assert!(max_abs_diff(nle.as_slice(), nle2.as_slice()) < ID_TOL * scale_of(nle.as_slice()));
         // CRBA columns = rnea(q, 0, e_i) - N
@@ -78,17 +80,26 @@ fn check_identities(model: &Model, seed: u64) {
         let diff = (cv - (&nle - &g)).amax();
         assert!(diff < ID_TOL * scale_of(nle.as_slice()), "C v: {diff}");
         // Mdot = C + C^T (central differences along v)
-        let mp = mass_matrix(model, &mut d, &offset(&s.q, &s.v, H)).unwrap().clone();
-        let mm = mass_matrix(model, &mut d, &offset(&s.q, &s.v, -H)).unwrap().clone();
+        let mp = mass_matrix(model, &mut d, &offset(&s.q, &s.v, H))
+            .unwrap()
+            .clone();
+        let mm = mass_matrix(model, &mut d, &offset(&s.q, &s.v, -H))
+            .unwrap()
+            .clone();
         let mdot = (mp - mm) / (2.0 * H);
         let diff = (&mdot - (&c + c.transpose())).amax();
-        assert!(diff < FD_TOL * mdot.amax().max(1.0), "Mdot = C + C^T: {diff}");
+        assert!(
+            diff < FD_TOL * mdot.amax().max(1.0),
+            "Mdot = C + C^T: {diff}"
+        );
         // Mdot - 2C skew
         let sk = &mdot - &c * 2.0;
         assert!((&sk + sk.transpose()).amax() < FD_TOL * mdot.amax().max(1.0));
         // forward dynamics inverts rnea
         let tau = rnea(model, &mut d, &s.q, &s.v, &s.a).unwrap().clone();
-        let qdd = forward_dynamics(model, &mut d, &s.q, &s.v, tau.as_slice()).unwrap().clone();
+        let qdd = forward_dynamics(model, &mut d, &s.q, &s.v, tau.as_slice())
+            .unwrap()
+            .clone();
         let diff = max_abs_diff(qdd.as_slice(), &s.a);
         assert!(diff < 1e-8, "forward dynamics: {diff}");
     }
@@ -117,18 +128,29 @@ fn check_jacobians(model: &Model, seed: u64) {
         let jv = &j * DVector::from_column_slice(&s.v);
         assert!((jv - fd).amax() < FD_TOL * jv.amax().max(1.0), "J q̇ vs FD");
         // frame_velocity agrees with J q̇
-        let vel = frame_velocity(model, &mut d, &s.q, &s.v, f).unwrap().to_vector();
+        let vel = frame_velocity(model, &mut d, &s.q, &s.v, f)
+            .unwrap()
+            .to_vector();
         assert!((vel - jv).amax() < ID_TOL * jv.amax().max(1.0));
         // J̇ q̇ = d/dt (J(q + t v)) v
-        let jp = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, H), f).unwrap().clone();
-        let jm = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, -H), f).unwrap().clone();
+        let jp = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, H), f)
+            .unwrap()
+            .clone();
+        let jm = frame_jacobian(model, &mut d, &offset(&s.q, &s.v, -H), f)
+            .unwrap()
+            .clone();
         let jdot_fd = (jp - jm) / (2.0 * H);
-        let jdot = frame_jacobian_dot(model, &mut d, &s.q, &s.v, f).unwrap().clone();
+        let jdot = frame_jacobian_dot(model, &mut d, &s.q, &s.v, f)
+            .unwrap()
+            .clone();
         let diff = (&jdot - &jdot_fd).amax();
         assert!(diff < FD_TOL * jdot_fd.amax().max(1.0), "J̇ vs FD: {diff}");
         let jdot_v = jdot_fd * DVector::from_column_slice(&s.v);
         let diff = (&jdot * DVector::from_column_slice(&s.v) - jdot_v).amax();
-        assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇ q̇ from the matrix: {diff}");
+        assert!(
+            diff < FD_TOL * jdot_v.amax().max(1.0),
+            "J̇ q̇ from the matrix: {diff}"
+        );
         let jdqd = frame_jdot_qdot(model, &mut d, &s.q, &s.v, f).unwrap();
         let diff = (DVector::from_column_slice(jdqd.as_slice()) - jdot_v).amax();
         assert!(diff < FD_TOL * jdot_v.amax().max(1.0), "J̇q̇ vs FD: {diff}");
@@ -143,8 +165,14 @@ fn check_energy(model: &Model, seed: u64) {
         let s = random_state(&mut r, model);
         // the torque that produces a moderate acceleration (a large q̈ would swamp the
         // finite difference with its O(h²·q̈³) error on the light wrist of the paper arm)
-        let tau: Vec<f64> = rnea(model, &mut d, &s.q, &s.v, &s.a).unwrap().iter().copied().collect();
-        let qdd = forward_dynamics(model, &mut d, &s.q, &s.v, &tau).unwrap().clone();
+        let tau: Vec<f64> = rnea(model, &mut d, &s.q, &s.v, &s.a)
+            .unwrap()
+            .iter()
+            .copied()
+            .collect();
+        let qdd = forward_dynamics(model, &mut d, &s.q, &s.v, &tau)
+            .unwrap()
+            .clone();
         let at = |t: f64, d: &mut Data| {
             let q: Vec<f64> = (0..model.dof())
                 .map(|i| s.q[i] + s.v[i] * t + 0.5 * qdd[i] * t * t)
@@ -226,15 +254,43 @@ fn bad_inputs_are_typed_errors() {
     let mut d = Data::new(&arm);
     let ok = [0.0; 6];
     let e = rnea(&arm, &mut d, &[0.0; 5], &ok, &ok).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::DimensionMismatch { what: "q", expected: 6, got: 5 }));
+    assert!(matches!(
+        e,
+        hfmc_core::Error::DimensionMismatch {
+            what: "q",
+            expected: 6,
+            got: 5
+        }
+    ));
     let mut bad = ok;
     bad[3] = f64::NAN;
     let e = mass_matrix(&arm, &mut d, &bad).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::NonFiniteInput { what: "q", index: 3, .. }));
+    assert!(matches!(
+        e,
+        hfmc_core::Error::NonFiniteInput {
+            what: "q",
+            index: 3,
+            ..
+        }
+    ));
     bad[3] = f64::INFINITY;
     let e = forward_dynamics(&arm, &mut d, &ok, &ok, &bad).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::NonFiniteInput { what: "tau", index: 3, .. }));
+    assert!(matches!(
+        e,
+        hfmc_core::Error::NonFiniteInput {
+            what: "tau",
+            index: 3,
+            ..
+        }
+    ));
     let e = coriolis_matrix(&arm, &mut d, &ok, &bad).unwrap_err();
-    assert!(matches!(e, hfmc_core::Error::NonFiniteInput { what: "v", index: 3, .. }));
+    assert!(matches!(
+        e,
+        hfmc_core::Error::NonFiniteInput {
+            what: "v",
+            index: 3,
+            ..
+        }
+    ));
     assert!(arm.frame_id("nope").is_err());
 }

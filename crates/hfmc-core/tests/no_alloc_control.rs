@@ -68,7 +68,11 @@ fn check_count<ML: MotionLaw, FL: ForceLaw>(
 struct Tilted;
 
 impl WrenchField for Tilted {
-    fn wrench(&self, _pose: &hfmc_core::spatial::Se3, out: &mut Vector6<f64>) -> hfmc_core::Result<()> {
+    fn wrench(
+        &self,
+        _pose: &hfmc_core::spatial::Se3,
+        out: &mut Vector6<f64>,
+    ) -> hfmc_core::Result<()> {
         *out = Vector6::new(3.0, 0.0, 20.0, 0.0, -1.2, 0.0);
         Ok(())
     }
@@ -79,7 +83,8 @@ fn controller_step_does_not_allocate() {
     let arm = hfmc_core::robots::paper_arm();
     let q = [0.1, 0.5, -1.0, 0.3, 0.2, 0.0];
     let mut d = hfmc_core::Data::new(&arm);
-    let pose = hfmc_core::algorithms::frame_pose(&arm, &mut d, &q, arm.frame_id("ee").unwrap()).unwrap();
+    let pose =
+        hfmc_core::algorithms::frame_pose(&arm, &mut d, &q, arm.frame_id("ee").unwrap()).unwrap();
     let sphere = DiscOnSphere::new(pose.trans - pose.rot.column(2) * 0.4, 0.4, 0.02).unwrap();
     let sys = ConstrainedRobot::with_frame_name(arm, sphere, "ee").unwrap();
     let mut cd = ConstrainedData::new(&sys);
@@ -87,24 +92,79 @@ fn controller_step_does_not_allocate() {
     let schedule = PartitionSchedule::new(vec![(0.0, p.clone()), (0.1, p)]).unwrap();
     let gains = Gains::paper(3);
     let field = || Box::new(ConstantWrench::normal_force(20.0)) as Box<dyn WrenchField>;
-    let mut ct = HybridController::new(&sys, ComputedTorque::new(gains.clone()), ForceComputedTorque, schedule.clone(), field(), ConePolicy::Report).unwrap();
+    let mut ct = HybridController::new(
+        &sys,
+        ComputedTorque::new(gains.clone()),
+        ForceComputedTorque,
+        schedule.clone(),
+        field(),
+        ConePolicy::Report,
+    )
+    .unwrap();
     check(&sys, &mut ct, &q);
-    let mut apd = HybridController::new(&sys, AugmentedPd::new(gains.clone()), ForceComputedTorque, schedule.clone(), field(), ConePolicy::Report).unwrap();
+    let mut apd = HybridController::new(
+        &sys,
+        AugmentedPd::new(gains.clone()),
+        ForceComputedTorque,
+        schedule.clone(),
+        field(),
+        ConePolicy::Report,
+    )
+    .unwrap();
     check(&sys, &mut apd, &q);
-    let mut pnp = HybridController::new(&sys, PickAndPlace::new(gains.clone()), ForceComputedTorque, schedule.clone(), field(), ConePolicy::Report).unwrap();
+    let mut pnp = HybridController::new(
+        &sys,
+        PickAndPlace::new(gains.clone()),
+        ForceComputedTorque,
+        schedule.clone(),
+        field(),
+        ConePolicy::Report,
+    )
+    .unwrap();
     check(&sys, &mut pnp, &q);
     // the closed-form projection is exercised (λ_d outside the cone) and does not allocate
     let v = [0.0; 6];
-    let reference = JointReference { q: &q, qd: &v, qdd: &v };
-    let mut exact = HybridController::new(&sys, ComputedTorque::new(gains.clone()), ForceComputedTorque, schedule.clone(), Box::new(Tilted), ConePolicy::ProjectExact).unwrap();
+    let reference = JointReference {
+        q: &q,
+        qd: &v,
+        qdd: &v,
+    };
+    let mut exact = HybridController::new(
+        &sys,
+        ComputedTorque::new(gains.clone()),
+        ForceComputedTorque,
+        schedule.clone(),
+        Box::new(Tilted),
+        ConePolicy::ProjectExact,
+    )
+    .unwrap();
     assert!(exact.step(&sys, 0.0, &q, &v, &reference).unwrap().projected);
     check(&sys, &mut exact, &q);
     // Clarabel allocates once per solve (a timer table inside its solve), and only when
     // λ_d leaves the cone: 20 solves, 20 allocations; none with λ_d inside
-    let opts = hfmc_core::cone::ProjectorOptions { time_limit: 10.0, ..Default::default() };
-    let mut proj = HybridController::new(&sys, ComputedTorque::new(gains.clone()), ForceComputedTorque, schedule.clone(), Box::new(Tilted), ConePolicy::Project(opts.clone())).unwrap();
+    let opts = hfmc_core::cone::ProjectorOptions {
+        time_limit: 10.0,
+        ..Default::default()
+    };
+    let mut proj = HybridController::new(
+        &sys,
+        ComputedTorque::new(gains.clone()),
+        ForceComputedTorque,
+        schedule.clone(),
+        Box::new(Tilted),
+        ConePolicy::Project(opts.clone()),
+    )
+    .unwrap();
     assert!(proj.step(&sys, 0.0, &q, &v, &reference).unwrap().projected);
     check_count(&sys, &mut proj, &q, 20);
-    let mut inside = HybridController::new(&sys, ComputedTorque::new(gains), ForceComputedTorque, schedule, field(), ConePolicy::Project(opts)).unwrap();
+    let mut inside = HybridController::new(
+        &sys,
+        ComputedTorque::new(gains),
+        ForceComputedTorque,
+        schedule,
+        field(),
+        ConePolicy::Project(opts),
+    )
+    .unwrap();
     check(&sys, &mut inside, &q);
 }

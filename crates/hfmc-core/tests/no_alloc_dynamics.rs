@@ -59,7 +59,12 @@ fn run_all(model: &Model, frame: hfmc_core::FrameId) {
             frame_velocity(model, &mut d, &q, &v, frame).unwrap();
         }
     });
-    assert_eq!(count, 0, "{}: the algorithms allocated {count} times", model.name());
+    assert_eq!(
+        count,
+        0,
+        "{}: the algorithms allocated {count} times",
+        model.name()
+    );
 }
 
 #[test]

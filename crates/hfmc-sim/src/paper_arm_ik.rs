@@ -38,7 +38,9 @@ pub fn paper_arm_ik(target: &Se3) -> Result<[f64; 6]> {
     }
     let q1 = a.y.atan2(a.x);
     if q1.abs() >= std::f64::consts::FRAC_PI_2 {
-        return Err(unreachable_pose("the target lies behind the base (|q1| ≥ π/2)"));
+        return Err(unreachable_pose(
+            "the target lies behind the base (|q1| ≥ π/2)",
+        ));
     }
     // in the arm's plane: x along the arm, Z = −(height above the shoulder), so that
     // Ry(θ) e_x = (cos θ, −sin θ) in (x, Z)
@@ -234,7 +236,9 @@ mod tests {
         let mut d = Data::new(&arm);
         let mut seed = 12345u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         let mut checked = 0;
@@ -248,7 +252,9 @@ mod tests {
                 3.0 * next(),
             ];
             let target = frame_pose(&arm, &mut d, &q, ee).unwrap();
-            let Ok(sol) = paper_arm_ik(&target) else { continue };
+            let Ok(sol) = paper_arm_ik(&target) else {
+                continue;
+            };
             let back = frame_pose(&arm, &mut d, &sol, ee).unwrap();
             assert!((back.trans - target.trans).amax() < 1e-12);
             assert!((back.rot - target.rot).amax() < 1e-12);

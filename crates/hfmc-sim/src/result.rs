@@ -254,9 +254,10 @@ fn tf_plan(model: &Model) -> Vec<(String, String, TfLink)> {
                         _ => (parent, TfLink::BodyInParent(b)),
                     }
                 }
-                Some(b) if has_frame(&joints[b].body_name) => {
-                    (joints[b].body_name.clone(), TfLink::OnBody(f.body_from_frame))
-                }
+                Some(b) if has_frame(&joints[b].body_name) => (
+                    joints[b].body_name.clone(),
+                    TfLink::OnBody(f.body_from_frame),
+                ),
                 Some(b) => ("world".to_string(), TfLink::World(b, f.body_from_frame)),
             };
             (f.name.clone(), parent, how)

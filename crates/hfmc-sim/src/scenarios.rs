@@ -13,17 +13,17 @@ use hfmc_core::cone::cone_margin;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::{Constraint, DiscOnSphere};
 use hfmc_core::control::{
-    AugmentedPd, ComputedTorque, ConePolicy, ConstantWrench, ForceComputedTorque, ForceLaw,
-    Gains, HybridController, MotionLaw,
+    AugmentedPd, ComputedTorque, ConePolicy, ConstantWrench, ForceComputedTorque, ForceLaw, Gains,
+    HybridController, MotionLaw,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::robots::paper_arm;
 
 use crate::error::{Error, Result};
-use crate::paper_arm_ik::PaperArmReference;
 use crate::integrators::{
     Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, SolveReport, Stats,
 };
+use crate::paper_arm_ik::PaperArmReference;
 use crate::reference::{PolishSphereReference, PoseReference};
 use crate::result::{RunStats, SimResult};
 use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
@@ -265,7 +265,8 @@ impl PolishSphere {
     pub fn prepare(&self) -> Result<PreparedRun> {
         self.validate()?;
         let reference = PolishSphereReference::paper();
-        let mut traj_ref = PaperArmReference::new(reference.clone(), (0.0, 3.0), self.ik_grid_step)?;
+        let mut traj_ref =
+            PaperArmReference::new(reference.clone(), (0.0, 3.0), self.ik_grid_step)?;
         let model = paper_arm();
         let sys = ConstrainedRobot::with_frame_name(model.clone(), DiscOnSphere::paper(), "ee")?;
         // A_k from the SVD of E_q(q_d(t_k)), t_k = 0, 0.3, …
@@ -309,7 +310,8 @@ impl PolishSphere {
             (sys, None)
         } else {
             let plant_model = with_disc_mass(&model, self.plant_disc_mass)?;
-            let plant = ConstrainedRobot::with_frame_name(plant_model, DiscOnSphere::paper(), "ee")?;
+            let plant =
+                ConstrainedRobot::with_frame_name(plant_model, DiscOnSphere::paper(), "ee")?;
             (plant, Some(sys))
         };
         traj_ref.eval(0.0, &mut q, &mut qd, &mut qdd)?;
@@ -433,11 +435,25 @@ impl PreparedRun {
         let (outcome, stats) = match cfg.integrator {
             IntegratorKind::Adams => {
                 let mut a = Adams::new(2 * n, opts).map_err(integration_error)?;
-                integrate(&mut a, &mut self.closed_loop, &self.z0, &self.outputs, &self.discontinuities, callback)
+                integrate(
+                    &mut a,
+                    &mut self.closed_loop,
+                    &self.z0,
+                    &self.outputs,
+                    &self.discontinuities,
+                    callback,
+                )
             }
             IntegratorKind::Rk45 => {
                 let mut a = Dopri5::new(2 * n, opts).map_err(integration_error)?;
-                integrate(&mut a, &mut self.closed_loop, &self.z0, &self.outputs, &self.discontinuities, callback)
+                integrate(
+                    &mut a,
+                    &mut self.closed_loop,
+                    &self.z0,
+                    &self.outputs,
+                    &self.discontinuities,
+                    callback,
+                )
             }
         };
         let wall_s = start.elapsed().as_secs_f64();
@@ -503,18 +519,17 @@ impl PreparedRun {
             r.gap.push(d.norm() - radius);
             let z_e: Vector3<f64> = cd.pose.rot.column(2).into_owned();
             let normal = d / d.norm();
-            r.axis_angle.push(z_e.cross(&normal).norm().atan2(z_e.dot(&normal)));
-            r.cone_margin
-                .push(cone_margin(self.closed_loop.plant().constraint().cone(), cd.lambda.as_slice()));
+            r.axis_angle
+                .push(z_e.cross(&normal).norm().atan2(z_e.dot(&normal)));
+            r.cone_margin.push(cone_margin(
+                self.closed_loop.plant().constraint().cone(),
+                cd.lambda.as_slice(),
+            ));
             r.omega.push(cd.twist.ang.as_slice());
             r.position.push(cd.pose.trans.as_slice());
             let g = self.reference.eval(t)?;
             r.ref_position.push(g.pose.trans.as_slice());
-            let rot: DMatrix<f64> = DMatrix::from_iterator(
-                3,
-                3,
-                g.pose.rot.iter().copied(),
-            );
+            let rot: DMatrix<f64> = DMatrix::from_iterator(3, 3, g.pose.rot.iter().copied());
             let row_major: Vec<f64> = (0..3)
                 .flat_map(|i| (0..3).map(move |j| (i, j)))
                 .map(|(i, j)| rot[(i, j)])

@@ -33,9 +33,15 @@ static GLOBAL: Counting = Counting;
 fn the_right_hand_side_does_not_allocate() {
     for cfg in [
         PolishSphere::default(),
-        PolishSphere { controller: ControllerKind::AugmentedPd, ..Default::default() },
+        PolishSphere {
+            controller: ControllerKind::AugmentedPd,
+            ..Default::default()
+        },
         // a plant that differs from the controller's model: the plant evaluates on its own
-        PolishSphere { plant_disc_mass: 2.5, ..Default::default() },
+        PolishSphere {
+            plant_disc_mass: 2.5,
+            ..Default::default()
+        },
     ] {
         let mut run = cfg.prepare().unwrap();
         let z = run.initial_state().to_vec();
@@ -47,7 +53,11 @@ fn the_right_hand_side_does_not_allocate() {
             run.rhs(t, &z, &mut dz).unwrap();
         }
         let n = COUNT.with(|c| c.get()) - before;
-        assert_eq!(n, 0, "{:?}: {n} allocations in 200 right-hand-side evaluations", cfg.controller);
+        assert_eq!(
+            n, 0,
+            "{:?}: {n} allocations in 200 right-hand-side evaluations",
+            cfg.controller
+        );
         assert!(dz.iter().all(|v| v.is_finite()));
     }
 }

@@ -20,7 +20,11 @@ impl MotionLaw for Zero {
     fn name(&self) -> &str {
         "zero"
     }
-    fn compute(&mut self, _: &MotionContext<'_>, tau_u: &mut DVector<f64>) -> hfmc_core::Result<()> {
+    fn compute(
+        &mut self,
+        _: &MotionContext<'_>,
+        tau_u: &mut DVector<f64>,
+    ) -> hfmc_core::Result<()> {
         tau_u.fill(0.0);
         Ok(())
     }
@@ -52,9 +56,12 @@ fn energy_is_conserved_and_drift_bounded_with_zero_torque() {
     let arm = hfmc_core::robots::paper_arm();
     // the paper's initial configuration, at rest, with the disc spinning
     let q0 = hfmc_sim::paper_arm_ik::paper_arm_ik(
-        &hfmc_sim::reference::PoseReference::eval(&hfmc_sim::reference::PolishSphereReference::paper(), 0.0)
-            .unwrap()
-            .pose,
+        &hfmc_sim::reference::PoseReference::eval(
+            &hfmc_sim::reference::PolishSphereReference::paper(),
+            0.0,
+        )
+        .unwrap()
+        .pose,
     )
     .unwrap();
     let sys = ConstrainedRobot::with_frame_name(arm.clone(), DiscOnSphere::paper(), "ee").unwrap();
@@ -69,7 +76,8 @@ fn energy_is_conserved_and_drift_bounded_with_zero_torque() {
         ConePolicy::Report,
     )
     .unwrap();
-    let mut plant = ClosedLoop::new(sys, None, ctl, ConstantJointReference(q0.to_vec()), 5.0).unwrap();
+    let mut plant =
+        ClosedLoop::new(sys, None, ctl, ConstantJointReference(q0.to_vec()), 5.0).unwrap();
     let mut z0 = q0.to_vec();
     z0.extend([0.0, 0.0, 0.0, 0.0, 0.0, 2.0]);
     let mut d = Data::new(&arm);
@@ -85,14 +93,23 @@ fn energy_is_conserved_and_drift_bounded_with_zero_torque() {
             worst_e = worst_e.max((e - e0).abs());
             moved = moved.max((0..5).map(|j| (y[j] - z0[j]).abs()).fold(0.0, f64::max));
             let pose = algorithms::frame_pose(&arm, &mut d, &y[..6], ee).unwrap();
-            worst_gap = worst_gap.max(((pose.trans - sphere.center()).norm() - sphere.radius()).abs());
+            worst_gap =
+                worst_gap.max(((pose.trans - sphere.center()).norm() - sphere.radius()).abs());
             ControlFlow::Continue(())
         })
         .unwrap();
-    println!("over 10 s: max |E − E0| = {worst_e:e} J (E0 = {e0}), max gap {worst_gap:e} m, joints 1–5 moved up to {moved} rad");
-    assert!(moved > 0.5, "the arm should slide along the sphere under gravity");
+    println!(
+        "over 10 s: max |E − E0| = {worst_e:e} J (E0 = {e0}), max gap {worst_gap:e} m, joints 1–5 moved up to {moved} rad"
+    );
+    assert!(
+        moved > 0.5,
+        "the arm should slide along the sphere under gravity"
+    );
     // the arm falls along the sphere under gravity: energy moves between potential and
     // kinetic, the total stays to the tolerance (scaled by the energy swing)
-    assert!(worst_e < 1e-5 * e0.abs().max(1.0), "energy drift {worst_e:e}");
+    assert!(
+        worst_e < 1e-5 * e0.abs().max(1.0),
+        "energy drift {worst_e:e}"
+    );
     assert!(worst_gap < 1e-6, "drift-off {worst_gap:e}");
 }

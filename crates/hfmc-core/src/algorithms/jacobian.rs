@@ -139,7 +139,10 @@ pub(crate) fn frame_jacobian_dot_unchecked(
     }
     let world_from_frame = world_from_frame(model, data, frame);
     let frame_from_world = world_from_frame.inverse();
-    let vf = model.frame(frame).body_from_frame.act_inv_motion(&data.v[body]);
+    let vf = model
+        .frame(frame)
+        .body_from_frame
+        .act_inv_motion(&data.v[body]);
     for &j in model.support(body) {
         let x = frame_from_world.compose(&data.world_from_body[j]);
         let rel = x.act_motion(&data.v[j]) - vf;
@@ -148,7 +151,11 @@ pub(crate) fn frame_jacobian_dot_unchecked(
             data.jacobian.fixed_view::<3, 1>(3, j).into_owned(),
         );
         let d = rel.cross_motion(&col);
-        data.jacobian_dot.fixed_view_mut::<3, 1>(0, j).copy_from(&d.lin);
-        data.jacobian_dot.fixed_view_mut::<3, 1>(3, j).copy_from(&d.ang);
+        data.jacobian_dot
+            .fixed_view_mut::<3, 1>(0, j)
+            .copy_from(&d.lin);
+        data.jacobian_dot
+            .fixed_view_mut::<3, 1>(3, j)
+            .copy_from(&d.ang);
     }
 }

@@ -111,4 +111,3 @@ pub fn nonlinear_effects<'a>(
     data.nle.copy_from(&data.tau);
     Ok(&data.nle)
 }
-

@@ -30,7 +30,9 @@ impl DiscOnSphere {
         if rim_radius >= radius {
             return Err(Error::InvalidParameter {
                 what: "rim radius".into(),
-                reason: format!("must be smaller than the sphere radius {radius}, got {rim_radius}"),
+                reason: format!(
+                    "must be smaller than the sphere radius {radius}, got {rim_radius}"
+                ),
             });
         }
         let sin_a = rim_radius / radius;

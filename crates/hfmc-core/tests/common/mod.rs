@@ -63,8 +63,7 @@ pub fn inertia(r: &mut StdRng) -> Inertia {
 /// branches), with a frame `tool` on the last body and a frame on each body.
 pub fn random_tree(seed: u64, n: usize) -> Model {
     let mut r = rng(seed);
-    let mut b = ModelBuilder::new(format!("random_{seed}"))
-        .gravity(Vector3::new(0.3, -0.2, -9.81));
+    let mut b = ModelBuilder::new(format!("random_{seed}")).gravity(Vector3::new(0.3, -0.2, -9.81));
     for i in 0..n {
         let parent = if i == 0 || r.random_bool(0.15) {
             None
@@ -118,7 +117,9 @@ pub fn random_state(r: &mut StdRng, model: &Model) -> State {
 
 /// Kinetic plus potential energy at (q, v).
 pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> f64 {
-    let m = hfmc_core::algorithms::mass_matrix(model, data, q).unwrap().clone();
+    let m = hfmc_core::algorithms::mass_matrix(model, data, q)
+        .unwrap()
+        .clone();
     let vv = nalgebra::DVector::from_column_slice(v);
     let kinetic = 0.5 * vv.dot(&(&m * &vv));
     let g = model.gravity();
@@ -131,7 +132,10 @@ pub fn energy(model: &Model, data: &mut Data, q: &[f64], v: &[f64]) -> f64 {
 }
 
 pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// A robot of example-robot-data (`EXAMPLE_ROBOT_DATA_DIR` = its `robots/` folder), or
