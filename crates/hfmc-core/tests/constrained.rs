@@ -460,3 +460,85 @@ fn bad_inputs_are_typed_errors() {
     assert!(sys2.update_velocity(&mut cd2, &[0.0; 6], false).is_err());
     assert!(sys2.dynamics(&mut cd2, &[0.0; 6]).is_err());
 }
+
+/// A contact defined outside the crate: the tool point held (bilaterally) on a plane,
+/// m = 1, `Ψ = nᵀ(a − p)`, `E_g = (nᵀR, 0)` exact everywhere, `Ė_g = ((−ω × Rᵀn)ᵀ, 0)`.
+struct PointOnPlaneBilateral {
+    point: Vector3<f64>,
+    normal: Vector3<f64>,
+    cone: hfmc_core::cone::WrenchCone,
+}
+
+impl Constraint for PointOnPlaneBilateral {
+    fn name(&self) -> &str {
+        "user_point_on_plane"
+    }
+    fn dim(&self) -> usize {
+        1
+    }
+    fn residual(&self, pose: &Se3, out: &mut [f64]) -> hfmc_core::Result<()> {
+        out[0] = self.normal.dot(&(pose.trans - self.point));
+        Ok(())
+    }
+    fn jacobian(&self, pose: &Se3, out: &mut TwistMatrix) -> hfmc_core::Result<()> {
+        let row = pose.rot.transpose() * self.normal;
+        out.fill(0.0);
+        for k in 0..3 {
+            out[(0, k)] = row[k];
+        }
+        Ok(())
+    }
+    fn jacobian_dot(
+        &self,
+        pose: &Se3,
+        twist: &Motion,
+        out: &mut TwistMatrix,
+    ) -> hfmc_core::Result<()> {
+        let row = -twist.ang.cross(&(pose.rot.transpose() * self.normal));
+        out.fill(0.0);
+        for k in 0..3 {
+            out[(0, k)] = row[k];
+        }
+        Ok(())
+    }
+    fn cone(&self) -> &hfmc_core::cone::WrenchCone {
+        &self.cone
+    }
+}
+
+#[test]
+fn a_user_defined_constraint_plugs_in() {
+    let mut r = rng(10);
+    let arm = hfmc_core::robots::paper_arm();
+    let q = random_q(&mut r, &arm, "ee");
+    let mut d = Data::new(&arm);
+    let pose = algorithms::frame_pose(&arm, &mut d, &q, arm.frame_id("ee").unwrap()).unwrap();
+    let c = PointOnPlaneBilateral {
+        point: pose.trans,
+        normal: Vector3::new(0.3, -0.2, 1.0).normalize(),
+        cone: hfmc_core::cone::WrenchCone::free(1),
+    };
+    // its own geometry against finite differences
+    let tw = Motion::new(Vector3::new(0.3, -0.5, 0.2), Vector3::new(1.0, 0.4, -0.7));
+    let (mut pp, mut pm) = ([0.0], [0.0]);
+    c.residual(&pose.compose(&se3_exp(&(tw * H))), &mut pp)
+        .unwrap();
+    c.residual(&pose.compose(&se3_exp(&(tw * -H))), &mut pm)
+        .unwrap();
+    let mut e = TwistMatrix::zeros(1);
+    c.jacobian(&pose, &mut e).unwrap();
+    assert!(((pp[0] - pm[0]) / (2.0 * H) - (&e * tw.to_vector())[0]).abs() < FD_TOL);
+    // and the constrained dynamics with it agree with the KKT system
+    let sys = ConstrainedRobot::with_frame_name(arm, c, "ee").unwrap();
+    let mut cd = ConstrainedData::new(&sys);
+    let v = random_vec(&mut r, 6, 1.0);
+    let tau = random_vec(&mut r, 6, 3.0);
+    let (qdd, lambda) = sys.forward_dynamics(&mut cd, &q, &v, &tau).unwrap();
+    let (qdd, lambda) = (qdd.clone(), lambda.clone());
+    let e_q = cd.e_q.clone();
+    // E_q q̈ + Ė_q q̇ = 0 and M q̈ + C q̇ + N − E_qᵀ λ = τ
+    assert!(((&e_q * &qdd)[0] + cd.e_q_dot_qdot[0]).abs() < TOL * amax(&qdd));
+    let resid =
+        &cd.data.mass * &qdd + &cd.data.nle - e_q.transpose() * &lambda - DVector::from_vec(tau);
+    assert!(resid.amax() < TOL * amax(&lambda) * 10.0);
+}

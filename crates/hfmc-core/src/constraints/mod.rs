@@ -45,6 +45,9 @@ pub trait Constraint: Send + Sync {
     fn jacobian(&self, pose: &Se3, out: &mut TwistMatrix) -> Result<()>;
 
     /// `Ė_g` (m×6): the time derivative of `E_g` along the motion with body twist `twist`.
+    /// The term `Ė_g V` of (12) is this matrix times `twist`;
+    /// [`ConstrainedRobot`](crate::constrained::ConstrainedRobot) forms it (and
+    /// `Ė_q q̇ = Ė_g V + E_g J̇ q̇`) in its preallocated buffers.
     fn jacobian_dot(&self, pose: &Se3, twist: &Motion, out: &mut TwistMatrix) -> Result<()>;
 
     /// The wrench cone of `λ` (which rows are bilateral, which unilateral, which in
