@@ -285,3 +285,20 @@ fn bad_configurations_are_typed_errors() {
     assert!(ControllerKind::from_name("pid").is_err());
     assert!(IntegratorKind::from_name("euler").is_err());
 }
+
+#[test]
+fn a_states_only_record_cannot_be_logged() {
+    let r = PolishSphere {
+        t_end: 0.01,
+        recording: hfmc::sim::scenarios::Recording::States,
+        ..Default::default()
+    }
+    .run()
+    .unwrap();
+    let path = std::env::temp_dir().join(format!("hfmc-states-{}.mcap", std::process::id()));
+    assert!(matches!(
+        r.save_mcap(&path),
+        Err(hfmc::sim::Error::Log { .. })
+    ));
+    std::fs::remove_file(&path).ok();
+}

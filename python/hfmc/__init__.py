@@ -16,8 +16,11 @@ from ._hfmc import (
     HybridController,
     PointOnSurface,
     Robot,
+    SimResult,
     __version__,
+    solve_ivp,
 )
+from . import plot, scenarios
 
 __all__ = [
     "ConstrainedRobot",
@@ -30,6 +33,10 @@ __all__ = [
     "ModelError",
     "PointOnSurface",
     "Robot",
+    "SimResult",
     "SolverError",
     "__version__",
+    "plot",
+    "scenarios",
+    "solve_ivp",
 ]

@@ -13,6 +13,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = ["HfmcError", "InputError", "ModelError", "SolverError"]
 
 
@@ -35,6 +37,11 @@ class InputError(HfmcError, ValueError):
 
 
 class SolverError(HfmcError, RuntimeError):
-    """A numerical solve failed (integrator, conic solver, mass-matrix factorisation)."""
+    """A numerical solve failed (integrator, conic solver, mass-matrix factorisation).
+
+    When a simulation aborts part way, ``partial`` holds the :class:`hfmc.SimResult` of
+    everything recorded before the failure (``None`` otherwise).
+    """
 
     __module__ = "hfmc"
+    partial: Any = None

@@ -1,7 +1,21 @@
 """Type stubs of the extension module hfmc._hfmc (checked by mypy.stubtest)."""
 
 import os
-from typing import Any, Callable, Mapping, Optional, Protocol, Sequence, TypedDict, Union, final
+from typing import (
+    Any,
+    Callable,
+    ClassVar,
+    Iterable,
+    Literal,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    TypedDict,
+    Union,
+    final,
+    overload,
+)
 
 import numpy as np
 import numpy.typing as npt
@@ -22,9 +36,13 @@ __all__ = [
     "InputError",
     "ModelError",
     "PointOnSurface",
+    "PolishSphere",
     "Robot",
+    "SimResult",
     "SolverError",
     "__version__",
+    "polish_sphere",
+    "run_batch",
 ]
 
 __version__: str
@@ -290,3 +308,197 @@ class HybridController:
         qd_ref: npt.ArrayLike,
         qdd_ref: npt.ArrayLike,
     ) -> _StepOutput: ...
+
+# --- scenarios (hfmc.scenarios) -----------------------------------------------------------
+
+_Controller = Literal["computed_torque", "augmented_pd"]
+_Integrator = Literal["adams", "rk45"]
+_Recording = Literal["full", "states"]
+
+class _SolverTrace(TypedDict):
+    step: _Vector
+    order: _Vector
+    rhs_evals: _Vector
+    rejected: _Vector
+
+class _RunStats(TypedDict):
+    steps: int
+    rejected: int
+    rhs_evals: int
+    restarts: int
+    wall_s: float
+
+@final
+class SimResult:
+    """The record of a run: every quantity of specs/polish-sphere.md §6 at every sample."""
+
+    @property
+    def t(self) -> _Vector: ...
+    @property
+    def q(self) -> _Matrix: ...
+    @property
+    def qd(self) -> _Matrix: ...
+    @property
+    def q_ref(self) -> _Matrix: ...
+    @property
+    def qd_ref(self) -> _Matrix: ...
+    @property
+    def qdd_ref(self) -> _Matrix: ...
+    @property
+    def tau(self) -> _Matrix: ...
+    @property
+    def tau_motion(self) -> _Matrix: ...
+    @property
+    def tau_force(self) -> _Matrix: ...
+    @property
+    def lam(self) -> _Matrix: ...
+    @property
+    def lam_ref(self) -> _Matrix: ...
+    @property
+    def force(self) -> _Matrix: ...
+    @property
+    def torque(self) -> _Matrix: ...
+    @property
+    def gap(self) -> _Vector: ...
+    @property
+    def axis_angle(self) -> _Vector: ...
+    @property
+    def cone_margin(self) -> _Vector: ...
+    @property
+    def omega(self) -> _Matrix: ...
+    @property
+    def position(self) -> _Matrix: ...
+    @property
+    def e_u(self) -> _Matrix: ...
+    @property
+    def ed_u(self) -> _Matrix: ...
+    @property
+    def ref_position(self) -> _Matrix: ...
+    @property
+    def ref_rotation(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def ref_twist(self) -> _Matrix: ...
+    @property
+    def solver(self) -> _SolverTrace: ...
+    @property
+    def partition_index(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def stats(self) -> _RunStats: ...
+    @property
+    def metadata(self) -> dict[str, str]: ...
+    @property
+    def recording(self) -> _Recording: ...
+    @property
+    def robot(self) -> Robot: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    def save_mcap(self, path: Union[str, os.PathLike[str]]) -> None: ...
+    def __len__(self) -> int: ...
+
+@final
+class PolishSphere:
+    """The paper's polishing run (§10–11, specs/polish-sphere.md) as a configuration."""
+
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __new__(
+        cls,
+        *,
+        controller: _Controller = "computed_torque",
+        integrator: _Integrator = "adams",
+        rtol: float = 1e-6,
+        atol: float = 1e-6,
+        gamma: float = 5.0,
+        t_end: float = 3.0,
+        output_dt: float = 1e-3,
+        kp: float = 10.0,
+        kd: Optional[float] = None,
+        normal_force: float = 20.0,
+        plant_disc_mass: float = 2.0,
+        partition_dt: float = 0.3,
+        ik_grid_step: float = 1e-2,
+        recording: _Recording = "full",
+    ) -> PolishSphere: ...
+    @property
+    def controller(self) -> _Controller: ...
+    @property
+    def integrator(self) -> _Integrator: ...
+    @property
+    def rtol(self) -> float: ...
+    @property
+    def atol(self) -> float: ...
+    @property
+    def gamma(self) -> float: ...
+    @property
+    def t_end(self) -> float: ...
+    @property
+    def output_dt(self) -> float: ...
+    @property
+    def kp(self) -> float: ...
+    @property
+    def kd(self) -> float: ...
+    @property
+    def normal_force(self) -> float: ...
+    @property
+    def plant_disc_mass(self) -> float: ...
+    @property
+    def partition_dt(self) -> float: ...
+    @property
+    def ik_grid_step(self) -> float: ...
+    @property
+    def recording(self) -> _Recording: ...
+    @property
+    def metadata(self) -> dict[str, str]: ...
+    def replace(self, **changes: Any) -> PolishSphere: ...
+    def run(self) -> SimResult: ...
+    def __eq__(self, value: object, /) -> bool: ...
+
+def polish_sphere(
+    *,
+    controller: _Controller = "computed_torque",
+    integrator: _Integrator = "adams",
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+    gamma: float = 5.0,
+    t_end: float = 3.0,
+    output_dt: float = 1e-3,
+    kp: float = 10.0,
+    kd: Optional[float] = None,
+    normal_force: float = 20.0,
+    plant_disc_mass: float = 2.0,
+    partition_dt: float = 0.3,
+    ik_grid_step: float = 1e-2,
+    recording: _Recording = "full",
+) -> PolishSphere: ...
+
+_Progress = Union[bool, Callable[[int, int], object]]
+
+@overload
+def run_batch(
+    scenarios: Iterable[PolishSphere],
+    *,
+    threads: Optional[int] = None,
+    progress: _Progress = True,
+    errors: Literal["raise"] = "raise",
+) -> list[SimResult]: ...
+@overload
+def run_batch(
+    scenarios: Iterable[PolishSphere],
+    *,
+    threads: Optional[int] = None,
+    progress: _Progress = True,
+    errors: Literal["return"],
+) -> list[Union[SimResult, HfmcError]]: ...
+
+def solve_ivp(
+    fun: Callable[[float, _Vector], npt.ArrayLike],
+    t_span: tuple[float, float],
+    y0: npt.ArrayLike,
+    method: str = "adams",
+    rtol: float = 1e-6,
+    atol: float = 1e-6,
+    t_eval: npt.ArrayLike | None = None,
+    discontinuities: npt.ArrayLike | None = None,
+    max_steps: int | None = None,
+) -> dict[str, Any]: ...

@@ -1,11 +1,13 @@
 //! `hfmc._hfmc`: the thin pyo3 layer over `hfmc-core` (registration only; see
-//! `conversions.rs`, `errors.rs`, `robot.rs`, `constraints.rs` and `control.rs`).
+//! `conversions.rs`, `errors.rs`, `robot.rs`, `constraints.rs`, `control.rs` and `scenarios.rs`).
 
 mod constraints;
 mod control;
 mod conversions;
 mod errors;
+mod integrators;
 mod robot;
+mod scenarios;
 
 use pyo3::prelude::*;
 
@@ -21,5 +23,10 @@ fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<constraints::PyPointOnSurface>()?;
     m.add_class::<constraints::PyConstrainedRobot>()?;
     m.add_class::<control::PyHybridController>()?;
+    m.add_class::<scenarios::PyPolishSphere>()?;
+    m.add_class::<scenarios::PySimResult>()?;
+    m.add_function(wrap_pyfunction!(scenarios::polish_sphere, m)?)?;
+    m.add_function(wrap_pyfunction!(scenarios::run_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(integrators::solve_ivp, m)?)?;
     Ok(())
 }

@@ -1,18 +1,23 @@
 //! `hfmc.scenarios`: the paper's polishing run ([`PyPolishSphere`], `polish_sphere`), its
 //! record ([`PySimResult`], `hfmc.SimResult`) and parallel batches of variants
-//! (`run_batch`).
+//! (`run_batch`, over `hfmc_sim::batch`).
 //!
 //! Runs and batches release the GIL while they integrate: other Python threads go on, and
-//! a batch's worker threads (a local rayon pool, `hfmc_sim::batch`) never wait for it,
-//! except for the short moments where a progress callback or the progress bar runs. A
-//! single run cannot be interrupted with Ctrl-C (it does not look at signals); a batch
-//! checks for a pending `KeyboardInterrupt` each time a variant finishes, then starts no
-//! further variant and raises it once the running ones are done.
+//! a batch's worker threads (a local rayon pool) only take it for the short moments where
+//! the progress bar or a progress callback runs. A single run cannot be interrupted with
+//! Ctrl-C (the integrator does not look at signals). A batch runs on a helper thread while
+//! the calling thread looks for pending signals every 100 ms: on Ctrl-C no further
+//! variant is started, and `KeyboardInterrupt` is raised once the running ones are done.
+//!
+//! A `SimResult` hands out a new numpy array at each attribute access (the record itself
+//! is immutable). The progress bar is written through `sys.stderr` (so pytest, Jupyter and
+//! redirections see it), not to file descriptor 2.
 
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::Mutex;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, mpsc};
+use std::time::{Duration, Instant};
 
 use hfmc_sim::batch::{BatchOptions, run_batch_until};
 use hfmc_sim::result::{SimResult, Table};
@@ -21,7 +26,7 @@ use numpy::ndarray::{ArrayView1, ArrayView2, ArrayView3};
 use numpy::{PyArray1, PyArray2, PyArray3, ToPyArray};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyFloat, PyList};
+use pyo3::types::{PyDict, PyFloat};
 
 use crate::errors::{Kind, input_error, new_err, sim_err, with_note};
 use crate::robot::PyRobot;
@@ -780,19 +785,124 @@ pub fn run_batch(
         configs.push(scn.get().config.clone());
     }
     let total = configs.len();
-    let callback = match progress {
-        Progress::Bar(_) => None,
+    let (bar, callback) = match progress {
+        Progress::Bar(on) => (on, None),
         Progress::Callback(f) => {
             if !f.bind(py).is_callable() {
                 return Err(input_error(
                     "progress must be True, False or a callable f(done, total)",
                 ));
             }
-            Some(f)
+            (false, Some(f))
         }
     };
-    let bar = matches!(progress_flag(&callback, total), true) && !callback_is_some(&callback)
-        && bar_enabled(&progress_bar_state());
-    let _ = bar;
-    unreachable!()
+    let options = BatchOptions { threads };
+    let start = Instant::now();
+    if bar && total > 0 {
+        draw_bar(py, 0, total, 0.0);
+    }
+    // the first exception of the progress callback; Ctrl-C on the main thread sets `stop`
+    let failure: Mutex<Option<PyErr>> = Mutex::new(None);
+    let stop = AtomicBool::new(false);
+    let report = |done: usize, total: usize| -> ControlFlow<()> {
+        if bar || callback.is_some() {
+            Python::attach(|py| {
+                if bar {
+                    draw_bar(py, done, total, start.elapsed().as_secs_f64());
+                }
+                if let Some(f) = &callback {
+                    let mut slot = failure.lock().unwrap_or_else(|e| e.into_inner());
+                    if slot.is_none()
+                        && let Err(e) = f.bind(py).call1((done, total))
+                    {
+                        *slot = Some(with_note(
+                            py,
+                            e,
+                            "raised by the progress callback of hfmc.scenarios.run_batch".into(),
+                        ));
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+            });
+        }
+        if stop.load(Ordering::Relaxed) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    // The batch runs on a helper thread, so that this (the main) thread can look for
+    // Ctrl-C: Python runs signal handlers on the main thread only.
+    let mut interrupt: Option<PyErr> = None;
+    let outcomes = std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel::<()>();
+        let (configs, options) = (&configs, &options);
+        let worker = scope.spawn(move || {
+            let out = run_batch_until(configs, options, report);
+            let _ = tx.send(());
+            out
+        });
+        let mut rx = rx;
+        loop {
+            // (the receiver is Send but not Sync: move it in and back out)
+            let (waited, back) = py.detach(move || {
+                let waited = rx.recv_timeout(Duration::from_millis(100));
+                (waited, rx)
+            });
+            rx = back;
+            match waited {
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupt.is_none()
+                        && let Err(e) = py.check_signals()
+                    {
+                        stop.store(true, Ordering::Relaxed);
+                        interrupt = Some(e);
+                    }
+                }
+                _ => break,
+            }
+        }
+        py.detach(|| worker.join())
+    });
+    let outcomes = match outcomes {
+        Ok(o) => o,
+        Err(panic) => std::panic::resume_unwind(panic),
+    };
+    if let Some(e) = interrupt {
+        if bar {
+            // end the bar's line, which never reached total/total
+            let _ = py
+                .import("sys")
+                .and_then(|sys| sys.getattr("stderr"))
+                .and_then(|err| err.call_method1("write", ("\n",)));
+        }
+        return Err(e);
+    }
+    if let Some(e) = failure.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        return Err(e);
+    }
+    let mut out = Vec::with_capacity(total);
+    for (i, outcome) in outcomes.into_iter().enumerate() {
+        match outcome {
+            Some(Ok(r)) => out.push(Py::new(py, PySimResult::from(r))?.into_any()),
+            Some(Err(e)) => {
+                let err = with_note(
+                    py,
+                    sim_err(e),
+                    format!("raised by scenarios[{i}] of hfmc.scenarios.run_batch"),
+                );
+                if raise {
+                    return Err(err);
+                }
+                out.push(err.into_value(py).into_any());
+            }
+            None => {
+                return Err(new_err(
+                    Kind::Hfmc,
+                    format!("scenarios[{i}] was not run (the batch was stopped)"),
+                ));
+            }
+        }
+    }
+    Ok(out)
 }

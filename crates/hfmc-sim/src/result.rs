@@ -150,6 +150,14 @@ impl SimResult {
     /// Writes the MCAP log of `specs/mcap-log.md` (every channel at every sample, `/tf`
     /// with every link's pose, the `hfmc.run` metadata).
     pub fn save_mcap(&self, path: impl AsRef<Path>) -> Result<()> {
+        if self.tau.rows() != self.len() || self.solver.len() != self.len() {
+            return Err(crate::Error::Log {
+                path: path.as_ref().display().to_string(),
+                reason: "the run recorded only its states (Recording::States): a log needs \
+                         the full record"
+                    .into(),
+            });
+        }
         let meta: RunMetadata = self.metadata.iter().cloned().collect();
         let mut logger = McapLogger::create(path.as_ref(), &meta)?;
         let mut data = hfmc_core::Data::new(&self.model);
