@@ -43,6 +43,7 @@ __all__ = [
     "__version__",
     "polish_sphere",
     "run_batch",
+    "solve_ivp",
 ]
 
 __version__: str
