@@ -4,41 +4,14 @@
 //! `solve`: `Info::reset` → `Timers::reset_timer("solve")` drops the nested timer maps). If a
 //! Clarabel upgrade changes that count, this test fails and the module docs must be updated.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use hfmc_core::cone::{
     ConeBlock, ProjectionStatus, ProjectorOptions, WrenchCone, WrenchProjector, cone_margin,
 };
 
-struct Counting;
+#[path = "../../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations<F: FnMut()>(mut f: F) -> usize {
-    let before = COUNT.with(|c| c.get());
-    f();
-    COUNT.with(|c| c.get()) - before
-}
+use counting_alloc::allocations;
 
 fn check(cone: WrenchCone, inside: &[f64], outside: &[[f64; 8]]) {
     let m = cone.dim();

@@ -1,43 +1,16 @@
 //! One controller step allocates nothing (counting global allocator), for every shipped law
 //! and with the Clarabel projection enabled and exercised.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::DiscOnSphere;
 use hfmc_core::control::*;
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use nalgebra::Vector6;
 
-struct Counting;
+#[path = "../../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations<F: FnMut()>(mut f: F) -> usize {
-    let before = COUNT.with(|c| c.get());
-    f();
-    COUNT.with(|c| c.get()) - before
-}
+use counting_alloc::allocations;
 
 fn check<ML: MotionLaw, FL: ForceLaw>(
     sys: &ConstrainedRobot<DiscOnSphere>,

@@ -1,33 +1,12 @@
 //! The closed loop's right-hand side (joint reference, controller, plant dynamics (18) and
 //! the stabilisation) allocates nothing: counting global allocator.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use hfmc_sim::scenarios::{ControllerKind, PolishSphere};
 
-struct Counting;
+#[path = "../../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use counting_alloc::allocations;
 
 #[test]
 fn the_right_hand_side_does_not_allocate() {
@@ -47,12 +26,12 @@ fn the_right_hand_side_does_not_allocate() {
         let z = run.initial_state().to_vec();
         let mut dz = vec![0.0; z.len()];
         run.rhs(0.0, &z, &mut dz).unwrap(); // warm-up
-        let before = COUNT.with(|c| c.get());
-        for k in 0..200 {
-            let t = 0.0149 * k as f64; // across arcs, corners and partition switches
-            run.rhs(t, &z, &mut dz).unwrap();
-        }
-        let n = COUNT.with(|c| c.get()) - before;
+        let n = allocations(|| {
+            for k in 0..200 {
+                let t = 0.0149 * k as f64; // across arcs, corners and partition switches
+                run.rhs(t, &z, &mut dz).unwrap();
+            }
+        });
         assert_eq!(
             n, 0,
             "{:?}: {n} allocations in 200 right-hand-side evaluations",
@@ -64,7 +43,8 @@ fn the_right_hand_side_does_not_allocate() {
 
 #[test]
 fn the_counter_counts() {
-    let before = COUNT.with(|c| c.get());
-    std::hint::black_box(vec![1u8; 3]);
-    assert_eq!(COUNT.with(|c| c.get()) - before, 1);
+    let n = allocations(|| {
+        std::hint::black_box(vec![1u8; 3]);
+    });
+    assert_eq!(n, 1);
 }
