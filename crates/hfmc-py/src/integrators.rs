@@ -60,12 +60,11 @@ fn solve_with<I: Integrator>(
     y0: &[f64],
     t_eval: &[f64],
     discontinuities: &[f64],
-    out_t: &mut Vec<f64>,
-    out_y: &mut Vec<f64>,
+    out: &mut (Vec<f64>, Vec<f64>),
 ) -> (Result<(), IntegrationError>, Stats) {
     let r = integrator.solve(sys, t0, y0, t_eval, discontinuities, |t, y, _| {
-        out_t.push(t);
-        out_y.extend_from_slice(y);
+        out.0.push(t);
+        out.1.extend_from_slice(y);
         ControlFlow::Continue(())
     });
     (r.map(|_| ()), *integrator.stats())
@@ -134,7 +133,7 @@ pub fn solve_ivp<'py>(
         n,
         error: None,
     };
-    let (mut out_t, mut out_y) = (Vec::new(), Vec::new());
+    let mut out = (Vec::new(), Vec::new());
     let solver_error = |e: IntegrationError| match e {
         IntegrationError::InvalidOptions { .. } | IntegrationError::DimensionMismatch { .. } => {
             input_error(e.to_string())
@@ -178,6 +177,7 @@ pub fn solve_ivp<'py>(
         return Err(e);
     }
     result.map_err(solver_error)?;
+    let (out_t, out_y) = out;
     let k = out_t.len();
     // (k, n) row-major → scipy's (n, k)
     let y = PyArray2::from_vec2(
