@@ -150,8 +150,7 @@ pub fn solve_ivp<'py>(
                 &y0,
                 &t_eval,
                 &discontinuities,
-                &mut out_t,
-                &mut out_y,
+                &mut out,
             )
         }
         "rk45" => {
@@ -163,8 +162,7 @@ pub fn solve_ivp<'py>(
                 &y0,
                 &t_eval,
                 &discontinuities,
-                &mut out_t,
-                &mut out_y,
+                &mut out,
             )
         }
         other => {
