@@ -410,7 +410,7 @@ pub enum ConePolicy {
     /// inside Clarabel per solve, i.e. per step whose `λ_d` leaves the cone).
     Project(ProjectorOptions),
     /// Replace `λ_d` by its projection into the cone in closed form
-    /// ([`project_exact`](crate::cone::project_exact)): exact and allocation-free.
+    /// ([`project_exact`]): exact and allocation-free.
     ProjectExact,
     /// Fail with [`Error::OutsideWrenchCone`] when `λ_d` leaves the cone.
     Refuse,

@@ -1,4 +1,4 @@
-//! The rigid-body algorithms. Each takes the immutable [`Model`](crate::Model), writes into
+//! The rigid-body algorithms. Each takes the immutable [`Model`], writes into
 //! a [`Data`](crate::Data) made for it, checks sizes and finiteness of its inputs, and
 //! allocates nothing.
 //!
