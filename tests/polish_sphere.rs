@@ -302,3 +302,21 @@ fn a_states_only_record_cannot_be_logged() {
     ));
     std::fs::remove_file(&path).ok();
 }
+
+#[test]
+fn the_recorded_reference_pose_is_row_major_and_tangent() {
+    let r = paper_run();
+    let (a0, radius) = (nalgebra::Vector3::new(1.0, 0.0, 0.2), 0.4);
+    for i in (0..r.len()).step_by(50) {
+        let rot = r.ref_rotation.row(i);
+        // third column of the row-major R_d: the disc axis, along the outward normal
+        let z = nalgebra::Vector3::new(rot[2], rot[5], rot[8]);
+        let p = r.ref_position.row(i);
+        let n = (nalgebra::Vector3::new(p[0], p[1], p[2]) - a0) / radius;
+        assert!(
+            (z - n).amax() < 1e-12,
+            "R_d e3 = {z:?}, normal {n:?} at t = {}",
+            r.t[i]
+        );
+    }
+}

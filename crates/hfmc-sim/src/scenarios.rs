@@ -7,7 +7,7 @@
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 
 use hfmc_core::cone::cone_margin;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
@@ -529,12 +529,8 @@ impl PreparedRun {
             r.position.push(cd.pose.trans.as_slice());
             let g = self.reference.eval(t)?;
             r.ref_position.push(g.pose.trans.as_slice());
-            let rot: DMatrix<f64> = DMatrix::from_iterator(3, 3, g.pose.rot.iter().copied());
-            let row_major: Vec<f64> = (0..3)
-                .flat_map(|i| (0..3).map(move |j| (i, j)))
-                .map(|(i, j)| rot[(i, j)])
-                .collect();
-            r.ref_rotation.push(&row_major);
+            // row-major R_d: the column-major storage of its transpose
+            r.ref_rotation.push(g.pose.rot.transpose().as_slice());
             r.ref_twist.push(g.twist.to_vector().as_slice());
         }
         Ok(())
