@@ -27,7 +27,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| p.project_into(black_box(&outside), &mut out).unwrap())
     });
     c.bench_function("cone_margin/sphere", |b| {
-        b.iter(|| cone_margin(&cone, black_box(&outside)))
+        b.iter(|| cone_margin(&cone, black_box(&outside)).unwrap())
     });
 }
 

@@ -286,7 +286,7 @@ impl WrenchCone {
     /// # Panics
     /// If `lambda.len() != self.dim()`.
     pub fn contains(&self, lambda: &[f64]) -> bool {
-        cone_margin(self, lambda) >= 0.0
+        lambda.len() == self.dim && margin_unchecked(self, lambda) >= 0.0
     }
 
     /// `true` if `lambda_d` pulls on a unilateral row: a negative normal force (the axis of a
@@ -316,13 +316,19 @@ impl WrenchCone {
 /// bound of the distance to the cone: it is exact when a single block is violated and, for a
 /// second-order block, the point is not in the region that projects to the apex
 /// (`λ_axis + μ‖λ_tangential‖ ≥ 0`); for points that project to the apex the distance is the
-/// block's norm, larger than `−margin`. A NaN in a constrained row gives NaN (never "inside").
-/// Cheap and allocation-free.
+/// block's norm, larger than `−margin`. Cheap and allocation-free.
 ///
-/// # Panics
-/// If `lambda.len() != cone.dim()`.
-pub fn cone_margin(cone: &WrenchCone, lambda: &[f64]) -> f64 {
-    assert_eq!(lambda.len(), cone.dim, "lambda has the wrong size");
+/// # Errors
+/// [`Error::DimensionMismatch`] if `lambda.len() != cone.dim()`, [`Error::NonFiniteInput`]
+/// for a NaN or infinity in `lambda`.
+pub fn cone_margin(cone: &WrenchCone, lambda: &[f64]) -> Result<f64> {
+    check_vector("lambda", lambda, cone.dim)?;
+    Ok(margin_unchecked(cone, lambda))
+}
+
+/// [`cone_margin`] for a `lambda` of the right size (a NaN in a constrained row gives NaN,
+/// never "inside").
+fn margin_unchecked(cone: &WrenchCone, lambda: &[f64]) -> f64 {
     let mut margin = f64::INFINITY;
     for block in &cone.blocks {
         let m = block.margin(lambda);
@@ -660,7 +666,7 @@ impl WrenchProjector {
             });
         }
         let lifts_off = self.cone.lifts_off(lambda_d);
-        if cone_margin(&self.cone, lambda_d) >= 0.0 {
+        if margin_unchecked(&self.cone, lambda_d) >= 0.0 {
             out.copy_from_slice(lambda_d);
             return Ok(ProjectionReport {
                 moved: false,

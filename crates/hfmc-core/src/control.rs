@@ -574,7 +574,7 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         sys.lambda_desired_from(&mut self.cd, &wrench)?;
         out.lambda_ref_raw.copy_from(&self.cd.lambda_d);
         let cone = sys.constraint().cone();
-        out.cone_margin = cone_margin(cone, out.lambda_ref_raw.as_slice());
+        out.cone_margin = cone_margin(cone, out.lambda_ref_raw.as_slice())?;
         out.lifts_off = cone.lifts_off(out.lambda_ref_raw.as_slice());
         out.projected = false;
         out.lambda_ref.copy_from(&out.lambda_ref_raw);

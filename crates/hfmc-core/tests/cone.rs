@@ -139,7 +139,7 @@ fn inside_comes_back_bitwise_unchanged() {
     // mixed cone: free rows take any value
     let mut p = projector(mixed());
     let ld = [0.1, 2.0, 1.0, -1e6, 0.0, 0.3, 0.5];
-    assert!(cone_margin(p.cone(), &ld) > 0.0);
+    assert!(cone_margin(p.cone(), &ld).unwrap() > 0.0);
     let r = p.project(&ld).unwrap();
     assert!(
         r.lambda
@@ -158,7 +158,7 @@ fn outside_matches_closed_form_on_the_sphere_cone() {
     let (mut outside, mut apex, mut worst) = (0, 0, 0.0f64);
     for _ in 0..600 {
         let ld = random_lambda(&mut rng, 3);
-        if cone_margin(&cone, &ld) >= 0.0 {
+        if cone_margin(&cone, &ld).unwrap() >= 0.0 {
             continue;
         }
         outside += 1;
@@ -170,7 +170,11 @@ fn outside_matches_closed_form_on_the_sphere_cone() {
         assert!(err <= 1e-7, "λ_d = {ld:?}: {:?} vs {exact:?}", r.lambda);
         assert!(r.moved);
         assert_eq!(r.status, ProjectionStatus::Solved);
-        assert!(cone_margin(&cone, &r.lambda) >= 0.0, "{:?}", r.lambda);
+        assert!(
+            cone_margin(&cone, &r.lambda).unwrap() >= 0.0,
+            "{:?}",
+            r.lambda
+        );
         assert!((r.distance - dist(&ld, &exact)).abs() <= 1e-7 * scale);
         assert!(r.iterations >= 1 && r.iterations <= 50);
         assert_eq!(r.lifts_off, ld[0] < 0.0);
@@ -197,7 +201,7 @@ fn outside_matches_closed_form_with_mixed_blocks() {
     let mut n = 0;
     for _ in 0..600 {
         let ld = random_lambda(&mut rng, 7);
-        if cone_margin(&cone, &ld) >= 0.0 {
+        if cone_margin(&cone, &ld).unwrap() >= 0.0 {
             continue;
         }
         n += 1;
@@ -208,7 +212,7 @@ fn outside_matches_closed_form_with_mixed_blocks() {
         worst = worst.max(err);
         assert!(err <= 1e-7, "λ_d = {ld:?}: {:?} vs {exact:?}", r.lambda);
         assert_eq!(r.status, ProjectionStatus::Solved);
-        assert!(cone_margin(&cone, &r.lambda) >= 0.0);
+        assert!(cone_margin(&cone, &r.lambda).unwrap() >= 0.0);
         // the free row is never touched; a violated non-negative row is exactly 0
         assert_eq!(r.lambda[3].to_bits(), ld[3].to_bits());
         if ld[1] < 0.0 {
@@ -358,30 +362,46 @@ fn margin_on_simple_cases() {
     let mu = TAN_ALPHA;
     let k = (1.0 + mu * mu).sqrt();
     let c = sphere();
-    assert!((cone_margin(&c, &[1.0, 0.0, 0.0]) - mu / k).abs() < 1e-15);
-    assert_eq!(cone_margin(&c, &[0.0, 0.0, 0.0]), 0.0);
-    assert!((cone_margin(&c, &[-1.0, 0.0, 0.0]) + mu / k).abs() < 1e-15);
-    assert!((cone_margin(&c, &[2.0, 0.0, 3.0 * mu]) + mu / k).abs() < 1e-15);
-    assert!(cone_margin(&c, &[1.0, 0.6 * mu, 0.8 * mu]).abs() < 1e-15);
-    assert!(cone_margin(&c, &[f64::NAN, 0.0, 0.0]).is_nan());
-    assert!(cone_margin(&c, &[1.0, f64::NAN, 0.0]).is_nan());
+    assert!((cone_margin(&c, &[1.0, 0.0, 0.0]).unwrap() - mu / k).abs() < 1e-15);
+    assert_eq!(cone_margin(&c, &[0.0, 0.0, 0.0]).unwrap(), 0.0);
+    assert!((cone_margin(&c, &[-1.0, 0.0, 0.0]).unwrap() + mu / k).abs() < 1e-15);
+    assert!((cone_margin(&c, &[2.0, 0.0, 3.0 * mu]).unwrap() + mu / k).abs() < 1e-15);
+    assert!(cone_margin(&c, &[1.0, 0.6 * mu, 0.8 * mu]).unwrap().abs() < 1e-15);
+    assert!(matches!(
+        cone_margin(&c, &[f64::NAN, 0.0, 0.0]),
+        Err(hfmc_core::Error::NonFiniteInput { index: 0, .. })
+    ));
+    assert!(cone_margin(&c, &[1.0, f64::NAN, 0.0]).is_err());
+    assert!(matches!(
+        cone_margin(&c, &[1.0, 0.0]),
+        Err(hfmc_core::Error::DimensionMismatch {
+            what: "lambda",
+            expected: 3,
+            got: 2
+        })
+    ));
 
     let p = WrenchCone::point_on_surface();
-    assert_eq!(cone_margin(&p, &[2.5]), 2.5);
-    assert_eq!(cone_margin(&p, &[-0.5]), -0.5);
+    assert_eq!(cone_margin(&p, &[2.5]).unwrap(), 2.5);
+    assert_eq!(cone_margin(&p, &[-0.5]).unwrap(), -0.5);
 
     assert_eq!(
-        cone_margin(&WrenchCone::free(4), &[1.0, -1e9, 0.0, 3.0]),
+        cone_margin(&WrenchCone::free(4), &[1.0, -1e9, 0.0, 3.0]).unwrap(),
         f64::INFINITY
     );
-    assert_eq!(cone_margin(&WrenchCone::free(0), &[]), f64::INFINITY);
+    assert_eq!(
+        cone_margin(&WrenchCone::free(0), &[]).unwrap(),
+        f64::INFINITY
+    );
 
-    // the minimum over blocks, NaN in a free row ignored
+    // the minimum over blocks; a NaN even in a free row is refused (a force is finite)
     let m = mixed();
     let ld = [0.0, 0.25, 1.0, f64::NAN, 0.0, 0.0, 10.0];
-    assert!((cone_margin(&m, &ld) - 0.25).abs() < 1e-15);
+    assert!(cone_margin(&m, &ld).is_err());
+    let ld = [0.0, 0.25, 1.0, -7.0, 0.0, 0.0, 10.0];
+    assert!((cone_margin(&m, &ld).unwrap() - 0.25).abs() < 1e-15);
     let ld = [0.0, 5.0, 1.0, 0.0, 0.0, 0.0, 1.0];
-    assert!((cone_margin(&m, &ld) - mu / k).abs() < 1e-15);
+    assert!((cone_margin(&m, &ld).unwrap() - mu / k).abs() < 1e-15);
 }
 
 #[test]
@@ -401,7 +421,7 @@ fn margin_is_the_distance_to_the_boundary_inside() {
     let mut n = 0;
     while n < 300 {
         let l = random_lambda(&mut rng, 4);
-        let margin = cone_margin(&cone, &l);
+        let margin = cone_margin(&cone, &l).unwrap();
         if margin <= 0.0 {
             continue;
         }
@@ -419,13 +439,13 @@ fn margin_is_the_distance_to_the_boundary_inside() {
         }
         // stepping `margin` along it lands on the boundary ...
         let on: Vec<f64> = (0..4).map(|i| l[i] + margin * nu[i]).collect();
-        assert!(cone_margin(&cone, &on).abs() <= 1e-12 * norm(&l).max(1.0));
+        assert!(cone_margin(&cone, &on).unwrap().abs() <= 1e-12 * norm(&l).max(1.0));
         // ... and the ball of radius `margin` is inside
         for _ in 0..10 {
             let d: Vec<f64> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
             let dn = norm(&d);
             let q: Vec<f64> = (0..4).map(|i| l[i] + 0.999 * margin * d[i] / dn).collect();
-            assert!(cone_margin(&cone, &q) >= 0.0);
+            assert!(cone_margin(&cone, &q).unwrap() >= 0.0);
         }
     }
 }
@@ -439,7 +459,7 @@ fn minus_margin_bounds_the_distance_outside_and_is_exact_off_the_apex_region() {
     let (mut exact_region, mut apex_region) = (0, 0);
     for _ in 0..500 {
         let l = random_lambda(&mut rng, 3);
-        let margin = cone_margin(&cone, &l);
+        let margin = cone_margin(&cone, &l).unwrap();
         if margin >= 0.0 {
             continue;
         }
@@ -467,7 +487,7 @@ fn minus_margin_bounds_the_distance_outside_and_is_exact_off_the_apex_region() {
     let ld = [0.0, -1.0, 1.0, 0.0, 0.0, 0.0, -2.0]; // row 1 and the block (6, 4) violated
     let d = projector(m.clone()).project(&ld).unwrap().distance;
     assert!((d - (1.0f64 + 4.0).sqrt()).abs() < 1e-9);
-    assert!(-cone_margin(&m, &ld) < d);
+    assert!(-cone_margin(&m, &ld).unwrap() < d);
 }
 
 #[test]
@@ -692,7 +712,7 @@ fn huge_finite_forces_do_not_overflow() {
     let big = 1e200;
     // inside (‖t‖² overflows, the norm does not)
     let ld = [big, 0.6 * 0.04 * big, 0.8 * 0.04 * big];
-    assert!(cone_margin(&cone, &ld) > 0.0);
+    assert!(cone_margin(&cone, &ld).unwrap() > 0.0);
     let mut p = projector(cone.clone());
     assert!(!p.project(&ld).unwrap().moved);
     // outside, onto the surface

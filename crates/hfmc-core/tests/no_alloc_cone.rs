@@ -40,7 +40,7 @@ fn check(cone: WrenchCone, inside: &[f64], outside: &[[f64; 8]]) {
                 let r = p.project_into(&ld[..m], &mut out).unwrap();
                 statuses.push(r.status);
                 solves += 1;
-                assert!(cone_margin(p.cone(), &out) >= 0.0);
+                assert!(cone_margin(p.cone(), &out).unwrap() >= 0.0);
             }
         }
     });

@@ -188,9 +188,9 @@ impl PyConstraint {
     }
 }
 
-/// `cone_margin` of `lam` (checked by the caller).
-fn margin_of(c: &dyn Constraint, lam: &[f64]) -> f64 {
-    cone_margin(c.cone(), lam)
+/// `cone_margin` of `lam`.
+fn margin_of(c: &dyn Constraint, lam: &[f64]) -> PyResult<f64> {
+    core_call(|| cone_margin(c.cone(), lam))
 }
 
 /// The one-shot projection of `lam` onto the cone of `c`.
@@ -307,7 +307,7 @@ impl PyConstraint {
     /// Signed distance of `lam` (m,) to the boundary of the wrench cone: ≥ 0 inside, < 0
     /// outside (exact inside; outside a lower bound of the distance to the cone).
     fn cone_margin(&self, lam: &Bound<'_, PyAny>) -> PyResult<f64> {
-        Ok(margin_of(&*self.inner, &self.lambda(lam)?))
+        margin_of(&*self.inner, &self.lambda(lam)?)
     }
 
     /// Whether `lam` (m,) pulls on a unilateral row (a negative normal force: the tool would
@@ -893,7 +893,7 @@ impl PyConstrainedRobot {
     /// The constraint's `cone_margin(lam)`: ≥ 0 inside the wrench cone.
     fn cone_margin(&self, lam: &Bound<'_, PyAny>) -> PyResult<f64> {
         let lam = self.lambda(lam)?;
-        Ok(margin_of(&**self.sys.constraint(), lam.as_slice()))
+        margin_of(&**self.sys.constraint(), lam.as_slice())
     }
 
     /// The constraint's `lifts_off(lam)`.

@@ -524,7 +524,7 @@ impl PreparedRun {
             r.cone_margin.push(cone_margin(
                 self.closed_loop.plant().constraint().cone(),
                 cd.lambda.as_slice(),
-            ));
+            )?);
             r.omega.push(cd.twist.ang.as_slice());
             r.position.push(cd.pose.trans.as_slice());
             let g = self.reference.eval(t)?;
