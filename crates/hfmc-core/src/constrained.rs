@@ -294,6 +294,13 @@ impl<C: Constraint> ConstrainedRobot<C> {
     ) -> Result<()> {
         Self::need_position(cd)?;
         check_vector("tau", tau, self.dof())?;
+        if out.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                what: "beta_t_mul out",
+                expected: self.dof(),
+                got: out.len(),
+            });
+        }
         beta_t_apply(cd, tau);
         out.copy_from(&cd.tmp_n);
         Ok(())
@@ -318,11 +325,22 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Ok((&cd.tau_motion, &cd.tau_force))
     }
 
-    /// `β_qᵀ` (n×n, eq. (15)) at the last position update, into `out`.
-    pub fn beta_t(&self, cd: &ConstrainedData, out: &mut DMatrix<f64>) {
+    /// `β_qᵀ` (n×n, eq. (15)) at the last position update, into `out` (n×n). Allocates a
+    /// temporary: meant for analysis, not for the control loop.
+    pub fn beta_t(&self, cd: &ConstrainedData, out: &mut DMatrix<f64>) -> Result<()> {
+        Self::need_position(cd)?;
+        let n = self.dof();
+        if out.shape() != (n, n) {
+            return Err(Error::DimensionMismatch {
+                what: "beta_t out (n·n entries)",
+                expected: n * n,
+                got: out.len(),
+            });
+        }
         // E_qᵀ M_λ (M⁻¹E_qᵀ)ᵀ
         let t = &cd.e_q.transpose() * &cd.m_lambda;
         t.mul_to(&cd.minv_eqt.transpose(), out);
+        Ok(())
     }
 
     /// `λ_d = M_λ E_q M⁻¹ Jᵀ D_d` (eq. (50)) for a reference wrench `wrench = (ρ, l)` in the
@@ -377,21 +395,38 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Ok(())
     }
 
-    /// The contact wrench `D = E_gᵀ λ` (6, in the tool frame) for parameters `lambda`.
-    pub fn contact_wrench(&self, cd: &ConstrainedData, lambda: &DVector<f64>) -> Vector6<f64> {
+    /// The contact wrench `D = E_gᵀ λ` (6, in the tool frame) for parameters `lambda` (m),
+    /// at the last position update.
+    pub fn contact_wrench(
+        &self,
+        cd: &ConstrainedData,
+        lambda: &DVector<f64>,
+    ) -> Result<Vector6<f64>> {
+        Self::need_position(cd)?;
+        check_vector("lambda", lambda.as_slice(), self.dim())?;
         let mut w = Vector6::zeros();
         cd.e_g.tr_mul_to(lambda, &mut w);
-        w
+        Ok(w)
     }
 
-    /// The contact torques `D_q = E_qᵀ λ` (n, eq. (16)), into `out`.
+    /// The contact torques `D_q = E_qᵀ λ` (n, eq. (16)) for `lambda` (m), into `out` (n).
     pub fn contact_torques(
         &self,
         cd: &ConstrainedData,
         lambda: &DVector<f64>,
         out: &mut DVector<f64>,
-    ) {
+    ) -> Result<()> {
+        Self::need_position(cd)?;
+        check_vector("lambda", lambda.as_slice(), self.dim())?;
+        if out.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                what: "contact_torques out",
+                expected: self.dof(),
+                got: out.len(),
+            });
+        }
         cd.e_q.tr_mul_to(lambda, out);
+        Ok(())
     }
 }
 

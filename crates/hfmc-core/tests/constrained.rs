@@ -178,7 +178,7 @@ fn projectors_beta_alpha() {
         let n = c.sys.dof();
         c.sys.update_position(&mut c.cd, &c.q).unwrap();
         let mut beta = DMatrix::zeros(n, n);
-        c.sys.beta_t(&c.cd, &mut beta);
+        c.sys.beta_t(&c.cd, &mut beta).unwrap();
         assert!(
             (&beta * &beta - &beta).amax() < TOL * beta.amax().max(1.0),
             "β² = β"
@@ -225,7 +225,7 @@ fn forward_dynamics_agrees_with_kkt() {
         assert!((sol.rows(n, m) + &lambda).amax() < TOL * amax(&lambda));
         // (16): D_q = E_qᵀ λ
         let mut dq = DVector::zeros(n);
-        c.sys.contact_torques(&c.cd, &lambda, &mut dq);
+        c.sys.contact_torques(&c.cd, &lambda, &mut dq).unwrap();
         let mq = &c.cd.data.mass * &qdd + &c.cd.data.nle - DVector::from_vec(tau.clone());
         assert!((mq - dq).amax() < TOL * amax(&lambda) * 10.0);
     }
@@ -344,7 +344,7 @@ fn lambda_desired_reproduces_the_reference_wrench() {
             "{}: λ_d = {ld}",
             c.sys.constraint().name()
         );
-        let d = c.sys.contact_wrench(&c.cd, &ld);
+        let d = c.sys.contact_wrench(&c.cd, &ld).unwrap();
         assert!((d - wrench).amax() < TOL * 20.0);
     }
 }

@@ -826,7 +826,7 @@ impl PyConstrainedRobot {
         let (sys, cd) = (&self.sys, &mut self.cd);
         core_call(|| sys.update_position(cd, &q))?;
         let mut beta_t = DMatrix::zeros(n, n);
-        self.sys.beta_t(&self.cd, &mut beta_t);
+        self.sys.beta_t(&self.cd, &mut beta_t).map_err(core_err)?;
         let alpha_t = DMatrix::identity(n, n) - &beta_t;
         Ok((matrix_out(py, &alpha_t), matrix_out(py, &beta_t)))
     }

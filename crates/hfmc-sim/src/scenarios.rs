@@ -512,7 +512,7 @@ impl PreparedRun {
             r.partition_index.push(out.partition_index);
             let cd = self.closed_loop.plant_data();
             r.lam.push(cd.lambda.as_slice());
-            let w = self.closed_loop.plant().contact_wrench(cd, &cd.lambda);
+            let w = self.closed_loop.plant().contact_wrench(cd, &cd.lambda)?;
             r.force.push(&[w[0], w[1], w[2]]);
             r.torque.push(&[w[3], w[4], w[5]]);
             let d = cd.pose.trans - a0;
