@@ -165,6 +165,18 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
     /// Writes `ż` into `dz` if given.
     pub fn evaluate(&mut self, t: f64, z: &[f64], dz: Option<&mut [f64]>) -> Result<()> {
         let n = self.dof();
+        hfmc_core::error::check_finite("t", &[t])?;
+        hfmc_core::error::check_vector("z", z, 2 * n)?;
+        if let Some(dz) = &dz
+            && dz.len() != 2 * n
+        {
+            return Err(hfmc_core::Error::DimensionMismatch {
+                what: "dz",
+                expected: 2 * n,
+                got: dz.len(),
+            }
+            .into());
+        }
         let (q, v) = z.split_at(n);
         self.reference
             .eval(t, &mut self.q_ref, &mut self.qd_ref, &mut self.qdd_ref)?;

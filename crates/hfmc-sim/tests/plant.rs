@@ -113,3 +113,19 @@ fn energy_is_conserved_and_drift_bounded_with_zero_torque() {
     );
     assert!(worst_gap < 1e-6, "drift-off {worst_gap:e}");
 }
+
+#[test]
+fn bad_states_are_typed_errors() {
+    let mut run = hfmc_sim::scenarios::PolishSphere::default()
+        .prepare()
+        .unwrap();
+    let z = run.initial_state().to_vec();
+    let mut dz = vec![0.0; 12];
+    assert!(run.rhs(0.0, &z[..11], &mut dz).is_err());
+    assert!(run.rhs(0.0, &z, &mut dz[..5]).is_err());
+    assert!(run.rhs(f64::NAN, &z, &mut dz).is_err());
+    let mut bad = z.clone();
+    bad[3] = f64::INFINITY;
+    assert!(run.rhs(0.0, &bad, &mut dz).is_err());
+    assert!(run.rhs(0.0, &z, &mut dz).is_ok());
+}
