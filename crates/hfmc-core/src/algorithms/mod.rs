@@ -25,17 +25,10 @@ pub use jacobian::{
 pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
-#[allow(unused_imports)]
 pub(crate) use coriolis::coriolis_matrix_unchecked;
-#[allow(unused_imports)]
 pub(crate) use crba::mass_matrix_unchecked;
-#[allow(unused_imports)]
-pub(crate) use jacobian::{
-    frame_jacobian_dot_unchecked, frame_jacobian_unchecked, frame_jdot_qdot_unchecked,
-};
-#[allow(unused_imports)]
+pub(crate) use jacobian::{frame_jacobian_dot_unchecked, frame_jacobian_unchecked};
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
-#[allow(unused_imports)]
 pub(crate) use rnea::{gravity_unchecked, rnea_unchecked};
 
 use crate::error::{Result, check_vector};
