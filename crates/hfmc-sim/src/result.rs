@@ -249,19 +249,13 @@ fn tf_plan(model: &Model) -> Vec<(String, String, TfLink)> {
         .map(|f| {
             let (parent, how) = match f.body {
                 None => ("world".to_string(), TfLink::Base(f.body_from_frame)),
-                Some(b) if f.name == joints[b].body_name => {
-                    let parent = match joints[b].parent {
-                        Some(p) if has_frame(&joints[p].body_name) => joints[p].body_name.clone(),
-                        Some(_) => "world".to_string(),
-                        None => "world".to_string(),
-                    };
-                    match joints[b].parent {
-                        Some(p) if !has_frame(&joints[p].body_name) => {
-                            (parent, TfLink::World(b, f.body_from_frame))
-                        }
-                        _ => (parent, TfLink::BodyInParent(b)),
+                Some(b) if f.name == joints[b].body_name => match joints[b].parent {
+                    None => ("world".to_string(), TfLink::BodyInParent(b)),
+                    Some(p) if has_frame(&joints[p].body_name) => {
+                        (joints[p].body_name.clone(), TfLink::BodyInParent(b))
                     }
-                }
+                    Some(_) => ("world".to_string(), TfLink::World(b, f.body_from_frame)),
+                },
                 Some(b) if has_frame(&joints[b].body_name) => (
                     joints[b].body_name.clone(),
                     TfLink::OnBody(f.body_from_frame),
