@@ -15,7 +15,6 @@ use hfmc_core::spatial::{Motion, Se3, axis_angle};
 use hfmc_core::{Data, Model, algorithms};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 use rand::Rng;
-use rand::rngs::StdRng;
 
 /// Identities that hold to round-off; scaled by the size of the quantities compared.
 const TOL: f64 = 1e-9;
@@ -29,22 +28,6 @@ fn robots() -> Vec<(Model, &'static str)> {
         v.push((ur5, "tool0"));
     }
     v
-}
-
-/// A configuration away from singularities of the arm (σ_min(J) not tiny).
-fn random_q(r: &mut StdRng, model: &Model, frame: &str) -> Vec<f64> {
-    let mut d = Data::new(model);
-    let f = model.frame_id(frame).unwrap();
-    loop {
-        let q = random_vec(r, model.dof(), 2.5);
-        let j = algorithms::frame_jacobian(model, &mut d, &q, f)
-            .unwrap()
-            .clone();
-        let s = j.svd(false, false).singular_values;
-        if s.min() > 0.05 {
-            return q;
-        }
-    }
 }
 
 /// The three contacts, each placed so that the tool frame at `pose` lies on it.
@@ -74,7 +57,7 @@ fn cases(seed: u64, per_robot: usize) -> Vec<Case> {
     let mut out = Vec::new();
     for (model, frame) in robots() {
         for _ in 0..per_robot {
-            let q = random_q(&mut r, &model, frame);
+            let q = random_regular_q(&mut r, &model, frame);
             let mut d = Data::new(&model);
             let f = model.frame_id(frame).unwrap();
             let pose = algorithms::frame_pose(&model, &mut d, &q, f).unwrap();
@@ -83,15 +66,12 @@ fn cases(seed: u64, per_robot: usize) -> Vec<Case> {
                 let mut cd = ConstrainedData::new(&sys);
                 sys.update_position(&mut cd, &q).unwrap();
                 // q̇ = (I − E⁺E) w lies in σ_q
-                let e = cd.e_q.clone();
-                let w = DVector::from_vec(random_vec(&mut r, model.dof(), 1.5));
-                let pinv = e.transpose() * (&e * e.transpose()).try_inverse().unwrap();
-                let v = &w - &pinv * (&e * &w);
+                let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.5));
                 out.push(Case {
                     sys,
                     cd,
                     q: q.clone(),
-                    v: v.as_slice().to_vec(),
+                    v,
                 });
             }
         }
@@ -510,7 +490,7 @@ impl Constraint for PointOnPlaneBilateral {
 fn a_user_defined_constraint_plugs_in() {
     let mut r = rng(10);
     let arm = hfmc_core::robots::paper_arm();
-    let q = random_q(&mut r, &arm, "ee");
+    let q = random_regular_q(&mut r, &arm, "ee");
     let mut d = Data::new(&arm);
     let pose = algorithms::frame_pose(&arm, &mut d, &q, arm.frame_id("ee").unwrap()).unwrap();
     let c = PointOnPlaneBilateral {

@@ -35,32 +35,21 @@ fn setups(seed: u64) -> Vec<Setup> {
         for _ in 0..4 {
             let f = model.frame_id(frame).unwrap();
             let mut d = Data::new(&model);
-            let q = loop {
-                let q = random_vec(&mut r, model.dof(), 2.5);
-                let j = algorithms::frame_jacobian(&model, &mut d, &q, f)
-                    .unwrap()
-                    .clone();
-                if j.svd(false, false).singular_values.min() > 0.05 {
-                    break q;
-                }
-            };
+            let q = random_regular_q(&mut r, &model, frame);
             let pose = algorithms::frame_pose(&model, &mut d, &q, f).unwrap();
             let n_out = pose.rot.column(2).into_owned();
             let sphere = DiscOnSphere::new(pose.trans - n_out * 0.4, 0.4, 0.02).unwrap();
             let sys = ConstrainedRobot::with_frame_name(model.clone(), sphere, frame).unwrap();
             let mut cd = ConstrainedData::new(&sys);
             sys.update_position(&mut cd, &q).unwrap();
-            let e = cd.e_q.clone();
-            let w = DVector::from_vec(random_vec(&mut r, model.dof(), 1.0));
-            let pinv = e.transpose() * (&e * e.transpose()).try_inverse().unwrap();
-            let v = &w - &pinv * (&e * &w);
+            let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.0));
             // the partition from a nearby configuration, as the paper's schedule does
             let q_near: Vec<f64> = q.iter().map(|x| x + 0.01).collect();
             let p = Partition::at(&sys, &mut cd, &q_near).unwrap();
             out.push(Setup {
                 sys,
                 q: q.clone(),
-                v: v.as_slice().to_vec(),
+                v,
                 q_ref: q.iter().map(|x| x + r_small(&mut r)).collect(),
                 qd_ref: random_vec(&mut r, model.dof(), 1.0),
                 qdd_ref: random_vec(&mut r, model.dof(), 1.0),

@@ -154,3 +154,26 @@ pub fn example_robot(relative: &str) -> Option<Model> {
             .unwrap_or_else(|e| panic!("{}: {e}", path.display())),
     )
 }
+
+/// A random configuration away from the frame's Jacobian singularities (σ_min(J) > 0.05).
+pub fn random_regular_q(r: &mut StdRng, model: &Model, frame: &str) -> Vec<f64> {
+    let mut d = Data::new(model);
+    let f = model.frame_id(frame).unwrap();
+    loop {
+        let q = random_vec(r, model.dof(), 2.5);
+        let j = hfmc_core::algorithms::frame_jacobian(model, &mut d, &q, f)
+            .unwrap()
+            .clone();
+        if j.svd(false, false).singular_values.min() > 0.05 {
+            return q;
+        }
+    }
+}
+
+/// The part of `w` in the null space of `e` (m×n, full rank): `(I − E⁺E) w`, a velocity
+/// in σ_q when `e = E_q`.
+pub fn in_null_space(e: &nalgebra::DMatrix<f64>, w: &[f64]) -> Vec<f64> {
+    let w = nalgebra::DVector::from_column_slice(w);
+    let pinv = e.transpose() * (e * e.transpose()).try_inverse().unwrap();
+    (&w - pinv * (e * &w)).as_slice().to_vec()
+}
