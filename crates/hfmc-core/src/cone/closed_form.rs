@@ -66,12 +66,7 @@ pub fn project_exact(
             }
         }
     }
-    let distance = lambda_d
-        .iter()
-        .zip(out.iter())
-        .map(|(d, l)| (l - d) * (l - d))
-        .sum::<f64>()
-        .sqrt();
+    let distance = diff_norm(lambda_d, out);
     let moved = out != lambda_d;
     Ok(ProjectionReport {
         moved,
@@ -86,4 +81,25 @@ pub fn project_exact(
             ProjectionStatus::Inside
         },
     })
+}
+
+/// `‖a − b‖`, normalised by the largest difference before squaring (no under- or overflow).
+pub(crate) fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
+    let amax = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    if amax == 0.0 || !amax.is_finite() {
+        return amax;
+    }
+    amax * a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let d = (x - y) / amax;
+            d * d
+        })
+        .sum::<f64>()
+        .sqrt()
 }

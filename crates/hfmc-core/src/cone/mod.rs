@@ -144,28 +144,71 @@ impl ConeBlock {
                 tangential,
                 slope,
             } => {
-                let t = rows_norm(tangential, lambda);
-                (slope * lambda[*axis] - t) / (1.0 + slope * slope).sqrt()
+                // normalise by the block's largest entry before any square, so that the
+                // sign and the relative accuracy do not depend on the force's scale
+                // (1e-200 N squared is 0, 1e200 N squared is ∞)
+                let a = lambda[*axis];
+                let s = rows_max_abs(tangential, lambda).max(a.abs());
+                if !s.is_finite() || s == 0.0 {
+                    // an infinite or NaN entry (NaN stays NaN), or the apex (margin 0)
+                    let t = rows_norm(tangential, lambda);
+                    return (slope * a - t) / slope.hypot(1.0);
+                }
+                let t = rows_norm_scaled(tangential, lambda, s);
+                let unit = (slope * (a / s) - t) / slope.hypot(1.0);
+                keep_sign(s * unit, unit)
             }
         }
     }
 }
 
-/// `‖(lambda[r])_{r ∈ rows}‖`, without overflow for huge finite entries.
-fn rows_norm(rows: &[usize], lambda: &[f64]) -> f64 {
-    let sum = rows.iter().map(|&r| lambda[r] * lambda[r]).sum::<f64>();
-    if sum.is_finite() {
-        return sum.sqrt();
+/// `scaled`, unless it underflowed to zero while `unit` is not: then the smallest subnormal
+/// of `unit`'s sign, so that "inside" (`≥ 0`) and "outside" (`< 0`) survive the underflow.
+#[inline]
+fn keep_sign(scaled: f64, unit: f64) -> f64 {
+    if scaled == 0.0 && unit != 0.0 {
+        f64::from_bits(1).copysign(unit)
+    } else {
+        scaled
     }
-    let amax = rows.iter().map(|&r| lambda[r].abs()).fold(0.0, f64::max);
-    if !amax.is_finite() {
-        return sum.sqrt(); // an infinite or NaN entry
+}
+
+/// `max |lambda[r]|` over `rows` (NaN if any entry is NaN).
+#[inline]
+fn rows_max_abs(rows: &[usize], lambda: &[f64]) -> f64 {
+    let mut amax = 0.0_f64;
+    for &r in rows {
+        let v = lambda[r].abs();
+        if v.is_nan() {
+            return f64::NAN;
+        }
+        amax = amax.max(v);
     }
-    amax * rows
-        .iter()
-        .map(|&r| (lambda[r] / amax) * (lambda[r] / amax))
+    amax
+}
+
+/// `‖(lambda[r] / s)_{r ∈ rows}‖` for a finite `s > 0` at least as large as every entry: no
+/// square under- or overflows.
+#[inline]
+fn rows_norm_scaled(rows: &[usize], lambda: &[f64], s: f64) -> f64 {
+    rows.iter()
+        .map(|&r| {
+            let x = lambda[r] / s;
+            x * x
+        })
         .sum::<f64>()
         .sqrt()
+}
+
+/// `‖(lambda[r])_{r ∈ rows}‖`, without overflow for huge or underflow for tiny finite
+/// entries: the entries are divided by the largest one before squaring (an infinite entry
+/// gives `∞`, a NaN gives NaN).
+pub(crate) fn rows_norm(rows: &[usize], lambda: &[f64]) -> f64 {
+    let amax = rows_max_abs(rows, lambda);
+    if amax == 0.0 || !amax.is_finite() {
+        return amax;
+    }
+    amax * rows_norm_scaled(rows, lambda, amax)
 }
 
 /// A product cone over the `m` rows of a contact's force parameters `λ`: every row belongs to
@@ -318,6 +361,12 @@ impl WrenchCone {
 /// second-order block, the point is not in the region that projects to the apex
 /// (`λ_axis + μ‖λ_tangential‖ ≥ 0`); for points that project to the apex the distance is the
 /// block's norm, larger than `−margin`. Cheap and allocation-free.
+///
+/// Scale-invariant: a second-order block is normalised by its largest entry before anything
+/// is squared, so `cone_margin(cλ) = c · cone_margin(λ)` to rounding for every `c > 0` from
+/// the subnormals (`5e-324`) to `1e308`, and the sign (inside or outside) never depends on
+/// the scale. Where `|margin|` itself is below the smallest subnormal, `±5e-324` (of the
+/// right sign) is returned instead of a zero that would read "inside".
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] if `lambda.len() != cone.dim()`, [`Error::NonFiniteInput`]

@@ -266,12 +266,7 @@ impl WrenchProjector {
         let result = self.solve(lambda_d, out);
         match result {
             Ok((iterations, solve_time, status)) => {
-                let distance = lambda_d
-                    .iter()
-                    .zip(out.iter())
-                    .map(|(d, l)| (l - d) * (l - d))
-                    .sum::<f64>()
-                    .sqrt();
+                let distance = super::closed_form::diff_norm(lambda_d, out);
                 Ok(ProjectionReport {
                     moved: out != lambda_d,
                     on_apex: self.any_apex(out),
