@@ -224,6 +224,102 @@ impl Model {
     pub fn total_mass(&self) -> f64 {
         self.joints.iter().map(|j| j.inertia.mass).sum()
     }
+
+    /// A copy with a rigid tool mounted on the frame `parent` (the flange, say): the body
+    /// carrying `parent` gains the tool's inertia and the frame list gains `name`, placed at
+    /// `parent_from_tool` in `parent`, appended last.
+    ///
+    /// `tool` is the tool's inertia in the tool frame: its mass, its centre of mass `com` in
+    /// tool-frame coordinates and its rotational inertia about `com` in tool-frame axes. It
+    /// is merged exactly as the URDF loader merges a link hanging on a `fixed` joint
+    /// ([`merge_fixed_inertia`]): the model equals the one loaded from the URDF with the tool
+    /// written as a fixed-joint child link of `parent` (`<origin>` = `parent_from_tool`,
+    /// `<inertial>` at `com` without rotation).
+    ///
+    /// A tool on a frame that no joint moves (a frame on the fixed base) adds the frame
+    /// and leaves the dynamics unchanged: the base carries its weight, as the loader drops
+    /// the inertia of links fixed to the root. That is exact, not an approximation: no joint
+    /// accelerates the tool or holds it against gravity.
+    ///
+    /// # Errors
+    /// - [`Error::UnknownFrame`]: `parent` is no frame of the model;
+    /// - [`Error::DuplicateName`] (kind `"frame"`): the model already has a frame `name`;
+    /// - [`Error::NonFiniteModel`]: a NaN or infinity in `parent_from_tool` (what
+    ///   `"offset"`) or in `tool` (what `"inertial"`);
+    /// - [`Error::InvalidParameter`]: the rotation of `parent_from_tool` is not a rotation
+    ///   (`‖RᵀR − I‖∞ > 1e-9` or `det R < 0`);
+    /// - [`Error::NegativeMass`], [`Error::InvalidInertia`]: the checks of
+    ///   [`check_inertia`], the same as the loader's, with the tool's name as the link.
+    ///
+    /// The tool's inertia is checked even on a base frame, where it is not used.
+    pub fn with_tool(
+        &self,
+        parent: &str,
+        name: &str,
+        parent_from_tool: &Se3,
+        tool: &Inertia,
+    ) -> Result<Model> {
+        let element = format!("tool '{name}'");
+        let at = self.frame(self.frame_id(parent)?).clone();
+        if self.frames.iter().any(|f| f.name == name) {
+            return Err(Error::DuplicateName {
+                kind: "frame",
+                name: name.to_string(),
+            });
+        }
+        check_placement(parent_from_tool, &element).map_err(|_| Error::NonFiniteModel {
+            what: "offset".into(),
+            element: element.clone(),
+        })?;
+        check_rotation(&parent_from_tool.rot, &format!("offset of {element}"))?;
+        check_inertia(tool, name)?;
+        let body_from_tool = at.body_from_frame.compose(parent_from_tool);
+        let mut model = self.clone();
+        if let Some(b) = at.body {
+            let body = &mut model.joints[b].inertia;
+            *body = merge_fixed_inertia(body, tool, &body_from_tool);
+        }
+        model.frames.push(Frame {
+            name: name.to_string(),
+            body: at.body,
+            body_from_frame: body_from_tool,
+        });
+        Ok(model)
+    }
+}
+
+/// How a rigidly attached body is merged into the body carrying it (the URDF loader's
+/// `fixed` joints and [`Model::with_tool`]): `child` is given in its own frame, placed at
+/// `body_from_child` in the carrying body's frame; the result is both together in the
+/// carrying body's frame. A child without mass or inertia leaves `body` as it is (bit for
+/// bit).
+pub fn merge_fixed_inertia(body: &Inertia, child: &Inertia, body_from_child: &Se3) -> Inertia {
+    let massless = child.mass == 0.0 && child.inertia.iter().all(|v| *v == 0.0);
+    if massless {
+        return *body;
+    }
+    body.combined(&child.transformed(body_from_child))
+}
+
+/// Largest `‖RᵀR − I‖∞` a placement's rotation may have: rotations built in float64 (from
+/// rpy, axis–angle or a product of a few of them) are orthonormal to ~1e-15; a matrix off by
+/// more than 1e-9 (typed with few digits, or float32) would shear the tool's inertia and pose.
+pub const ROTATION_TOL: f64 = 1e-9;
+
+/// Checks that `rot` is a rotation to [`ROTATION_TOL`] (orthonormal, right-handed).
+fn check_rotation(rot: &nalgebra::Matrix3<f64>, what: &str) -> Result<()> {
+    let deviation = (rot.transpose() * rot - nalgebra::Matrix3::identity()).amax();
+    let det = rot.determinant();
+    if deviation > ROTATION_TOL || det < 0.0 {
+        return Err(Error::InvalidParameter {
+            what: what.to_string(),
+            reason: format!(
+                "not a rigid transform: its rotation has |RᵀR − I| = {deviation:.3e} \
+                 (at most {ROTATION_TOL:e}) and det R = {det:.6} (must be +1)"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Builds a [`Model`] body by body; [`ModelBuilder::build`] validates it.

@@ -77,6 +77,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 use crate::model::{
     Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia,
+    merge_fixed_inertia,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 
@@ -342,10 +343,6 @@ fn link_inertia(link: &urdf_rs::Link) -> LinkInertia {
     }
 }
 
-fn is_zero(i: &Inertia) -> bool {
-    i.mass == 0.0 && i.inertia.iter().all(|v| *v == 0.0)
-}
-
 fn unit_axis(joint: &urdf_rs::Joint) -> Result<Vector3<f64>> {
     let axis = Vector3::from(*joint.axis.xyz);
     let n = axis.norm();
@@ -544,9 +541,9 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
             let own = &inertias[child].in_link;
             if coordinate[k] == Some(b) {
                 bodies[b].inertia = *own;
-            } else if !is_zero(own) {
-                let moved = own.transformed(&place.body_from_link);
-                bodies[b].inertia = bodies[b].inertia.combined(&moved);
+            } else {
+                bodies[b].inertia =
+                    merge_fixed_inertia(&bodies[b].inertia, own, &place.body_from_link);
             }
         }
         places[child] = Some(place);
