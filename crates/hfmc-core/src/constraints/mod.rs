@@ -7,15 +7,18 @@
 //! `K_E`) must lie in for the contact to hold.
 //!
 //! Implement the trait for your own contact; the three shipped here are
-//! [`DiscOnSphere`] (paper §10.1), [`DiscOnPlane`] and [`PointOnSurface`].
+//! [`DiscOnSphere`] (paper §10.1), [`DiscOnPlane`] and [`PointOnSurface`] (on any
+//! [`ImplicitSurface`]; ready-made: [`Sphere`], [`Cylinder`], [`Torus`]).
 
 mod disc_on_plane;
 mod disc_on_sphere;
 mod point_on_surface;
+mod surfaces;
 
 pub use disc_on_plane::DiscOnPlane;
 pub use disc_on_sphere::DiscOnSphere;
-pub use point_on_surface::{ImplicitSurface, PointOnSurface, Sphere};
+pub use point_on_surface::{ImplicitSurface, PointOnSurface};
+pub use surfaces::{Cylinder, Sphere, Torus};
 
 use nalgebra::{Dyn, OMatrix, U6};
 

@@ -2,6 +2,7 @@ use std::sync::Arc;
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::surfaces::{Cylinder, Sphere, Torus};
 use super::{Constraint, TwistMatrix, check_positive, check_vec3};
 use crate::cone::WrenchCone;
 use crate::error::{Error, Result};
@@ -17,27 +18,10 @@ pub trait ImplicitSurface: Send + Sync {
     fn gradient(&self, a: &Vector3<f64>) -> Result<Vector3<f64>>;
     /// `∇²ψ(a)`.
     fn hessian(&self, a: &Vector3<f64>) -> Result<Matrix3<f64>>;
-}
-
-/// A sphere as an implicit surface, `ψ(a) = (|a − c|² − r²)/(2r)` (so `|∇ψ| = 1` on it).
-#[derive(Clone, Debug)]
-pub struct Sphere {
-    /// Centre.
-    pub center: Vector3<f64>,
-    /// Radius.
-    pub radius: f64,
-}
-
-impl ImplicitSurface for Sphere {
-    fn value(&self, a: &Vector3<f64>) -> Result<f64> {
-        let r = self.radius;
-        Ok(((a - self.center).norm_squared() - r * r) / (2.0 * r))
-    }
-    fn gradient(&self, a: &Vector3<f64>) -> Result<Vector3<f64>> {
-        Ok((a - self.center) / self.radius)
-    }
-    fn hessian(&self, _a: &Vector3<f64>) -> Result<Matrix3<f64>> {
-        Ok(Matrix3::identity() / self.radius)
+    /// The surface's parameters as `(name, value)` strings, for logs (the ready-made
+    /// surfaces give `("surface", kind)` first). Default: none.
+    fn parameters(&self) -> Vec<(String, String)> {
+        Vec::new()
     }
 }
 
@@ -71,6 +55,29 @@ impl PointOnSurface {
         check_vec3("sphere center", &center)?;
         check_positive("sphere radius", radius)?;
         Ok(Self::new(Arc::new(Sphere { center, radius })))
+    }
+
+    /// The tool point on the outside of the infinite cylinder of `radius` about the line
+    /// through `point` along `axis` (see [`Cylinder`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] as [`Cylinder::new`].
+    pub fn cylinder(point: Vector3<f64>, axis: Vector3<f64>, radius: f64) -> Result<Self> {
+        Ok(Self::new(Arc::new(Cylinder::new(point, axis, radius)?)))
+    }
+
+    /// The tool point on the outside of the ring torus about `axis` through `center`, core
+    /// radius `major`, tube radius `minor < major` (see [`Torus`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] as [`Torus::new`].
+    pub fn torus(center: Vector3<f64>, axis: Vector3<f64>, major: f64, minor: f64) -> Result<Self> {
+        Ok(Self::new(Arc::new(Torus::new(center, axis, major, minor)?)))
+    }
+
+    /// The implicit surface.
+    pub fn surface(&self) -> &Arc<dyn ImplicitSurface> {
+        &self.surface
     }
 
     fn finite<T: AsRef<[f64]>>(&self, what: &str, x: T) -> Result<T> {
@@ -126,5 +133,9 @@ impl Constraint for PointOnSurface {
 
     fn cone(&self) -> &WrenchCone {
         &self.cone
+    }
+
+    fn parameters(&self) -> Vec<(String, String)> {
+        self.surface.parameters()
     }
 }
