@@ -204,7 +204,7 @@ impl Torus {
         let p = d - self.axis * self.axis.dot(&d);
         let rho = p.norm();
         // below this, R/ρ amplifies the round-off of p beyond 1e-4 relative
-        if !(rho > 1e-12 * self.major) {
+        if rho.is_nan() || rho <= 1e-12 * self.major {
             return Err(Error::Constraint {
                 constraint: "point_on_surface".into(),
                 reason: format!(
