@@ -3,13 +3,15 @@
 use std::path::PathBuf;
 
 use hfmc_core::algorithms;
+use hfmc_core::spatial::Inertia;
 use hfmc_core::urdf::{self, MimicPolicy, UrdfOptions};
 use hfmc_core::{Data, FrameId, Model};
+use nalgebra::Matrix3;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::conversions::{finite_float, matrix_out, vector, vector_out, vector3};
+use crate::conversions::{finite_float, matrix, matrix_out, vector, vector_out, vector3};
 use crate::errors::{core_err, input_error};
 
 /// A robot manipulator: its kinematic tree and the workspace of the dynamics algorithms.
@@ -140,6 +142,41 @@ impl PyRobot {
     #[staticmethod]
     fn paper_arm() -> Self {
         Self::new(hfmc_core::robots::paper_arm())
+    }
+
+    /// A new robot with a rigid tool mounted on the frame `parent` (the flange, say), merged
+    /// as the URDF loader merges a link on a fixed joint: the body carrying `parent` gains
+    /// the tool's inertia and the frame list gains `name` (last).
+    ///
+    /// `offset` (4, 4) is the transform parent ← tool frame; `mass` [kg]; `com` (3,) the
+    /// centre of mass in the tool frame; `inertia` (3, 3) the rotational inertia about the
+    /// centre of mass in tool-frame axes [kg·m²]. This robot is left as it is. A tool on a
+    /// frame that no joint moves (on the fixed base) adds the frame and changes no dynamics
+    /// (the base carries it). A wrong shape, NaN or infinity, or an `offset` that is not a
+    /// rigid transform raises `hfmc.InputError`, as do an unknown `parent`; a `name` that is
+    /// already a frame, a negative mass or an inertia that is not physical (not symmetric,
+    /// not positive semidefinite, principal moments breaking the triangle inequality)
+    /// raises `hfmc.ModelError`.
+    #[pyo3(signature = (parent, name, offset, mass, com, inertia))]
+    fn with_tool(
+        &self,
+        parent: &str,
+        name: &str,
+        offset: &Bound<'_, PyAny>,
+        mass: &Bound<'_, PyAny>,
+        com: &Bound<'_, PyAny>,
+        inertia: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        let offset = crate::conversions::pose(offset, "offset")?;
+        let mass = finite_float(mass, "mass")?;
+        let com = vector3(com, "com")?;
+        let i = matrix(inertia, "inertia", 3, 3)?;
+        let tool = Inertia::new(mass, com, Matrix3::from_fn(|r, c| i[(r, c)]));
+        let model = self
+            .model
+            .with_tool(parent, name, &offset, &tool)
+            .map_err(core_err)?;
+        Ok(Self::new(model))
     }
 
     /// Robot name (the URDF's `<robot name=...>`).

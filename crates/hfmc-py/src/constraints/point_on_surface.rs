@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use hfmc_core::Error;
-use hfmc_core::constraints::{ImplicitSurface, PointOnSurface};
+use hfmc_core::constraints::{Constraint, ImplicitSurface, PointOnSurface};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
 
@@ -121,6 +121,36 @@ pub fn type_name(x: &Bound<'_, PyAny>) -> String {
 #[pyclass(name = "PointOnSurface", module = "hfmc", extends = PyConstraint, frozen)]
 pub struct PyPointOnSurface {
     surface: Option<Py<PyAny>>,
+    /// `PointOnSurface.<kind>(name=value, ...)` for a ready-made surface.
+    repr: String,
+}
+
+impl PyPointOnSurface {
+    /// A ready-made (Rust) surface, or its construction error.
+    fn ready_made(py: Python<'_>, c: hfmc_core::Result<PointOnSurface>) -> PyResult<Py<Self>> {
+        let inner = c.map_err(core_err)?;
+        let params = inner.parameters();
+        let kind = params
+            .iter()
+            .find(|(k, _)| k == "surface")
+            .map_or("surface", |(_, v)| v.as_str());
+        let args: Vec<String> = params
+            .iter()
+            .filter(|(k, _)| k != "surface")
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        let repr = format!("PointOnSurface.{kind}({})", args.join(", "));
+        Py::new(
+            py,
+            PyClassInitializer::from(PyConstraint {
+                inner: Arc::new(inner),
+            })
+            .add_subclass(Self {
+                surface: None,
+                repr,
+            }),
+        )
+    }
 }
 
 #[pymethods]
@@ -133,6 +163,7 @@ impl PyPointOnSurface {
         })
         .add_subclass(Self {
             surface: Some(surface.clone().unbind()),
+            repr: String::new(),
         }))
     }
 
@@ -141,17 +172,43 @@ impl PyPointOnSurface {
     #[staticmethod]
     fn sphere(py: Python<'_>, center: &Bound<'_, PyAny>, radius: f64) -> PyResult<Py<Self>> {
         let center = vector3(center, "center")?;
-        let inner = PointOnSurface::sphere(center, radius).map_err(core_err)?;
-        Py::new(
-            py,
-            PyClassInitializer::from(PyConstraint {
-                inner: Arc::new(inner),
-            })
-            .add_subclass(Self { surface: None }),
-        )
+        Self::ready_made(py, PointOnSurface::sphere(center, radius))
     }
 
-    /// The Python surface object (None for `PointOnSurface.sphere`).
+    /// The tool point on the outside of the infinite cylinder of `radius` about the line
+    /// through `point` (3,) along `axis` (3,, normalised): ψ(a) = (|P d|² − r²)/(2r) with
+    /// d = a − point, P = I − u uᵀ (evaluated in Rust; |∇ψ| = 1 on the surface).
+    #[staticmethod]
+    fn cylinder(
+        py: Python<'_>,
+        point: &Bound<'_, PyAny>,
+        axis: &Bound<'_, PyAny>,
+        radius: f64,
+    ) -> PyResult<Py<Self>> {
+        let point = vector3(point, "point")?;
+        let axis = vector3(axis, "axis")?;
+        Self::ready_made(py, PointOnSurface::cylinder(point, axis, radius))
+    }
+
+    /// The tool point on the outside of the ring torus about `axis` (3,, normalised)
+    /// through `center` (3,): the tube of radius `minor` about the circle of radius
+    /// `major > minor`; ψ(a) = (s² − r²)/(2r) with s the distance from that circle
+    /// (evaluated in Rust; |∇ψ| = 1 on the surface; on the axis itself, inside the hole, the
+    /// gradient is undefined and evaluating it raises `hfmc.HfmcError`).
+    #[staticmethod]
+    fn torus(
+        py: Python<'_>,
+        center: &Bound<'_, PyAny>,
+        axis: &Bound<'_, PyAny>,
+        major: f64,
+        minor: f64,
+    ) -> PyResult<Py<Self>> {
+        let center = vector3(center, "center")?;
+        let axis = vector3(axis, "axis")?;
+        Self::ready_made(py, PointOnSurface::torus(center, axis, major, minor))
+    }
+
+    /// The Python surface object (None for the ready-made `sphere`, `cylinder` and `torus`).
     #[getter]
     fn surface(&self, py: Python<'_>) -> Option<Py<PyAny>> {
         self.surface.as_ref().map(|s| s.clone_ref(py))
@@ -167,7 +224,7 @@ impl PyPointOnSurface {
                     .unwrap_or_else(|_| "<surface>".into());
                 format!("PointOnSurface({r})")
             }
-            None => "PointOnSurface.sphere(...)".into(),
+            None => self.repr.clone(),
         }
     }
 }
