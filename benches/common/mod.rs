@@ -18,6 +18,14 @@ pub fn example_robot_data() -> Option<PathBuf> {
     match std::env::var_os("EXAMPLE_ROBOT_DATA_DIR") {
         Some(p) => Some(PathBuf::from(p)),
         None => {
+            // under CI a missing robot set is an error, not a smaller benchmark
+            let ci = std::env::var("CI")
+                .is_ok_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "1"));
+            assert!(
+                !ci,
+                "CI=true and EXAMPLE_ROBOT_DATA_DIR is not set: the ur5 and panda benchmarks \
+                 need example-robot-data's robots/ folder"
+            );
             eprintln!(
                 "EXAMPLE_ROBOT_DATA_DIR is not set: benchmarking the paper arm only \
                  (set it to example-robot-data's robots/ folder for ur5 and panda)"

@@ -455,6 +455,10 @@ fn example_robot_data() -> Option<PathBuf> {
     match std::env::var_os("EXAMPLE_ROBOT_DATA_DIR") {
         Some(dir) => Some(PathBuf::from(dir)),
         None => {
+            // under CI a skip would be a silent pass
+            let ci = std::env::var("CI")
+                .is_ok_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "1"));
+            assert!(!ci, "CI=true and EXAMPLE_ROBOT_DATA_DIR is not set");
             eprintln!(
                 "skipped: EXAMPLE_ROBOT_DATA_DIR is not set (point it at example-robot-data's \
                  robots/ folder to load the UR5 and Panda URDFs)"

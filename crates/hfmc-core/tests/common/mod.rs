@@ -138,10 +138,23 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// `CI` is `true` or `1` (GitHub Actions, GitLab CI and `.ci/run` set it).
+pub fn running_in_ci() -> bool {
+    std::env::var("CI")
+        .is_ok_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "1"))
+}
+
 /// A robot of example-robot-data (`EXAMPLE_ROBOT_DATA_DIR` = its `robots/` folder), or
-/// `None` with a note on stderr when the variable is not set.
+/// `None` with a note on stderr when the variable is not set — except under `CI=true`,
+/// where a missing variable fails the test (a CI run must not pass by skipping the UR5
+/// and Panda checks; `tests/example_robot_data.rs` checks this).
 pub fn example_robot(relative: &str) -> Option<Model> {
     let Some(dir) = std::env::var_os("EXAMPLE_ROBOT_DATA_DIR") else {
+        assert!(
+            !running_in_ci(),
+            "CI=true and EXAMPLE_ROBOT_DATA_DIR is not set: the checks on {relative} need \
+             example-robot-data's robots/ folder (scripts/test-all.sh sets it)"
+        );
         eprintln!(
             "EXAMPLE_ROBOT_DATA_DIR is not set: skipping the checks on {relative} \
              (scripts/test-all.sh sets it after installing example-robot-data)"
