@@ -87,7 +87,7 @@ pub enum Error {
         element: String,
         /// Which element and attribute ("origin xyz", "inertia ixx", ...).
         attribute: String,
-        /// The attribute's text as written.
+        /// The attribute's text as written (cut after 64 characters, with its length).
         value: String,
         /// How many numbers it must hold.
         expected: usize,
@@ -280,6 +280,21 @@ pub enum Error {
         status: String,
         /// Iterations done.
         iterations: u32,
+    },
+    /// A URDF beyond one of the loader's size limits ([`crate::urdf::UrdfLimits`]: document
+    /// size, nesting depth, element count, attributes on one element, XML nodes, degrees
+    /// of freedom). Checked before any recursive code or any allocation that grows with it.
+    #[error(
+        "the URDF is too large: {what} is {got}, the limit is {limit} (see UrdfLimits to raise it)"
+    )]
+    UrdfTooLarge {
+        /// Which size ("document size in bytes", "nesting depth", ...).
+        what: &'static str,
+        /// The limit in force.
+        limit: usize,
+        /// What the document has (for the XML node count, where the parser stops at the
+        /// first node past the limit: `limit + 1`).
+        got: usize,
     },
 }
 

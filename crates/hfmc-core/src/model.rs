@@ -6,6 +6,8 @@
 //! as named [`Frame`]s. Build one with [`ModelBuilder`], from a URDF with
 //! [`crate::urdf`], or take the paper's arm from [`crate::robots::paper_arm`].
 
+use std::collections::HashSet;
+
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
@@ -96,6 +98,23 @@ impl Joint {
     }
 }
 
+/// How inertias that are positive semidefinite but break the triangle inequality of their
+/// principal moments (`I₁ ≤ I₂ + I₃`, which every real body obeys) are treated.
+///
+/// CAD exports and vendor URDFs often carry such inertias (rounded or hand-written values);
+/// Pinocchio loads them. An inertia that is not finite, not symmetric, has a negative mass
+/// or is not positive semidefinite is refused in every mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InertiaCheck {
+    /// Accept the inertia as written and report it: the URDF loader names each such link in
+    /// [`Model::warnings`]. [`ModelBuilder::add_joint`] in this mode accepts such a body
+    /// inertia without a word; its caller reports it (with [`ModelBuilder::add_warning`]).
+    /// The URDF loader's default.
+    Warn,
+    /// Refuse it ([`Error::InvalidInertia`]). [`ModelBuilder`]'s default.
+    Strict,
+}
+
 /// Identifies a frame of a [`Model`] (see [`Model::frame_id`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct FrameId(pub usize);
@@ -121,6 +140,7 @@ pub struct Model {
     supports: Vec<Vec<usize>>,
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
+    warnings: Vec<String>,
 }
 
 impl Model {
@@ -220,6 +240,13 @@ impl Model {
         &self.mimics
     }
 
+    /// What the model was accepted with although it is suspect, one sentence each naming the
+    /// link and why (e.g. an inertia that breaks the triangle inequality, loaded with
+    /// [`InertiaCheck::Warn`]). Empty for a clean description.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
     /// Total mass of the moving bodies.
     pub fn total_mass(&self) -> f64 {
         self.joints.iter().map(|j| j.inertia.mass).sum()
@@ -234,10 +261,16 @@ pub struct ModelBuilder {
     frames: Vec<Frame>,
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
+    warnings: Vec<String>,
+    inertia_check: InertiaCheck,
+    // the names so far, so that the duplicate checks stay O(1) for models with 10⁵ frames
+    joint_names: HashSet<String>,
+    frame_names: HashSet<String>,
 }
 
 impl ModelBuilder {
-    /// An empty model with gravity `(0, 0, −9.81)`.
+    /// An empty model with gravity `(0, 0, −9.81)`; inertias are checked strictly
+    /// ([`InertiaCheck::Strict`]).
     pub fn new(name: impl Into<String>) -> Self {
         Self {
             name: name.into(),
@@ -245,7 +278,23 @@ impl ModelBuilder {
             frames: Vec::new(),
             gravity: Vector3::new(0.0, 0.0, -9.81),
             mimics: Vec::new(),
+            warnings: Vec::new(),
+            inertia_check: InertiaCheck::Strict,
+            joint_names: HashSet::new(),
+            frame_names: HashSet::new(),
         }
+    }
+
+    /// Sets how [`ModelBuilder::add_joint`] treats inertias that break the triangle
+    /// inequality (see [`InertiaCheck`]). Default [`InertiaCheck::Strict`].
+    pub fn inertia_check(mut self, check: InertiaCheck) -> Self {
+        self.inertia_check = check;
+        self
+    }
+
+    /// Records a warning, returned by [`Model::warnings`].
+    pub fn add_warning(&mut self, warning: impl Into<String>) {
+        self.warnings.push(warning.into());
     }
 
     /// Sets gravity (world frame).
@@ -266,7 +315,7 @@ impl ModelBuilder {
                 link: format!("#{p}"),
             });
         }
-        if self.joints.iter().any(|j| j.name == joint.name) {
+        if self.joint_names.contains(&joint.name) {
             return Err(Error::DuplicateName {
                 kind: "joint",
                 name: joint.name,
@@ -283,9 +332,10 @@ impl ModelBuilder {
             return Err(Error::ZeroAxis { joint: joint.name });
         }
         check_placement(&joint.parent_from_joint, &format!("joint '{}'", joint.name))?;
-        check_inertia(&joint.inertia, &joint.body_name)?;
+        check_inertia_with(&joint.inertia, &joint.body_name, self.inertia_check)?;
         let mut joint = joint;
         joint.axis /= n;
+        self.joint_names.insert(joint.name.clone());
         self.joints.push(joint);
         Ok(self.joints.len() - 1)
     }
@@ -307,13 +357,14 @@ impl ModelBuilder {
                 link: format!("#{b}"),
             });
         }
-        if self.frames.iter().any(|f| f.name == name) {
+        if self.frame_names.contains(&name) {
             return Err(Error::DuplicateName {
                 kind: "frame",
                 name,
             });
         }
         check_placement(&body_from_frame, &format!("frame '{name}'"))?;
+        self.frame_names.insert(name.clone());
         self.frames.push(Frame {
             name,
             body,
@@ -393,6 +444,7 @@ impl ModelBuilder {
             supports,
             gravity: self.gravity,
             mimics: self.mimics,
+            warnings: self.warnings,
         })
     }
 }
@@ -408,8 +460,22 @@ fn check_placement(x: &Se3, element: &str) -> Result<()> {
 }
 
 /// Checks that an inertia is physical: finite, mass ≥ 0, rotational inertia symmetric positive
-/// semidefinite and obeying the triangle inequality of its principal moments.
+/// semidefinite and obeying the triangle inequality of its principal moments. Same as
+/// [`check_inertia_with`] in [`InertiaCheck::Strict`] mode.
 pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
+    check_inertia_with(i, link, InertiaCheck::Strict).map(|_| ())
+}
+
+/// Checks that an inertia is physical, as [`check_inertia`] does, except that with
+/// [`InertiaCheck::Warn`] an inertia that is positive semidefinite but breaks the triangle
+/// inequality is accepted: the reason is returned (`Ok(Some(reason))`) instead of an
+/// [`Error::InvalidInertia`]. `Ok(None)`: nothing to say.
+///
+/// Tolerances, relative to the largest entry `s` of the rotational inertia: symmetric to
+/// `1e-12 s`, the smallest principal moment `≥ −1e-9 s`, the largest `≤` the sum of the
+/// others `+ 1e-9 s` (room for the round-off of a rotated or combined inertia, not for a
+/// wrong one).
+pub fn check_inertia_with(i: &Inertia, link: &str, check: InertiaCheck) -> Result<Option<String>> {
     let finite = i.mass.is_finite()
         && i.com.iter().all(|v| v.is_finite())
         && i.inertia.iter().all(|v| v.is_finite());
@@ -435,7 +501,7 @@ pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
         });
     }
     if scale == 0.0 {
-        return Ok(());
+        return Ok(None);
     }
     let eig = nalgebra::SymmetricEigen::new(*m).eigenvalues;
     let (mut a, mut b, mut c) = (eig[0], eig[1], eig[2]);
@@ -453,12 +519,15 @@ pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
     v.sort_by(|x, y| y.total_cmp(x));
     [a, b, c] = v;
     if a > b + c + tol {
-        return Err(Error::InvalidInertia {
-            link: link.to_string(),
-            reason: format!(
-                "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
-            ),
-        });
+        let reason =
+            format!("principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality");
+        return match check {
+            InertiaCheck::Strict => Err(Error::InvalidInertia {
+                link: link.to_string(),
+                reason,
+            }),
+            InertiaCheck::Warn => Ok(Some(reason)),
+        };
     }
-    Ok(())
+    Ok(None)
 }

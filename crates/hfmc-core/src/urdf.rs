@@ -53,9 +53,51 @@
 //! ([`Error::ClosedLoop`]), several roots ([`Error::MultipleRoots`]), no root
 //! ([`Error::NoRoot`]), zero axes ([`Error::ZeroAxis`]), unphysical inertias
 //! ([`Error::NegativeMass`], [`Error::InvalidInertia`], checked for every link whose
-//! inertia enters the model: that of the root and of links fixed to it is dropped unseen),
-//! and a moving subtree without mass ([`Error::MasslessSubtree`]). No input makes the
-//! loader panic.
+//! inertia enters the model: that of the root and of links fixed to it is dropped unseen;
+//! see [Inertias](#inertias)), and a moving subtree without mass
+//! ([`Error::MasslessSubtree`]). No input makes the loader panic or overflow its stack
+//! (see [Limits](#limits)).
+//!
+//! # Limits
+//!
+//! Any document, however deep, long or odd, gives a model or an error. Before any parser
+//! runs, the text is measured against [`UrdfOptions::limits`] ([`UrdfLimits`]), and a
+//! document beyond one is [`Error::UrdfTooLarge`] naming the limit, the limit and the
+//! document's value:
+//!
+//! | limit | default | what it counts |
+//! |---|---|---|
+//! | [`max_bytes`](UrdfLimits::max_bytes) | 32 MiB | bytes of text |
+//! | [`max_depth`](UrdfLimits::max_depth) | 64 | element nesting (`<robot>` is 1) |
+//! | [`max_elements`](UrdfLimits::max_elements) | 1 000 000 | elements |
+//! | [`max_attributes`](UrdfLimits::max_attributes) | 256 | attributes on one element |
+//! | [`max_dof`](UrdfLimits::max_dof) | 1000 | moving, unlocked joints of the model |
+//!
+//! Depth, elements and attributes come from one lexical scan of the text (a loop: no
+//! recursion, no allocation) that skips comments, CDATA, processing instructions,
+//! declarations and quoted values. The strict pre-pass then parses with roxmltree (which
+//! keeps its tree in flat arrays and does not recurse) under a node limit of
+//! `4 · max_elements + 16`, which caps what entity references in a `<!DOCTYPE>` expand to
+//! (also [`Error::UrdfTooLarge`]). urdf-rs, whose XML parser and serde deserialiser recurse
+//! once per level, never reads the user's text: it reads a copy written from roxmltree's
+//! tree holding `<robot>` and its `<link>`, `<joint>` and `<material>` elements three levels
+//! down (all urdf-rs reads), so its recursion is at most five deep whatever the input, and
+//! both parsers read the same document. The degrees of freedom are counted before the
+//! model's `n`-sized tables are built. Every walk over the tree (here, in [`ModelBuilder`]
+//! and in the algorithms) is a loop over the flat arrays, so a model within the limits —
+//! e.g. 10⁵ links fixed in a chain — loads and runs on a small stack.
+//!
+//! # Inertias
+//!
+//! Every real body's principal moments obey the triangle inequality (`I₁ ≤ I₂ + I₃`), but
+//! CAD exports and vendor packages often carry inertias that break it while positive
+//! definite (example-robot-data's Allegro hand, `link_3.0`); Pinocchio loads them. With
+//! [`InertiaCheck::Warn`] (the default, [`UrdfOptions::inertia`]) such an inertia is loaded
+//! as written and named in [`Model::warnings`] (`"link 'link_3.0': principal moments …
+//! break the triangle inequality; …"`, one entry per link, in the bodies' depth-first
+//! order); with [`InertiaCheck::Strict`] it is [`Error::InvalidInertia`]. An inertia that
+//! is not finite, has a negative mass or is not positive semidefinite is refused in both
+//! modes. The tolerances are those of [`crate::model::check_inertia_with`].
 //!
 //! # Mimic joints
 //!
@@ -75,8 +117,9 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{Error, Result};
+pub use crate::model::InertiaCheck;
 use crate::model::{
-    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia,
+    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia_with,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 
@@ -106,6 +149,12 @@ pub struct UrdfOptions {
     /// [`Error::InvalidOption`]. The position is not checked against the joint's limits.
     /// Default: none.
     pub lock_joints: Vec<(String, f64)>,
+    /// What to do with a positive semidefinite inertia that breaks the triangle inequality
+    /// (see [`InertiaCheck`]). Default [`InertiaCheck::Warn`]: load it as written and name
+    /// the link in [`Model::warnings`].
+    pub inertia: InertiaCheck,
+    /// Size limits of the document and of the model. Default [`UrdfLimits::default`].
+    pub limits: UrdfLimits,
 }
 
 impl Default for UrdfOptions {
@@ -114,14 +163,52 @@ impl Default for UrdfOptions {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             mimic: MimicPolicy::Independent,
             lock_joints: Vec::new(),
+            inertia: InertiaCheck::Warn,
+            limits: UrdfLimits::default(),
+        }
+    }
+}
+
+/// Size limits of [`from_urdf_str`] and [`from_urdf_file`]: a document beyond one is refused
+/// with [`Error::UrdfTooLarge`] naming the limit, before any code whose stack or memory
+/// grows with that size runs. See [Limits](self#limits) in the module docs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UrdfLimits {
+    /// Largest document, in bytes of UTF-8 text. Default 32 MiB (33 554 432): real URDFs,
+    /// xacro-expanded ones included, are below a few MB.
+    pub max_bytes: usize,
+    /// Deepest element nesting (`<robot>` is depth 1, `<link>` 2, `<visual>` 3, …).
+    /// Default 64: the URDF format needs 5 (`robot/link/visual/geometry/mesh`); vendor
+    /// extensions (`<gazebo>` plugins) rarely reach 10.
+    pub max_depth: usize,
+    /// Most elements in the document. Default 1 000 000 (a 10⁵-link chain with inertials
+    /// has ~9·10⁵). This also bounds the parser's memory.
+    pub max_elements: usize,
+    /// Most attributes on one element. Default 256 (a URDF `<inertia>` has 6).
+    pub max_attributes: usize,
+    /// Most degrees of freedom (moving, unlocked joints) of the model. Default 1000: the
+    /// dynamics workspace ([`crate::Data`]) holds several `n × n` matrices (8 MB each at
+    /// n = 1000) and the joint-space algorithms cost O(n²) to O(n³).
+    pub max_dof: usize,
+}
+
+impl Default for UrdfLimits {
+    fn default() -> Self {
+        Self {
+            max_bytes: 32 << 20,
+            max_depth: 64,
+            max_elements: 1_000_000,
+            max_attributes: 256,
+            max_dof: 1000,
         }
     }
 }
 
 /// Loads a model from URDF text. See the [module docs](self) for the mapping and the checks.
 pub fn from_urdf_str(xml: &str, options: &UrdfOptions) -> Result<Model> {
-    let raw = prepass(xml)?;
-    let robot = urdf_rs::read_from_string(xml).map_err(|e| Error::UrdfParse {
+    check_limits(xml, &options.limits)?;
+    let (raw, shallow) = prepass(xml, &options.limits)?;
+    let robot = urdf_rs::read_from_string(&shallow).map_err(|e| Error::UrdfParse {
         reason: e.to_string(),
     })?;
     build(&robot, &raw, options)
@@ -139,6 +226,209 @@ pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<M
 }
 
 // ---------------------------------------------------------------------------------------
+// Limits: a lexical scan of the raw text, before any parser runs.
+// ---------------------------------------------------------------------------------------
+
+/// What the lexical scan counts.
+#[derive(Debug, Default, PartialEq, Eq)]
+struct Counts {
+    /// Deepest element nesting.
+    depth: usize,
+    /// Start tags (an empty-element tag `<a/>` counts once).
+    elements: usize,
+    /// Most attributes (`=` outside quotes) on one start tag.
+    attributes: usize,
+}
+
+/// The first index `≥ from` where `pattern` starts, or `bytes.len()`.
+fn find(bytes: &[u8], from: usize, pattern: &[u8]) -> usize {
+    bytes
+        .get(from..)
+        .and_then(|rest| rest.windows(pattern.len()).position(|w| w == pattern))
+        .map_or(bytes.len(), |p| from + p)
+}
+
+/// One pass over the bytes, in a loop (no recursion, no allocation): counts start tags,
+/// their nesting and their attributes, skipping comments, CDATA sections, processing
+/// instructions, declarations (`<!DOCTYPE …>` with its internal subset) and quoted values.
+/// On well-formed XML the counts are exact; on malformed XML they are whatever they are, and
+/// the parser that runs next refuses the document.
+fn scan(xml: &str) -> Counts {
+    let b = xml.as_bytes();
+    let n = b.len();
+    let mut counts = Counts::default();
+    let mut depth = 0usize;
+    let mut i = find(b, 0, b"<");
+    while i < n {
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = find(b, i + 4, b"-->") + 3;
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = find(b, i + 9, b"]]>") + 3;
+        } else if rest.starts_with(b"<?") {
+            i = find(b, i + 2, b"?>") + 2;
+        } else if rest.starts_with(b"<!") {
+            // a declaration: up to the '>' outside brackets and quotes
+            let mut j = i + 2;
+            let (mut bracket, mut quote) = (0usize, None);
+            while j < n {
+                match (quote, b[j]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (None, b'<') if b[j..].starts_with(b"<!--") => j = find(b, j + 4, b"-->") + 2,
+                    (None, b'[') => bracket += 1,
+                    (None, b']') => bracket = bracket.saturating_sub(1),
+                    (None, b'>') if bracket == 0 => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            i = j + 1;
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = find(b, i + 2, b">") + 1;
+        } else {
+            // a start tag: up to the '>' outside quotes
+            counts.elements += 1;
+            depth += 1;
+            counts.depth = counts.depth.max(depth);
+            let mut j = i + 1;
+            let (mut attributes, mut quote) = (0usize, None);
+            while j < n {
+                match (quote, b[j]) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (None, b'=') => attributes += 1,
+                    (None, b'>') => {
+                        if b[j - 1] == b'/' {
+                            depth -= 1; // an empty-element tag closes itself
+                        }
+                        break;
+                    }
+                    _ => {}
+                }
+                j += 1;
+            }
+            counts.attributes = counts.attributes.max(attributes);
+            i = j + 1;
+        }
+        i = find(b, i.min(n), b"<");
+    }
+    counts
+}
+
+/// The document-level limits, from the raw text.
+fn check_limits(xml: &str, limits: &UrdfLimits) -> Result<()> {
+    let too_large = |what, limit, got| Error::UrdfTooLarge { what, limit, got };
+    if xml.len() > limits.max_bytes {
+        return Err(too_large(
+            "document size in bytes",
+            limits.max_bytes,
+            xml.len(),
+        ));
+    }
+    let counts = scan(xml);
+    if counts.depth > limits.max_depth {
+        return Err(too_large("nesting depth", limits.max_depth, counts.depth));
+    }
+    if counts.elements > limits.max_elements {
+        return Err(too_large(
+            "element count",
+            limits.max_elements,
+            counts.elements,
+        ));
+    }
+    if counts.attributes > limits.max_attributes {
+        return Err(too_large(
+            "attributes on one element",
+            limits.max_attributes,
+            counts.attributes,
+        ));
+    }
+    Ok(())
+}
+
+/// roxmltree's node limit for a document within `limits`: every element, the text runs
+/// between its tags, comments and processing instructions are nodes, so a document the scan
+/// passed has fewer than `4 · max_elements + 16` of them unless entity references (a
+/// `<!DOCTYPE>` internal subset) expand into more. This caps that expansion.
+fn nodes_limit(limits: &UrdfLimits) -> usize {
+    limits
+        .max_elements
+        .saturating_mul(4)
+        .saturating_add(16)
+        .min(u32::MAX as usize)
+}
+
+// ---------------------------------------------------------------------------------------
+// What urdf-rs reads: a shallow copy of the elements it knows, written from roxmltree's tree.
+// ---------------------------------------------------------------------------------------
+
+/// Below a `<link>`, `<joint>` or `<material>`, urdf-rs reads at most three levels
+/// (`link/visual/geometry/mesh`, `link/visual/material/color`).
+const URDF_RS_DEPTH: usize = 3;
+
+/// The document urdf-rs parses: `<robot>` with its attributes and its `<link>`, `<joint>`
+/// and `<material>` children, each with its elements down to [`URDF_RS_DEPTH`] levels
+/// (attributes without a namespace prefix only, no text: URDF keeps its data in attributes).
+/// urdf-rs's XML parser and its serde deserialiser recurse once per level, so they never see
+/// more than five levels whatever the input; and they read the tree roxmltree built, so
+/// both parsers agree on what the document says.
+fn shallow_copy(robot: roxmltree::Node<'_, '_>) -> String {
+    let mut out = String::new();
+    out.push_str("<robot");
+    write_attributes(&mut out, robot);
+    out.push('>');
+    for node in robot.children().filter(|n| n.is_element()) {
+        if matches!(node.tag_name().name(), "link" | "joint" | "material") {
+            write_element(&mut out, node, URDF_RS_DEPTH);
+        }
+    }
+    out.push_str("</robot>");
+    out
+}
+
+/// Writes `node` and its elements `levels` deep (recursion bounded by [`URDF_RS_DEPTH`]).
+fn write_element(out: &mut String, node: roxmltree::Node<'_, '_>, levels: usize) {
+    let name = node.tag_name().name();
+    out.push('<');
+    out.push_str(name);
+    write_attributes(out, node);
+    out.push('>');
+    if levels > 0 {
+        for child in node.children().filter(|n| n.is_element()) {
+            write_element(out, child, levels - 1);
+        }
+    }
+    out.push_str("</");
+    out.push_str(name);
+    out.push('>');
+}
+
+fn write_attributes(out: &mut String, node: roxmltree::Node<'_, '_>) {
+    for a in node.attributes().filter(|a| a.namespace().is_none()) {
+        out.push(' ');
+        out.push_str(a.name());
+        out.push_str("=\"");
+        for c in a.value().chars() {
+            match c {
+                '&' => out.push_str("&amp;"),
+                '<' => out.push_str("&lt;"),
+                '>' => out.push_str("&gt;"),
+                '"' => out.push_str("&quot;"),
+                '\t' => out.push_str("&#9;"),
+                '\n' => out.push_str("&#10;"),
+                '\r' => out.push_str("&#13;"),
+                c => out.push(c),
+            }
+        }
+        out.push('"');
+    }
+}
+
+// ---------------------------------------------------------------------------------------
 // Pre-pass over the raw XML: names, joint types and every number we use.
 // ---------------------------------------------------------------------------------------
 
@@ -148,15 +438,25 @@ struct RawFacts {
     limited: HashSet<String>,
 }
 
-fn prepass(xml: &str) -> Result<RawFacts> {
+/// Parses the raw XML (roxmltree: no recursion), checks it, and returns what it learnt with
+/// the [`shallow_copy`] for urdf-rs.
+fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
+    let nodes_limit = nodes_limit(limits);
     let options = roxmltree::ParsingOptions {
         allow_dtd: true,
+        nodes_limit: nodes_limit as u32,
         ..Default::default()
     };
-    let doc =
-        roxmltree::Document::parse_with_options(xml, options).map_err(|e| Error::UrdfParse {
+    let doc = roxmltree::Document::parse_with_options(xml, options).map_err(|e| match e {
+        roxmltree::Error::NodesLimitReached => Error::UrdfTooLarge {
+            what: "XML node count (entity references expanded)",
+            limit: nodes_limit,
+            got: nodes_limit + 1,
+        },
+        e => Error::UrdfParse {
             reason: format!("malformed XML: {e}"),
-        })?;
+        },
+    })?;
     let robot = doc.root_element();
     if robot.tag_name().name() != "robot" {
         return Err(Error::UrdfParse {
@@ -240,7 +540,7 @@ fn prepass(xml: &str) -> Result<RawFacts> {
             _ => {}
         }
     }
-    Ok(RawFacts { limited })
+    Ok((RawFacts { limited }, shallow_copy(robot)))
 }
 
 fn children<'a, 'input>(
@@ -267,6 +567,19 @@ fn check_origin(node: &roxmltree::Node<'_, '_>, element: &str, what: &str) -> Re
     check_numbers(node, "quat_xyzw", 4, element, &format!("{what} quat_xyzw"))
 }
 
+/// An attribute's text for an error message: as written up to [`QUOTED_CHARS`] characters,
+/// cut with the total length beyond that (a 50 MB attribute does not become a 50 MB message).
+fn shortened(text: &str) -> String {
+    if text.chars().nth(QUOTED_CHARS).is_none() {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(QUOTED_CHARS).collect();
+    format!("{head}… ({} bytes in all)", text.len())
+}
+
+/// How much of an attribute an error message quotes.
+const QUOTED_CHARS: usize = 64;
+
 /// Checks that the attribute, if present, is exactly `expected` finite numbers.
 fn check_numbers(
     node: &roxmltree::Node<'_, '_>,
@@ -281,11 +594,14 @@ fn check_numbers(
     let invalid = || Error::InvalidNumber {
         element: element.to_string(),
         attribute: what.to_string(),
-        value: text.to_string(),
+        value: shortened(text),
         expected,
     };
     let mut values = Vec::with_capacity(expected);
     for token in text.split_whitespace() {
+        if values.len() == expected {
+            return Err(invalid()); // too many: stop here, however long the list
+        }
         values.push(token.parse::<f64>().map_err(|_| invalid())?);
     }
     if values.len() != expected {
@@ -463,6 +779,25 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
         }
     }
 
+    // degrees of freedom, before anything of that size is allocated
+    let dof = robot
+        .joints
+        .iter()
+        .enumerate()
+        .filter(|(k, j)| {
+            use urdf_rs::JointType as T;
+            matches!(j.joint_type, T::Revolute | T::Continuous | T::Prismatic)
+                && !locks.contains_key(k)
+        })
+        .count();
+    if dof > options.limits.max_dof {
+        return Err(Error::UrdfTooLarge {
+            what: "degrees of freedom",
+            limit: options.limits.max_dof,
+            got: dof,
+        });
+    }
+
     // depth-first walk: children in file order
     let mut child_joints: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
     for (k, &(parent, _)) in ends.iter().enumerate() {
@@ -473,6 +808,7 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
     let mut bodies: Vec<Joint> = Vec::new();
     // which model coordinate each URDF joint became
     let mut coordinate: Vec<Option<usize>> = vec![None; robot.joints.len()];
+    let mut warnings: Vec<String> = Vec::new();
     let root_place = Place {
         body: None,
         body_from_link: Se3::identity(),
@@ -540,7 +876,14 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
             }
         };
         if let Some(b) = place.body {
-            check_inertia(&inertias[child].as_written, &robot.links[child].name)?;
+            let link = &robot.links[child].name;
+            if let Some(reason) =
+                check_inertia_with(&inertias[child].as_written, link, options.inertia)?
+            {
+                warnings.push(format!(
+                    "link '{link}': {reason}; loaded as written (inertia check: warn)"
+                ));
+            }
             let own = &inertias[child].in_link;
             if coordinate[k] == Some(b) {
                 bodies[b].inertia = *own;
@@ -588,7 +931,12 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
     }
     mimics.sort_by_key(|(i, _)| *i);
 
-    let mut b = ModelBuilder::new(robot.name.clone()).gravity(options.gravity);
+    let mut b = ModelBuilder::new(robot.name.clone())
+        .gravity(options.gravity)
+        .inertia_check(options.inertia);
+    for w in warnings {
+        b.add_warning(w);
+    }
     for joint in bodies {
         b.add_joint(joint)?;
     }
@@ -683,6 +1031,67 @@ mod tests {
             from_urdf_str(&one_joint("1 2"), &o),
             Err(Error::InvalidNumber { expected: 3, .. })
         ));
+    }
+
+    fn counts(depth: usize, elements: usize, attributes: usize) -> Counts {
+        Counts {
+            depth,
+            elements,
+            attributes,
+        }
+    }
+
+    #[test]
+    fn scan_counts_elements_depth_and_attributes() {
+        assert_eq!(scan(""), counts(0, 0, 0));
+        assert_eq!(scan("<a/>"), counts(1, 1, 0));
+        assert_eq!(scan("<a><b x='1' y=\"2\"/><b/></a>"), counts(2, 3, 2));
+        assert_eq!(scan("<a><b><c></c></b></a>"), counts(3, 3, 0));
+        // not markup: comments, CDATA, processing instructions, quoted values, declarations
+        assert_eq!(
+            scan("<?xml version='1.0'?><!-- <x><x> --><a v='/>' w=\"<\"><![CDATA[<y><y>]]></a>"),
+            counts(1, 1, 2)
+        );
+        assert_eq!(
+            scan("<!DOCTYPE a [<!ENTITY e '<x><x>'> <!-- ] > --> ]><a>&e;</a>"),
+            counts(1, 1, 0)
+        );
+        // unterminated constructs end the scan without panicking
+        for bad in [
+            "<",
+            "<a",
+            "<a x='",
+            "<!--",
+            "<![CDATA[",
+            "<?",
+            "<!DOCTYPE [",
+            "</",
+        ] {
+            let _ = scan(bad);
+        }
+    }
+
+    #[test]
+    fn shallow_copy_keeps_what_urdf_rs_reads() {
+        let xml = r#"<robot name="r&amp;d" version="1.0" xmlns:x="u" x:extra="1">
+          <x:macro/><gazebo/><link name="a"><visual><geometry><mesh filename="m"><deep/></mesh>
+          </geometry></visual></link><joint name="j" type="fixed"/></robot>"#;
+        let doc = roxmltree::Document::parse(xml).unwrap();
+        assert_eq!(
+            shallow_copy(doc.root_element()),
+            "<robot name=\"r&amp;d\" version=\"1.0\"><link name=\"a\"><visual><geometry>\
+             <mesh filename=\"m\"></mesh></geometry></visual></link>\
+             <joint name=\"j\" type=\"fixed\"></joint></robot>"
+        );
+    }
+
+    #[test]
+    fn long_attribute_values_are_shortened_in_errors() {
+        assert_eq!(shortened("1 2 x"), "1 2 x");
+        let long = "é".repeat(100);
+        let s = shortened(&long);
+        assert!(s.starts_with(&"é".repeat(QUOTED_CHARS)));
+        assert!(s.ends_with("… (200 bytes in all)"), "{s}");
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Bad URDFs: one test per case, each checking the exact error and what it names.
 
 use hfmc_core::Error;
-use hfmc_core::urdf::{MimicPolicy, UrdfOptions, from_urdf_file, from_urdf_str};
+use hfmc_core::urdf::{InertiaCheck, MimicPolicy, UrdfOptions, from_urdf_file, from_urdf_str};
 
 /// A link with a unit-ish inertia.
 fn link(name: &str) -> String {
@@ -320,7 +320,13 @@ fn inertia_breaks_triangle_inequality() {
         ),
         joint("j1", "continuous", "base", "a"),
     ]);
-    match load(&xml) {
+    // refused with the strict check (the default, InertiaCheck::Warn, loads it: see
+    // urdf_limits.rs)
+    let strict = UrdfOptions {
+        inertia: InertiaCheck::Strict,
+        ..UrdfOptions::default()
+    };
+    match from_urdf_str(&xml, &strict) {
         Err(Error::InvalidInertia { link, reason }) => {
             assert_eq!(link, "a");
             assert!(reason.contains("triangle"), "{reason}");
