@@ -188,7 +188,16 @@ class PointOnSurface(Constraint):
 class ConstrainedRobot:
     """A robot whose frame `frame` is held on a contact `constraint`."""
 
-    def __new__(cls, robot: Robot, constraint: Constraint, frame: str = "ee") -> ConstrainedRobot: ...
+    def __new__(
+        cls,
+        robot: Robot,
+        constraint: Constraint,
+        frame: str = "ee",
+        *,
+        rank_condition_limit: float = ...,
+        mass_condition_limit: float = ...,
+        constraint_condition_limit: float = ...,
+    ) -> ConstrainedRobot: ...
     @property
     def robot(self) -> Robot: ...
     @property

@@ -15,7 +15,20 @@
 //! [`ConstrainedRobot`] is immutable; [`ConstrainedData`] holds every buffer, so nothing
 //! allocates after [`ConstrainedData::new`]. Call [`ConstrainedRobot::update`] (or
 //! [`ConstrainedRobot::update_position`] for the position-level part) and then read the
-//! fields or call the methods that use them.
+//! quantities through the accessors of [`ConstrainedData`] or call the methods that use them.
+//! An accessor returns [`Error::StaleData`] for a quantity that the last update did not
+//! compute (it failed, or only the position was updated), as RigidBodyDynamics.jl guards its
+//! caches: a stale number is never read as a current one.
+//!
+//! # Numbers that do not come back silently
+//!
+//! - Every public method checks what it computes: a NaN or infinity from finite inputs (an
+//!   input too large for `f64`, e.g. `q̇ = 1e200`) is [`Error::NonFiniteResult`] naming the
+//!   likely input.
+//! - [`ConditioningLimits`] bound how close to a singular configuration the position update
+//!   goes (the defaults are documented there); beyond them it returns
+//!   [`Error::SingularConfiguration`] with the condition estimate, instead of, e.g., a contact
+//!   force of −1.85e8 N ten nano-radians away from a singularity.
 
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector6};
 
@@ -26,10 +39,74 @@ use crate::algorithms::{
 };
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
-use crate::error::{Error, Result, check_vector};
+use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
 use crate::linalg::{cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice, gram_rows};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
+
+/// How close to a singular configuration [`ConstrainedRobot::update_position`] goes: three
+/// condition estimates, each computed in O(n) or O(m²) from the factorisations the update
+/// makes anyway (no allocation), each with a limit beyond which the update returns
+/// [`Error::SingularConfiguration`]. A limit may be `+∞` (that check is off; an exact
+/// breakdown of a factorisation is still an error).
+///
+/// - `rank` (default `1e5`): `‖E_g‖_F ‖J‖_F / min_i L_ii` with `L` the Cholesky factor of
+///   `E_q E_qᵀ`. Since `min_i L_ii² ≥ λ_min(E_q E_qᵀ) = σ_min(E_q)²`, this is at most
+///   `‖E_g‖ ‖J‖ / σ_min(E_q)` (for `m = 1` it equals it): how much smaller `E_q`'s weakest row
+///   direction is than `E_g` and `J` would give. It catches a configuration where `E_q` loses
+///   rank although `E_g` and `J` keep theirs: `M_λ` then grows like its square. Example: the
+///   paper arm with `PointOnSurface.sphere((1, 0, 0.2), 0.4)` at `q = 1e-7 e₃` has
+///   `8.5e6` (and `λ = −1.85e8 N` at rest); `q₃ = 1e-3` gives `850`, `q₃ = 0.1` gives `8.5`;
+///   along the paper's run it stays below `10` (tests). The default leaves four decades of
+///   room above such regular states and refuses states where `M_λ` is amplified `≥ 1e10`
+///   times against them.
+/// - `mass` (default `1e10`): `max_i M_ii / min_i L_ii²` with `L` the Cholesky factor of `M`.
+///   Since `max_i M_ii ≤ λ_max(M)` and `min_i L_ii² ≥ λ_min(M)`, this is a lower bound of
+///   the 2-norm condition `κ₂(M)` (never a false alarm; the paper arm: `2.8e3`, `κ₂ = 3.8e3`).
+///   Beyond `1e10`, `q̈ = M⁻¹(…)` keeps fewer than ~6 significant digits (`κ ε`).
+/// - `constraint` (default `1e12`): `‖A‖_F ‖A⁻¹‖_F` for `A = E_q M⁻¹ E_qᵀ = M_λ⁻¹`, whose
+///   inverse `M_λ` the update forms anyway; `κ₂(A) ≤ ‖A‖_F ‖A⁻¹‖_F ≤ m κ₂(A)`. Beyond `1e12`
+///   the contact parameters `λ` keep fewer than ~4 significant digits. (`κ₂(A) ≤ κ₂(M)
+///   κ₂(E_q)²`: it also grows near a loss of rank when `m ≥ 2`.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConditioningLimits {
+    /// Limit of the condition estimate of `M` (default `1e10`).
+    pub mass: f64,
+    /// Limit of the condition estimate of `E_q M⁻¹ E_qᵀ` (default `1e12`).
+    pub constraint: f64,
+    /// Limit of `‖E_g‖_F ‖J‖_F / σ̂_min(E_q)` (default `1e5`).
+    pub rank: f64,
+}
+
+impl Default for ConditioningLimits {
+    fn default() -> Self {
+        Self {
+            mass: 1e10,
+            constraint: 1e12,
+            rank: 1e5,
+        }
+    }
+}
+
+impl ConditioningLimits {
+    /// Checks that every limit is `≥ 1` (a condition number is never below 1) and not NaN.
+    pub fn validate(&self) -> Result<()> {
+        for (option, v) in [
+            ("mass condition limit", self.mass),
+            ("constraint condition limit", self.constraint),
+            ("rank condition limit", self.rank),
+        ] {
+            if v.is_nan() || v < 1.0 {
+                return Err(Error::InvalidOption {
+                    option,
+                    value: v.to_string(),
+                    reason: "must be ≥ 1 (or +inf to switch the check off)".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
 
 /// A robot whose frame `frame` is held on a contact `constraint`.
 #[derive(Clone, Debug)]
@@ -37,6 +114,7 @@ pub struct ConstrainedRobot<C: Constraint> {
     model: Model,
     constraint: C,
     frame: FrameId,
+    limits: ConditioningLimits,
 }
 
 impl<C: Constraint> ConstrainedRobot<C> {
@@ -66,7 +144,23 @@ impl<C: Constraint> ConstrainedRobot<C> {
             model,
             constraint,
             frame,
+            limits: ConditioningLimits::default(),
         })
+    }
+
+    /// The same robot with other [`ConditioningLimits`].
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for a limit below 1 or NaN.
+    pub fn with_limits(mut self, limits: ConditioningLimits) -> Result<Self> {
+        limits.validate()?;
+        self.limits = limits;
+        Ok(self)
+    }
+
+    /// The conditioning limits in force.
+    pub fn limits(&self) -> &ConditioningLimits {
+        &self.limits
     }
 
     /// Couples the frame named `frame`.
@@ -106,10 +200,16 @@ impl<C: Constraint> ConstrainedRobot<C> {
     }
 
     /// Position-level update at `q` (n): forward kinematics, the frame pose, `J`, `Ψ_q`,
-    /// `E_g`, `E_q`, `M` and its factor, `M⁻¹ E_qᵀ` and `M_λ`.
+    /// `E_g`, `E_q`, `M` and its factor, `M⁻¹ E_qᵀ` and `M_λ`. Invalidates every quantity of
+    /// `cd` first, so that after a failure none reads as current.
+    ///
+    /// # Errors
+    /// [`Error::SingularConfiguration`] beyond a [`ConditioningLimits`] limit (or where a
+    /// factorisation breaks down); [`Error::NonFiniteResult`] if a quantity overflows.
     pub fn update_position(&self, cd: &mut ConstrainedData, q: &[f64]) -> Result<()> {
         check_vector("q", q, self.dof())?;
         self.check_data(cd)?;
+        cd.fresh = Fresh::NONE;
         let model = &self.model;
         cd.q.copy_from_slice(q);
         let d = &mut cd.data;
@@ -121,29 +221,65 @@ impl<C: Constraint> ConstrainedRobot<C> {
             .residual(&cd.pose, cd.residual.as_mut_slice())?;
         self.constraint.jacobian(&cd.pose, &mut cd.e_g)?;
         cd.e_g.mul_to(&cd.jacobian, &mut cd.e_q);
-        // E_q = E_g J must keep rank m: its rows' Gram matrix, scaled by ‖E_g‖ ‖J‖, must be
-        // well away from singular (else M_λ blows up without any error)
+        let inputs: [CheckedInput<'_>; 1] = [("q", q, 1)];
+        const F: &str = "ConstrainedRobot::update_position";
+        check_output(F, "pose translation", cd.pose.trans.as_slice(), &inputs)?;
+        check_output(F, "J", cd.jacobian.as_slice(), &inputs)?;
+        check_output(F, "residual", cd.residual.as_slice(), &inputs)?;
+        check_output(F, "E_g", cd.e_g.as_slice(), &inputs)?;
+        check_output(F, "E_q", cd.e_q.as_slice(), &inputs)?;
+        // E_q = E_g J must keep rank m relative to ‖E_g‖ ‖J‖ (else M_λ blows up): the
+        // Cholesky pivots of its rows' Gram matrix bound σ_min(E_q) from above
         gram_rows(&cd.e_q, &mut cd.m_lambda_factor);
         let scale = cd.e_g.norm() * cd.jacobian.norm();
-        let rank_ok = cholesky_in_place(&mut cd.m_lambda_factor, "E_q E_qᵀ").is_ok()
-            && (0..cd.m).all(|i| cd.m_lambda_factor[(i, i)] > 1e-9 * scale);
-        if !rank_ok {
-            return Err(self.rank_error());
-        }
+        let rank_condition = match cholesky_in_place(&mut cd.m_lambda_factor, "E_q E_qᵀ") {
+            Ok(()) => scale / min_diagonal(&cd.m_lambda_factor),
+            Err(_) => f64::INFINITY,
+        };
+        self.check_condition("E_q relative to ‖E_g‖‖J‖", rank_condition, self.limits.rank)?;
         mass_matrix_unchecked(model, d);
+        check_output(F, "M", d.mass.as_slice(), &inputs)?;
         d.mass_factor.copy_from(&d.mass);
-        cholesky_in_place(&mut d.mass_factor, "mass matrix")?;
+        let mass_condition = match cholesky_in_place(&mut d.mass_factor, "mass matrix") {
+            Ok(()) => {
+                let max_m = (0..cd.n).map(|i| d.mass[(i, i)]).fold(0.0, f64::max);
+                let min_l = min_diagonal(&d.mass_factor);
+                max_m / (min_l * min_l)
+            }
+            Err(_) => f64::INFINITY,
+        };
+        self.check_condition("M", mass_condition, self.limits.mass)?;
         cd.e_q.transpose_to(&mut cd.minv_eqt);
         cholesky_solve_columns(&d.mass_factor, &mut cd.minv_eqt);
         // M_λ⁻¹ = E_q M⁻¹ E_qᵀ, factor, and invert
         cd.e_q.mul_to(&cd.minv_eqt, &mut cd.m_lambda_factor);
-        cholesky_in_place(&mut cd.m_lambda_factor, "E_q M⁻¹ E_qᵀ")
-            .map_err(|_| self.rank_error())?;
-        cd.m_lambda.fill_with_identity();
-        cholesky_solve_columns(&cd.m_lambda_factor, &mut cd.m_lambda);
-        cd.has_position = true;
-        cd.has_velocity = false;
+        let a_norm = cd.m_lambda_factor.norm();
+        let factored = cholesky_in_place(&mut cd.m_lambda_factor, "E_q M⁻¹ E_qᵀ").is_ok();
+        let constraint_condition = if factored {
+            cd.m_lambda.fill_with_identity();
+            cholesky_solve_columns(&cd.m_lambda_factor, &mut cd.m_lambda);
+            a_norm * cd.m_lambda.norm()
+        } else {
+            f64::INFINITY
+        };
+        self.check_condition("E_q M⁻¹ E_qᵀ", constraint_condition, self.limits.constraint)?;
+        check_output(F, "M⁻¹ E_qᵀ", cd.minv_eqt.as_slice(), &inputs)?;
+        check_output(F, "M_λ", cd.m_lambda.as_slice(), &inputs)?;
+        cd.fresh.position = true;
         Ok(())
+    }
+
+    /// [`Error::SingularConfiguration`] if `condition` (NaN counts as beyond) exceeds `limit`.
+    fn check_condition(&self, what: &'static str, condition: f64, limit: f64) -> Result<()> {
+        if condition <= limit {
+            Ok(())
+        } else {
+            Err(Error::SingularConfiguration {
+                what,
+                condition,
+                limit,
+            })
+        }
     }
 
     /// Velocity-level update at `v` (n) after [`Self::update_position`]: `C q̇ + N`, `N`,
@@ -151,12 +287,14 @@ impl<C: Constraint> ConstrainedRobot<C> {
     /// `C(q, q̇)`, `J̇` and `Ė_q` (needed by augmented PD and for `C_u`).
     pub fn update_velocity(&self, cd: &mut ConstrainedData, v: &[f64], full: bool) -> Result<()> {
         check_vector("v", v, self.dof())?;
-        if !cd.has_position {
-            return Err(Error::InvalidParameter {
-                what: "constrained data".into(),
-                reason: "update_velocity needs update_position first".into(),
-            });
-        }
+        self.check_data(cd)?;
+        cd.need_position("the velocity update")?;
+        cd.fresh = Fresh {
+            position: true,
+            lambda_d: cd.fresh.lambda_d,
+            split: cd.fresh.split,
+            ..Fresh::NONE
+        };
         let model = &self.model;
         let d = &mut cd.data;
         cd.qd.copy_from_slice(v);
@@ -191,8 +329,21 @@ impl<C: Constraint> ConstrainedRobot<C> {
             cd.e_g_dot.mul_to(&cd.jacobian, &mut cd.e_q_dot);
             cd.e_q_dot.gemm(1.0, &cd.e_g, &cd.jacobian_dot, 1.0);
         }
-        cd.has_velocity = true;
-        cd.has_full = full;
+        let inputs: [CheckedInput<'_>; 2] = [("q", cd.q.as_slice(), 1), ("v", v, 2)];
+        const F: &str = "ConstrainedRobot::update_velocity";
+        check_output(F, "C q̇ + N", d.nle.as_slice(), &inputs)?;
+        check_output(F, "N", d.gravity.as_slice(), &inputs)?;
+        check_output(F, "V", cd.twist.to_vector().as_slice(), &inputs)?;
+        check_output(F, "J̇ q̇", cd.jdot_qdot.as_slice(), &inputs)?;
+        check_output(F, "Ė_g", cd.e_g_dot.as_slice(), &inputs)?;
+        check_output(F, "Ė_q q̇", cd.e_q_dot_qdot.as_slice(), &inputs)?;
+        if full {
+            check_output(F, "C", d.coriolis.as_slice(), &inputs)?;
+            check_output(F, "J̇", cd.jacobian_dot.as_slice(), &inputs)?;
+            check_output(F, "Ė_q", cd.e_q_dot.as_slice(), &inputs)?;
+        }
+        cd.fresh.velocity = true;
+        cd.fresh.full = full;
         Ok(())
     }
 
@@ -200,16 +351,6 @@ impl<C: Constraint> ConstrainedRobot<C> {
     pub fn update(&self, cd: &mut ConstrainedData, q: &[f64], v: &[f64], full: bool) -> Result<()> {
         self.update_position(cd, q)?;
         self.update_velocity(cd, v, full)
-    }
-
-    fn rank_error(&self) -> Error {
-        Error::InvalidParameter {
-            what: format!(
-                "constraint '{}' at this configuration",
-                self.constraint.name()
-            ),
-            reason: "E_q = E_g J has lost rank (a singular configuration)".into(),
-        }
     }
 
     fn check_data(&self, cd: &ConstrainedData) -> Result<()> {
@@ -229,25 +370,11 @@ impl<C: Constraint> ConstrainedRobot<C> {
     }
 
     fn need_position(cd: &ConstrainedData) -> Result<()> {
-        if cd.has_position {
-            Ok(())
-        } else {
-            Err(Error::InvalidParameter {
-                what: "constrained data".into(),
-                reason: "needs update_position first".into(),
-            })
-        }
+        cd.need_position("the constrained data")
     }
 
     fn need_velocity(cd: &ConstrainedData) -> Result<()> {
-        if cd.has_velocity {
-            Ok(())
-        } else {
-            Err(Error::InvalidParameter {
-                what: "constrained data".into(),
-                reason: "needs update (position and velocity) first".into(),
-            })
-        }
+        cd.need_velocity("the constrained data")
     }
 
     /// The contact parameters `λ` (m) of eq. (26) and the accelerations `q̈` (n) of eq.
@@ -256,6 +383,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
     pub fn dynamics(&self, cd: &mut ConstrainedData, tau: &[f64]) -> Result<()> {
         Self::need_velocity(cd)?;
         check_vector("tau", tau, self.dof())?;
+        cd.fresh.dynamics = false;
         // w = M⁻¹ (C q̇ + N − τ)
         for ((w, nle), t) in cd.tmp_n.iter_mut().zip(cd.data.nle.iter()).zip(tau) {
             *w = nle - t;
@@ -268,6 +396,15 @@ impl<C: Constraint> ConstrainedRobot<C> {
         // q̈ = −w + M⁻¹ E_qᵀ λ
         cd.qdd.copy_from(&cd.tmp_n);
         cd.qdd.gemv(1.0, &cd.minv_eqt, &cd.lambda, -1.0);
+        let inputs = [
+            ("tau", tau, 1),
+            ("v", cd.qd.as_slice(), 2),
+            ("q", cd.q.as_slice(), 1),
+        ];
+        const F: &str = "ConstrainedRobot::dynamics";
+        check_output(F, "lambda", cd.lambda.as_slice(), &inputs)?;
+        check_output(F, "qdd", cd.qdd.as_slice(), &inputs)?;
+        cd.fresh.dynamics = true;
         Ok(())
     }
 
@@ -303,6 +440,13 @@ impl<C: Constraint> ConstrainedRobot<C> {
         }
         beta_t_apply(cd, tau);
         out.copy_from(&cd.tmp_n);
+        let inputs = [("tau", tau, 1), ("q", cd.q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot::beta_t_mul",
+            "out",
+            out.as_slice(),
+            &inputs,
+        )?;
         Ok(())
     }
 
@@ -322,6 +466,11 @@ impl<C: Constraint> ConstrainedRobot<C> {
         for ((m, t), f) in cd.tau_motion.iter_mut().zip(tau).zip(cd.tau_force.iter()) {
             *m = t - f;
         }
+        let inputs = [("tau", tau, 1), ("q", q, 1)];
+        const F: &str = "ConstrainedRobot::split_torque";
+        check_output(F, "tau_force", cd.tau_force.as_slice(), &inputs)?;
+        check_output(F, "tau_motion", cd.tau_motion.as_slice(), &inputs)?;
+        cd.fresh.split = true;
         Ok((&cd.tau_motion, &cd.tau_force))
     }
 
@@ -340,6 +489,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         // E_qᵀ M_λ (M⁻¹E_qᵀ)ᵀ
         let t = &cd.e_q.transpose() * &cd.m_lambda;
         t.mul_to(&cd.minv_eqt.transpose(), out);
+        let inputs = [("q", cd.q.as_slice(), 1)];
+        check_output("ConstrainedRobot::beta_t", "out", out.as_slice(), &inputs)?;
         Ok(())
     }
 
@@ -352,9 +503,14 @@ impl<C: Constraint> ConstrainedRobot<C> {
     ) -> Result<&'a DVector<f64>> {
         Self::need_position(cd)?;
         crate::error::check_finite("wrench", wrench.as_slice())?;
+        cd.fresh.lambda_d = false;
         cd.jacobian.tr_mul_to(wrench, &mut cd.tmp_n);
         cd.minv_eqt.tr_mul_to(&cd.tmp_n, &mut cd.tmp_m);
         cd.m_lambda.mul_to(&cd.tmp_m, &mut cd.lambda_d);
+        let inputs = [("wrench", wrench.as_slice(), 1), ("q", cd.q.as_slice(), 1)];
+        let out = cd.lambda_d.as_slice();
+        check_output("ConstrainedRobot::lambda_desired", "lambda_d", out, &inputs)?;
+        cd.fresh.lambda_d = true;
         Ok(&cd.lambda_d)
     }
 
@@ -382,6 +538,9 @@ impl<C: Constraint> ConstrainedRobot<C> {
         cd.e_q.mul_to(&cd.tmp_n, &mut cd.tmp_m);
         cd.tmp_m -= &cd.e_q_dot_qdot;
         cd.m_lambda.mul_to(&cd.tmp_m, out);
+        let inputs = [("v", cd.qd.as_slice(), 2), ("q", cd.q.as_slice(), 1)];
+        let f = "ConstrainedRobot::c_lambda_qdot_plus_n_lambda";
+        check_output(f, "out", out.as_slice(), &inputs)?;
         Ok(())
     }
 
@@ -392,6 +551,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
         cd.e_q.mul_to(&cd.tmp_n, &mut cd.tmp_m);
         cd.m_lambda.mul_to(&cd.tmp_m, out);
+        let inputs = [("q", cd.q.as_slice(), 1)];
+        check_output("ConstrainedRobot::n_lambda", "out", out.as_slice(), &inputs)?;
         Ok(())
     }
 
@@ -406,6 +567,13 @@ impl<C: Constraint> ConstrainedRobot<C> {
         check_vector("lambda", lambda.as_slice(), self.dim())?;
         let mut w = Vector6::zeros();
         cd.e_g.tr_mul_to(lambda, &mut w);
+        let inputs = [("lambda", lambda.as_slice(), 1), ("q", cd.q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot::contact_wrench",
+            "D",
+            w.as_slice(),
+            &inputs,
+        )?;
         Ok(w)
     }
 
@@ -426,8 +594,22 @@ impl<C: Constraint> ConstrainedRobot<C> {
             });
         }
         cd.e_q.tr_mul_to(lambda, out);
+        let inputs = [("lambda", lambda.as_slice(), 1), ("q", cd.q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot::contact_torques",
+            "D_q",
+            out.as_slice(),
+            &inputs,
+        )?;
         Ok(())
     }
+}
+
+/// The smallest diagonal entry of `l` (a Cholesky factor: positive diagonal).
+fn min_diagonal(l: &DMatrix<f64>) -> f64 {
+    (0..l.nrows())
+        .map(|i| l[(i, i)])
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// `cd.tmp_n = β_qᵀ τ = E_qᵀ M_λ (M⁻¹E_qᵀ)ᵀ τ`.
@@ -438,66 +620,187 @@ fn beta_t_apply(cd: &mut ConstrainedData, tau: &[f64]) {
     cd.e_q.tr_mul_to(&cd.tmp_m2, &mut cd.tmp_n);
 }
 
-/// The workspace of a [`ConstrainedRobot`]; every field is written by the updates and
-/// methods whose docs name it.
+/// Which groups of quantities of a [`ConstrainedData`] are current.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Fresh {
+    position: bool,
+    velocity: bool,
+    full: bool,
+    dynamics: bool,
+    lambda_d: bool,
+    split: bool,
+}
+
+impl Fresh {
+    const NONE: Fresh = Fresh {
+        position: false,
+        velocity: false,
+        full: false,
+        dynamics: false,
+        lambda_d: false,
+        split: false,
+    };
+}
+
+/// The workspace of a [`ConstrainedRobot`]. Its quantities are read through accessors that
+/// return [`Error::StaleData`] unless the update that computes them succeeded at the current
+/// state: the position-level ones need [`ConstrainedRobot::update_position`], the
+/// velocity-level ones [`ConstrainedRobot::update_velocity`] after it, the matrices `C`, `J̇`,
+/// `Ė_q` a full velocity update, `λ` and `q̈` [`ConstrainedRobot::dynamics`], `λ_d`
+/// [`ConstrainedRobot::lambda_desired_from`], `τ_motion`, `τ_force`
+/// [`ConstrainedRobot::split_torque`]. Every update first invalidates what it recomputes (and
+/// a position update everything), so a failed update leaves nothing that reads as current.
 #[derive(Clone, Debug)]
 pub struct ConstrainedData {
     n: usize,
     m: usize,
-    has_position: bool,
-    has_velocity: bool,
-    has_full: bool,
-    /// The robot's dynamics workspace (M, its factor, C q̇ + N in `nle`, N in `gravity`,
-    /// the Coriolis matrix after a full update).
-    pub data: Data,
-    /// `world_from_frame` of the constrained frame.
-    pub pose: Se3,
-    /// Its body twist `V = J q̇`.
-    pub twist: Motion,
-    /// Joint positions of the last position update.
-    pub q: DVector<f64>,
-    /// Joint velocities of the last velocity update.
-    pub qd: DVector<f64>,
-    /// Body-frame Jacobian `J` (6×n) of the constrained frame.
-    pub jacobian: Matrix6xX<f64>,
-    /// `J̇` (6×n) after a full update.
-    pub jacobian_dot: Matrix6xX<f64>,
-    /// `J̇ q̇` (6).
-    pub jdot_qdot: Vector6<f64>,
-    /// `Ψ_q(q)` (m).
-    pub residual: DVector<f64>,
-    /// `E_g` (m×6).
-    pub e_g: TwistMatrix,
-    /// `Ė_g` (m×6).
-    pub e_g_dot: TwistMatrix,
-    /// `E_q = E_g J` (m×n).
-    pub e_q: DMatrix<f64>,
-    /// `Ė_q` (m×n) after a full update.
-    pub e_q_dot: DMatrix<f64>,
-    /// `Ė_q q̇` (m).
-    pub e_q_dot_qdot: DVector<f64>,
-    /// `M⁻¹ E_qᵀ` (n×m).
-    pub minv_eqt: DMatrix<f64>,
-    /// `M_λ` (m×m).
-    pub m_lambda: DMatrix<f64>,
-    /// Cholesky factor of `M_λ⁻¹ = E_q M⁻¹ E_qᵀ`.
-    pub m_lambda_factor: DMatrix<f64>,
-    /// `λ` (m) of the last [`ConstrainedRobot::dynamics`].
-    pub lambda: DVector<f64>,
-    /// `q̈` (n) of the last [`ConstrainedRobot::dynamics`].
-    pub qdd: DVector<f64>,
-    /// `λ_d` (m) of the last [`ConstrainedRobot::lambda_desired_from`].
-    pub lambda_d: DVector<f64>,
-    /// `τ_motion` of the last [`ConstrainedRobot::split_torque`].
-    pub tau_motion: DVector<f64>,
-    /// `τ_force` of the last [`ConstrainedRobot::split_torque`].
-    pub tau_force: DVector<f64>,
+    fresh: Fresh,
+    data: Data,
+    pose: Se3,
+    twist: Motion,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    jacobian: Matrix6xX<f64>,
+    jacobian_dot: Matrix6xX<f64>,
+    jdot_qdot: Vector6<f64>,
+    residual: DVector<f64>,
+    e_g: TwistMatrix,
+    e_g_dot: TwistMatrix,
+    e_q: DMatrix<f64>,
+    e_q_dot: DMatrix<f64>,
+    e_q_dot_qdot: DVector<f64>,
+    minv_eqt: DMatrix<f64>,
+    m_lambda: DMatrix<f64>,
+    m_lambda_factor: DMatrix<f64>,
+    lambda: DVector<f64>,
+    qdd: DVector<f64>,
+    lambda_d: DVector<f64>,
+    tau_motion: DVector<f64>,
+    tau_force: DVector<f64>,
     tmp_n: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_m2: DVector<f64>,
 }
 
+/// Accessors, each `Err(StaleData)` unless its group is current.
+macro_rules! accessors {
+    ($($group:ident, $needs:literal { $($(#[$doc:meta])* $name:ident: $ty:ty = $($field:ident).+;)+ })+) => {
+        $($(
+            $(#[$doc])*
+            ///
+            /// # Errors
+            #[doc = concat!("[`Error::StaleData`] unless ", $needs, " succeeded at the current state.")]
+            pub fn $name(&self) -> Result<&$ty> {
+                if self.fresh.$group {
+                    Ok(&self.$($field).+)
+                } else {
+                    Err(Error::StaleData {
+                        what: stringify!($name),
+                        needs: $needs,
+                    })
+                }
+            }
+        )+)+
+    };
+}
+
 impl ConstrainedData {
+    accessors! {
+        position, "the position update" {
+            /// `world_from_frame` of the constrained frame.
+            pose: Se3 = pose;
+            /// Joint positions of the last position update.
+            q: DVector<f64> = q;
+            /// Body-frame Jacobian `J` (6×n) of the constrained frame.
+            jacobian: Matrix6xX<f64> = jacobian;
+            /// `Ψ_q(q)` (m).
+            residual: DVector<f64> = residual;
+            /// `E_g` (m×6).
+            e_g: TwistMatrix = e_g;
+            /// `E_q = E_g J` (m×n).
+            e_q: DMatrix<f64> = e_q;
+            /// `M⁻¹ E_qᵀ` (n×m).
+            minv_eqt: DMatrix<f64> = minv_eqt;
+            /// `M_λ` (m×m).
+            m_lambda: DMatrix<f64> = m_lambda;
+            /// Cholesky factor of `M_λ⁻¹ = E_q M⁻¹ E_qᵀ`.
+            m_lambda_factor: DMatrix<f64> = m_lambda_factor;
+            /// The mass matrix `M` (n×n).
+            mass: DMatrix<f64> = data.mass;
+            /// The Cholesky factor of `M`.
+            mass_factor: DMatrix<f64> = data.mass_factor;
+        }
+        velocity, "the velocity update" {
+            /// Joint velocities of the last velocity update.
+            qd: DVector<f64> = qd;
+            /// The frame's body twist `V = J q̇`.
+            twist: Motion = twist;
+            /// `J̇ q̇` (6).
+            jdot_qdot: Vector6<f64> = jdot_qdot;
+            /// `Ė_g` (m×6).
+            e_g_dot: TwistMatrix = e_g_dot;
+            /// `Ė_q q̇` (m).
+            e_q_dot_qdot: DVector<f64> = e_q_dot_qdot;
+            /// `C(q, q̇) q̇ + N(q)` (n).
+            nle: DVector<f64> = data.nle;
+            /// `N(q)` (n).
+            gravity: DVector<f64> = data.gravity;
+        }
+        full, "a full velocity update (full = true)" {
+            /// `J̇` (6×n).
+            jacobian_dot: Matrix6xX<f64> = jacobian_dot;
+            /// `Ė_q` (m×n).
+            e_q_dot: DMatrix<f64> = e_q_dot;
+            /// The Coriolis matrix `C(q, q̇)` (n×n).
+            coriolis: DMatrix<f64> = data.coriolis;
+        }
+        dynamics, "ConstrainedRobot::dynamics" {
+            /// `λ` (m) of the last [`ConstrainedRobot::dynamics`].
+            lambda: DVector<f64> = lambda;
+            /// `q̈` (n) of the last [`ConstrainedRobot::dynamics`].
+            qdd: DVector<f64> = qdd;
+        }
+        lambda_d, "ConstrainedRobot::lambda_desired_from" {
+            /// `λ_d` (m) of the last [`ConstrainedRobot::lambda_desired_from`].
+            lambda_d: DVector<f64> = lambda_d;
+        }
+        split, "ConstrainedRobot::split_torque" {
+            /// `τ_motion` of the last [`ConstrainedRobot::split_torque`].
+            tau_motion: DVector<f64> = tau_motion;
+            /// `τ_force` of the last [`ConstrainedRobot::split_torque`].
+            tau_force: DVector<f64> = tau_force;
+        }
+    }
+
+    /// The robot's dynamics workspace as scratch for other computations (e.g. the
+    /// algorithms of [`crate::algorithms`] at another state). Invalidates every quantity:
+    /// the next read needs a new update.
+    pub fn scratch_data(&mut self) -> &mut Data {
+        self.fresh = Fresh::NONE;
+        &mut self.data
+    }
+
+    fn need_position(&self, what: &'static str) -> Result<()> {
+        if self.fresh.position {
+            Ok(())
+        } else {
+            Err(Error::StaleData {
+                what,
+                needs: "the position update",
+            })
+        }
+    }
+
+    fn need_velocity(&self, what: &'static str) -> Result<()> {
+        if self.fresh.velocity {
+            Ok(())
+        } else {
+            Err(Error::StaleData {
+                what,
+                needs: "the velocity update",
+            })
+        }
+    }
     /// Allocates every buffer for `robot`.
     pub fn new<C: Constraint>(robot: &ConstrainedRobot<C>) -> Self {
         let n = robot.dof();
@@ -505,9 +808,7 @@ impl ConstrainedData {
         Self {
             n,
             m,
-            has_position: false,
-            has_velocity: false,
-            has_full: false,
+            fresh: Fresh::NONE,
             data: Data::new(robot.model()),
             pose: Se3::identity(),
             twist: Motion::zero(),
@@ -548,6 +849,16 @@ impl ConstrainedData {
 
     /// Whether the last velocity update was a full one (`C`, `J̇`, `Ė_q` available).
     pub fn has_full_update(&self) -> bool {
-        self.has_full
+        self.fresh.full
+    }
+
+    /// Whether the position-level quantities are current.
+    pub fn has_position_update(&self) -> bool {
+        self.fresh.position
+    }
+
+    /// Whether the velocity-level quantities are current.
+    pub fn has_velocity_update(&self) -> bool {
+        self.fresh.velocity
     }
 }

@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector, Vector6};
 use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin, project_exact};
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
-use crate::error::{Error, Result, check_vector};
+use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
 use crate::linalg::cholesky_solve_slice;
 use crate::partition::{PartitionData, PartitionSchedule};
 use crate::spatial::Se3;
@@ -570,9 +570,9 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         out.e_u_dot -= &out.u_dot_ref;
         // λ_d from the wrench field, eq. (50)
         let mut wrench = Vector6::zeros();
-        self.wrench.wrench(&self.cd.pose, &mut wrench)?;
+        self.wrench.wrench(self.cd.pose()?, &mut wrench)?;
         sys.lambda_desired_from(&mut self.cd, &wrench)?;
-        out.lambda_ref_raw.copy_from(&self.cd.lambda_d);
+        out.lambda_ref_raw.copy_from(self.cd.lambda_d()?);
         let cone = sys.constraint().cone();
         out.cone_margin = cone_margin(cone, out.lambda_ref_raw.as_slice())?;
         out.lifts_off = cone.lifts_off(out.lambda_ref_raw.as_slice());
@@ -612,7 +612,7 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         let fctx = ForceContext {
             t,
             lambda_ref: &out.lambda_ref,
-            m_lambda: &self.cd.m_lambda,
+            m_lambda: self.cd.m_lambda()?,
             c_lambda_q_dot_plus_n_lambda: &out.c_lambda_q_dot_plus_n_lambda,
         };
         self.force.compute(&fctx, &mut out.tau_lambda)?;
@@ -655,11 +655,36 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         self.tmp_f.copy_from(&out.tau_u);
         cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
         self.pd.b_u.mul_to(&self.tmp_f, &mut self.tmp_n);
-        self.cd.data.mass.mul_to(&self.tmp_n, &mut out.tau_motion);
+        self.cd.mass()?.mul_to(&self.tmp_n, &mut out.tau_motion);
         // τ_force = E_qᵀ τ_λ
-        self.cd.e_q.tr_mul_to(&out.tau_lambda, &mut out.tau_force);
+        self.cd
+            .e_q()?
+            .tr_mul_to(&out.tau_lambda, &mut out.tau_force);
         out.tau.copy_from(&out.tau_motion);
         out.tau += &out.tau_force;
+        // the constrained and partition updates checked their own outputs; what is left to
+        // overflow is the references (A q_d, …) and the laws' arithmetic on them
+        let inputs: [CheckedInput<'_>; 5] = [
+            ("q", q, 1),
+            ("qd", qd, 2),
+            ("q_ref", reference.q, 1),
+            ("qd_ref", reference.qd, 2),
+            ("qdd_ref", reference.qdd, 1),
+        ];
+        const F: &str = "HybridController::step";
+        for (what, x) in [
+            ("tau", &out.tau),
+            ("lambda_ref", &out.lambda_ref),
+            ("e_u", &out.e_u),
+            ("e_u_dot", &out.e_u_dot),
+            ("u_ddot_ref", &out.u_ddot_ref),
+            (
+                "c_lambda_q_dot_plus_n_lambda",
+                &out.c_lambda_q_dot_plus_n_lambda,
+            ),
+        ] {
+            check_output(F, what, x.as_slice(), &inputs)?;
+        }
         Ok(&self.out)
     }
 }

@@ -281,6 +281,59 @@ pub enum Error {
         /// Iterations done.
         iterations: u32,
     },
+
+    // --- numbers that must not come back silently (issue 7) ---
+    /// A public function produced a NaN or an infinity although every input was finite: some
+    /// input is too large for `f64` arithmetic (e.g. `v = 1e200` squared in the Coriolis
+    /// terms, `τ = 1e308` plus gravity). `input` names the likely culprit: the finite input
+    /// of largest magnitude, weighing each by the power it enters the output with (`v`
+    /// squared, the others linearly; see [`check_output`]).
+    #[error(
+        "{function}: {output}[{index}] is {value} although every input is finite: \
+         {input}[{input_index}] = {input_value:e} is too large for f64 arithmetic"
+    )]
+    NonFiniteResult {
+        /// The public function.
+        function: &'static str,
+        /// Which of its outputs.
+        output: &'static str,
+        /// Index of the first non-finite entry of that output (column-major for a matrix).
+        index: usize,
+        /// That entry (NaN or ±∞).
+        value: f64,
+        /// The input that most likely overflowed.
+        input: &'static str,
+        /// Index of its entry of largest magnitude.
+        input_index: usize,
+        /// That entry.
+        input_value: f64,
+    },
+    /// A configuration beyond a conditioning limit of the constrained dynamics (a singular
+    /// or nearly singular configuration): the result would be dominated by the
+    /// near-singularity (e.g. a contact force of −1.85e8 N), so none is returned. See
+    /// [`ConditioningLimits`](crate::constrained::ConditioningLimits) for the estimates and
+    /// their defaults.
+    #[error(
+        "singular configuration: the condition estimate of {what} is {condition:e}, beyond \
+         its limit {limit:e}"
+    )]
+    SingularConfiguration {
+        /// Which quantity (`"M"`, `"E_q M⁻¹ E_qᵀ"`, `"E_q relative to ‖E_g‖‖J‖"`).
+        what: &'static str,
+        /// The condition estimate (`∞` for an exact loss of rank).
+        condition: f64,
+        /// The limit it exceeds.
+        limit: f64,
+    },
+    /// A quantity of a workspace read while it is not up to date: the update that computes it
+    /// failed, or was not made since the state changed.
+    #[error("{what} is not up to date: it needs {needs} (the last one failed or was not made)")]
+    StaleData {
+        /// The quantity read.
+        what: &'static str,
+        /// The update that computes it.
+        needs: &'static str,
+    },
 }
 
 /// `Result` with [`Error`](enum@Error).
@@ -309,5 +362,61 @@ pub fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
             value: x[index],
         }),
         None => Ok(()),
+    }
+}
+
+// --- numbers that must not come back silently (issue 7) ---
+
+/// One input of a function whose output is checked by [`check_output`]: its name, its
+/// entries, and the power `degree` (1 or 2) it enters the output with.
+pub type CheckedInput<'a> = (&'static str, &'a [f64], u32);
+
+/// Checks that every entry of the output `x` of `function` is finite; if one is not, returns
+/// [`Error::NonFiniteResult`] naming the likely input: the one with the largest
+/// `max_i |input_i|^degree` (an overflow comes from the largest number raised to the power it
+/// enters with; `v` enters the Coriolis and centrifugal terms squared). O(len(x)) when the
+/// output is finite; the inputs are only scanned on failure. Allocation-free.
+#[inline]
+pub fn check_output(
+    function: &'static str,
+    output: &'static str,
+    x: &[f64],
+    inputs: &[CheckedInput<'_>],
+) -> Result<()> {
+    match x.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(non_finite_result(function, output, index, x[index], inputs)),
+    }
+}
+
+/// The [`Error::NonFiniteResult`] for entry `index` (`value`) of `output`.
+#[cold]
+pub fn non_finite_result(
+    function: &'static str,
+    output: &'static str,
+    index: usize,
+    value: f64,
+    inputs: &[CheckedInput<'_>],
+) -> Error {
+    let (mut input, mut input_index, mut input_value) = ("(none)", 0, 0.0);
+    let mut best = f64::NEG_INFINITY;
+    for &(name, xs, degree) in inputs {
+        for (i, v) in xs.iter().enumerate() {
+            // compare in logarithms: |v|^2 itself may overflow
+            let weight = f64::from(degree.max(1)) * v.abs().ln();
+            if weight > best {
+                best = weight;
+                (input, input_index, input_value) = (name, i, *v);
+            }
+        }
+    }
+    Error::NonFiniteResult {
+        function,
+        output,
+        index,
+        value,
+        input,
+        input_index,
+        input_value,
     }
 }

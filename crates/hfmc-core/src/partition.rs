@@ -13,8 +13,12 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
-use crate::error::{Error, Result};
+use crate::error::{CheckedInput, Error, Result, check_output};
 use crate::linalg::{cholesky_in_place, lu_in_place, lu_solve_slice};
+
+/// `σ_max / σ_m` of `E_q` beyond which [`Partition::from_constraint_jacobian`] reports a
+/// loss of rank.
+const PARTITION_RANK_LIMIT: f64 = 1e10;
 
 /// A constant selection matrix `A` (f×n) of independent coordinates `u = A q`.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,7 +47,13 @@ impl Partition {
 
     /// The rows spanning the null space of `E_q` (m×n, rank m), from its SVD (the paper's
     /// remark (ii) of §9.1): an orthonormal `A` with `[A; E_q]` regular.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteInput`] for a NaN or infinity in `E_q`,
+    /// [`Error::InvalidParameter`] unless `1 ≤ m < n`, [`Error::SingularConfiguration`] if
+    /// `σ_max / σ_m ≥ 1e10` (rank below m to within ~1e6 ulps).
     pub fn from_constraint_jacobian(e_q: &DMatrix<f64>) -> Result<Self> {
+        crate::error::check_finite("E_q", e_q.as_slice())?;
         let (m, n) = e_q.shape();
         if m == 0 || m >= n {
             return Err(Error::InvalidParameter {
@@ -64,10 +74,13 @@ impl Partition {
         order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
         let smax = s.max();
         let smallest = s[order[m - 1]];
-        if smallest.is_nan() || smallest <= 1e-10 * smax.max(f64::MIN_POSITIVE) {
-            return Err(Error::InvalidParameter {
-                what: "E_q".into(),
-                reason: format!("has rank < {m} (singular values {:?})", s.as_slice()),
+        // a valid (finite) E_q of rank < m: a singular configuration, not a bad argument
+        let condition = smax / smallest;
+        if !(condition < PARTITION_RANK_LIMIT) {
+            return Err(Error::SingularConfiguration {
+                what: "E_q (its m-th singular value, for the partition)",
+                condition,
+                limit: PARTITION_RANK_LIMIT,
             });
         }
         let f = n - m;
@@ -75,6 +88,13 @@ impl Partition {
         for (r, &k) in order[m..].iter().enumerate() {
             a.row_mut(r).copy_from(&vt.row(k));
         }
+        let inputs = [("E_q", e_q.as_slice(), 1)];
+        check_output(
+            "Partition::from_constraint_jacobian",
+            "A",
+            a.as_slice(),
+            &inputs,
+        )?;
         Self::new(a)
     }
 
@@ -85,7 +105,7 @@ impl Partition {
         q: &[f64],
     ) -> Result<Self> {
         sys.update_position(cd, q)?;
-        Self::from_constraint_jacobian(&cd.e_q)
+        Self::from_constraint_jacobian(cd.e_q()?)
     }
 
     /// `A` (f×n).
@@ -245,8 +265,12 @@ impl PartitionData {
             });
         }
         let m = n - f;
+        // every quantity read from `cd`, each failing if `cd` is not current
+        let (e_q, e_q_dot_qdot, q, qd) = (cd.e_q()?, cd.e_q_dot_qdot()?, cd.q()?, cd.qd()?);
+        let (mass, gravity, nle) = (cd.mass()?, cd.gravity()?, cd.nle()?);
+        self.has_full = false;
         self.k_lu.view_mut((0, 0), (f, n)).copy_from(a);
-        self.k_lu.view_mut((f, 0), (m, n)).copy_from(&cd.e_q);
+        self.k_lu.view_mut((f, 0), (m, n)).copy_from(e_q);
         lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
         // B_u = K⁻¹ [I; 0]
         for i in 0..f {
@@ -263,7 +287,7 @@ impl PartitionData {
         // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
         self.rhs.fill(0.0);
         for r in 0..m {
-            self.rhs[f + r] = -cd.e_q_dot_qdot[r];
+            self.rhs[f + r] = -e_q_dot_qdot[r];
         }
         lu_solve_slice(
             &self.k_lu,
@@ -272,28 +296,41 @@ impl PartitionData {
             self.work.as_mut_slice(),
         );
         self.b_u_dot_u_dot.copy_from(&self.rhs);
-        a.mul_to(&cd.q, &mut self.u);
-        a.mul_to(&cd.qd, &mut self.u_dot);
+        a.mul_to(q, &mut self.u);
+        a.mul_to(qd, &mut self.u_dot);
         // M_u = B_uᵀ M B_u
-        let mass = &cd.data.mass;
         mass.mul_to(&self.b_u, &mut self.nf);
         self.b_u.tr_mul_to(&self.nf, &mut self.m_u);
         self.m_u_factor.copy_from(&self.m_u);
         cholesky_in_place(&mut self.m_u_factor, "M_u")?;
-        self.b_u.tr_mul_to(&cd.data.gravity, &mut self.n_u);
+        self.b_u.tr_mul_to(gravity, &mut self.n_u);
         // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)
-        self.work.copy_from(&cd.data.nle);
+        self.work.copy_from(nle);
         self.work.gemv(1.0, mass, &self.b_u_dot_u_dot, 1.0);
         self.b_u.tr_mul_to(&self.work, &mut self.c_u_u_dot_plus_n_u);
-        self.has_full = false;
+        let inputs: [CheckedInput<'_>; 2] = [("q", q.as_slice(), 1), ("v", qd.as_slice(), 2)];
+        const F: &str = "PartitionData::update";
+        check_output(F, "B_u", self.b_u.as_slice(), &inputs)?;
+        check_output(F, "Ḃ_u u̇", self.b_u_dot_u_dot.as_slice(), &inputs)?;
+        check_output(F, "u", self.u.as_slice(), &inputs)?;
+        check_output(F, "u̇", self.u_dot.as_slice(), &inputs)?;
+        check_output(F, "M_u", self.m_u.as_slice(), &inputs)?;
+        check_output(F, "N_u", self.n_u.as_slice(), &inputs)?;
+        check_output(
+            F,
+            "C_u u̇ + N_u",
+            self.c_u_u_dot_plus_n_u.as_slice(),
+            &inputs,
+        )?;
         if cd.has_full_update() {
+            let (e_q_dot, coriolis) = (cd.e_q_dot()?, cd.coriolis()?);
             // Ḃ_u = −K⁻¹ [0; Ė_q B_u]
             for i in 0..f {
                 self.rhs.fill(0.0);
                 for r in 0..m {
                     let mut s = 0.0;
                     for j in 0..n {
-                        s += cd.e_q_dot[(r, j)] * self.b_u[(j, i)];
+                        s += e_q_dot[(r, j)] * self.b_u[(j, i)];
                     }
                     self.rhs[f + r] = -s;
                 }
@@ -306,9 +343,11 @@ impl PartitionData {
                 self.b_u_dot.column_mut(i).copy_from(&self.rhs);
             }
             // C_u = B_uᵀ (C B_u + M Ḃ_u)
-            cd.data.coriolis.mul_to(&self.b_u, &mut self.nf);
+            coriolis.mul_to(&self.b_u, &mut self.nf);
             self.nf.gemm(1.0, mass, &self.b_u_dot, 1.0);
             self.b_u.tr_mul_to(&self.nf, &mut self.c_u);
+            check_output(F, "Ḃ_u", self.b_u_dot.as_slice(), &inputs)?;
+            check_output(F, "C_u", self.c_u.as_slice(), &inputs)?;
             self.has_full = true;
         }
         Ok(())

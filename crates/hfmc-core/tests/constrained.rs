@@ -66,7 +66,7 @@ fn cases(seed: u64, per_robot: usize) -> Vec<Case> {
                 let mut cd = ConstrainedData::new(&sys);
                 sys.update_position(&mut cd, &q).unwrap();
                 // q̇ = (I − E⁺E) w lies in σ_q
-                let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.5));
+                let v = in_null_space(cd.e_q().unwrap(), &random_vec(&mut r, model.dof(), 1.5));
                 out.push(Case {
                     sys,
                     cd,
@@ -88,12 +88,12 @@ fn residual_vanishes_on_sigma_and_v_in_sigma() {
     for mut c in cases(1, 4) {
         c.sys.update(&mut c.cd, &c.q, &c.v, false).unwrap();
         assert!(
-            c.cd.residual.amax() < 1e-12,
+            c.cd.residual().unwrap().amax() < 1e-12,
             "{}: Ψ = {}",
             c.sys.constraint().name(),
-            c.cd.residual
+            c.cd.residual().unwrap()
         );
-        let ev = &c.cd.e_q * DVector::from_column_slice(&c.v);
+        let ev = c.cd.e_q().unwrap() * DVector::from_column_slice(&c.v);
         assert!(ev.amax() < 1e-12);
     }
 }
@@ -106,19 +106,19 @@ fn note_6_1_force_space_torques_leave_accelerations_unchanged() {
         let tau0 = DVector::from_vec(random_vec(&mut r, n, 5.0));
         c.sys.update(&mut c.cd, &c.q, &c.v, false).unwrap();
         c.sys.dynamics(&mut c.cd, tau0.as_slice()).unwrap();
-        let qdd0 = c.cd.qdd.clone();
-        let lambda0 = c.cd.lambda.clone();
+        let qdd0 = c.cd.qdd().unwrap().clone();
+        let lambda0 = c.cd.lambda().unwrap().clone();
         let l = DVector::from_vec(random_vec(&mut r, c.sys.dim(), 20.0));
-        let tau = &tau0 + c.cd.e_q.transpose() * &l;
+        let tau = &tau0 + c.cd.e_q().unwrap().transpose() * &l;
         c.sys.dynamics(&mut c.cd, tau.as_slice()).unwrap();
-        let diff = (&c.cd.qdd - &qdd0).amax();
+        let diff = (c.cd.qdd().unwrap() - &qdd0).amax();
         assert!(
             diff < TOL * amax(&qdd0),
             "{}: q̈ changed by {diff}",
             c.sys.constraint().name()
         );
         // the contact force takes the added torque up (λ decreases by l)
-        assert!((&c.cd.lambda - (&lambda0 - &l)).amax() < TOL * amax(&lambda0));
+        assert!((c.cd.lambda().unwrap() - (&lambda0 - &l)).amax() < TOL * amax(&lambda0));
     }
 }
 
@@ -135,18 +135,18 @@ fn note_6_2_complement_torques_leave_contact_force_unchanged() {
         assert!((&tm + &tf - DVector::from_vec(extra.clone())).amax() < 1e-12 * 5.0);
         c.sys.update(&mut c.cd, &c.q, &c.v, false).unwrap();
         c.sys.dynamics(&mut c.cd, tau0.as_slice()).unwrap();
-        let lambda0 = c.cd.lambda.clone();
+        let lambda0 = c.cd.lambda().unwrap().clone();
         c.sys.dynamics(&mut c.cd, (&tau0 + &tm).as_slice()).unwrap();
-        let diff = (&c.cd.lambda - &lambda0).amax();
+        let diff = (c.cd.lambda().unwrap() - &lambda0).amax();
         assert!(
             diff < TOL * amax(&lambda0),
             "{}: λ changed by {diff}",
             c.sys.constraint().name()
         );
         // E_q M⁻¹ τ_motion = 0, and τ_force ∈ range(E_qᵀ)
-        let minv = c.cd.data.mass.clone().try_inverse().unwrap();
-        assert!((&c.cd.e_q * &minv * &tm).amax() < TOL * amax(&tm));
-        let e = c.cd.e_q.clone();
+        let minv = c.cd.mass().unwrap().clone().try_inverse().unwrap();
+        assert!((c.cd.e_q().unwrap() * &minv * &tm).amax() < TOL * amax(&tm));
+        let e = c.cd.e_q().unwrap().clone();
         let coeff = (&e * e.transpose()).try_inverse().unwrap() * (&e * &tf);
         assert!((e.transpose() * coeff - &tf).amax() < TOL * amax(&tf));
     }
@@ -167,12 +167,12 @@ fn projectors_beta_alpha() {
         assert!((&alpha * &alpha - &alpha).amax() < TOL * alpha.amax().max(1.0));
         assert!((&alpha + &beta - DMatrix::identity(n, n)).amax() < 1e-14 * beta.amax().max(1.0));
         // α_qᵀ E_qᵀ = 0 (Note 6.1's proof) and β_qᵀ from (15) directly
-        assert!((&alpha * c.cd.e_q.transpose()).amax() < TOL);
-        let minv = c.cd.data.mass.clone().try_inverse().unwrap();
-        let ml = (&c.cd.e_q * &minv * c.cd.e_q.transpose())
+        assert!((&alpha * c.cd.e_q().unwrap().transpose()).amax() < TOL);
+        let minv = c.cd.mass().unwrap().clone().try_inverse().unwrap();
+        let ml = (c.cd.e_q().unwrap() * &minv * c.cd.e_q().unwrap().transpose())
             .try_inverse()
             .unwrap();
-        let beta15 = c.cd.e_q.transpose() * ml * &c.cd.e_q * minv;
+        let beta15 = c.cd.e_q().unwrap().transpose() * ml * c.cd.e_q().unwrap() * minv;
         assert!((&beta15 - &beta).amax() < TOL * beta.amax().max(1.0));
     }
 }
@@ -188,16 +188,16 @@ fn forward_dynamics_agrees_with_kkt() {
         let (qdd, lambda) = c.sys.forward_dynamics(&mut c.cd, &c.q, &v, &tau).unwrap();
         let (qdd, lambda) = (qdd.clone(), lambda.clone());
         let mut kkt = DMatrix::zeros(n + m, n + m);
-        kkt.view_mut((0, 0), (n, n)).copy_from(&c.cd.data.mass);
+        kkt.view_mut((0, 0), (n, n)).copy_from(c.cd.mass().unwrap());
         kkt.view_mut((0, n), (n, m))
-            .copy_from(&c.cd.e_q.transpose());
-        kkt.view_mut((n, 0), (m, n)).copy_from(&c.cd.e_q);
+            .copy_from(&c.cd.e_q().unwrap().transpose());
+        kkt.view_mut((n, 0), (m, n)).copy_from(c.cd.e_q().unwrap());
         let mut rhs = DVector::zeros(n + m);
         for i in 0..n {
-            rhs[i] = tau[i] - c.cd.data.nle[i];
+            rhs[i] = tau[i] - c.cd.nle().unwrap()[i];
         }
         for i in 0..m {
-            rhs[n + i] = -c.cd.e_q_dot_qdot[i];
+            rhs[n + i] = -c.cd.e_q_dot_qdot().unwrap()[i];
         }
         let sol = kkt.lu().solve(&rhs).unwrap();
         // [M Eᵀ; E 0] [q̈; −λ] = [τ − C q̇ − N; −Ė q̇]
@@ -206,14 +206,14 @@ fn forward_dynamics_agrees_with_kkt() {
         // (16): D_q = E_qᵀ λ
         let mut dq = DVector::zeros(n);
         c.sys.contact_torques(&c.cd, &lambda, &mut dq).unwrap();
-        let mq = &c.cd.data.mass * &qdd + &c.cd.data.nle - DVector::from_vec(tau.clone());
+        let mq = c.cd.mass().unwrap() * &qdd + c.cd.nle().unwrap() - DVector::from_vec(tau.clone());
         assert!((mq - dq).amax() < TOL * amax(&lambda) * 10.0);
     }
 }
 
 fn partition_for(c: &mut Case) -> (Partition, PartitionData) {
     c.sys.update_position(&mut c.cd, &c.q).unwrap();
-    let p = Partition::from_constraint_jacobian(&c.cd.e_q).unwrap();
+    let p = Partition::from_constraint_jacobian(c.cd.e_q().unwrap()).unwrap();
     let pd = PartitionData::new(c.sys.dof(), c.sys.free_dof());
     (p, pd)
 }
@@ -227,15 +227,16 @@ fn decoupled_loops_35_36_with_torques_34() {
         c.sys.update(&mut c.cd, &c.q, &c.v, true).unwrap();
         pd.update(&p, &c.cd).unwrap();
         // E_q B_u = 0 (28), A B_u = I
-        assert!((&c.cd.e_q * &pd.b_u).amax() < TOL);
+        assert!((c.cd.e_q().unwrap() * &pd.b_u).amax() < TOL);
         assert!((p.matrix() * &pd.b_u - DMatrix::identity(f, f)).amax() < TOL);
         let tau_u = DVector::from_vec(random_vec(&mut r, f, 3.0));
         let tau_l = DVector::from_vec(random_vec(&mut r, m, 10.0));
         // (34)
         let mu_inv = pd.m_u.clone().try_inverse().unwrap();
-        let tau = &c.cd.data.mass * &pd.b_u * &mu_inv * &tau_u + c.cd.e_q.transpose() * &tau_l;
+        let tau = c.cd.mass().unwrap() * &pd.b_u * &mu_inv * &tau_u
+            + c.cd.e_q().unwrap().transpose() * &tau_l;
         c.sys.dynamics(&mut c.cd, tau.as_slice()).unwrap();
-        let udd = p.matrix() * &c.cd.qdd;
+        let udd = p.matrix() * c.cd.qdd().unwrap();
         // (35): M_u ü + C_u u̇ + N_u = τ_u, with C_u u̇ both from the vector and the matrix
         let lhs = &pd.m_u * &udd + &pd.c_u_u_dot_plus_n_u;
         assert!(
@@ -253,11 +254,11 @@ fn decoupled_loops_35_36_with_torques_34() {
         c.sys
             .c_lambda_qdot_plus_n_lambda(&mut c.cd, &mut cl)
             .unwrap();
-        let lhs = -&c.cd.lambda + cl;
+        let lhs = -c.cd.lambda().unwrap() + cl;
         assert!((&lhs - &tau_l).amax() < TOL * amax(&tau_l), "(36)");
         // q̈ = B_u ü + Ḃ_u u̇
         let rec = &pd.b_u * &udd + &pd.b_u_dot_u_dot;
-        assert!((rec - &c.cd.qdd).amax() < TOL * amax(&c.cd.qdd));
+        assert!((rec - c.cd.qdd().unwrap()).amax() < TOL * amax(c.cd.qdd().unwrap()));
         let _ = n;
     }
 }
@@ -515,10 +516,11 @@ fn a_user_defined_constraint_plugs_in() {
     let tau = random_vec(&mut r, 6, 3.0);
     let (qdd, lambda) = sys.forward_dynamics(&mut cd, &q, &v, &tau).unwrap();
     let (qdd, lambda) = (qdd.clone(), lambda.clone());
-    let e_q = cd.e_q.clone();
+    let e_q = cd.e_q().unwrap().clone();
     // E_q q̈ + Ė_q q̇ = 0 and M q̈ + C q̇ + N − E_qᵀ λ = τ
-    assert!(((&e_q * &qdd)[0] + cd.e_q_dot_qdot[0]).abs() < TOL * amax(&qdd));
-    let resid =
-        &cd.data.mass * &qdd + &cd.data.nle - e_q.transpose() * &lambda - DVector::from_vec(tau);
+    assert!(((&e_q * &qdd)[0] + cd.e_q_dot_qdot().unwrap()[0]).abs() < TOL * amax(&qdd));
+    let resid = cd.mass().unwrap() * &qdd + cd.nle().unwrap()
+        - e_q.transpose() * &lambda
+        - DVector::from_vec(tau);
     assert!(resid.amax() < TOL * amax(&lambda) * 10.0);
 }

@@ -42,7 +42,7 @@ fn setups(seed: u64) -> Vec<Setup> {
             let sys = ConstrainedRobot::with_frame_name(model.clone(), sphere, frame).unwrap();
             let mut cd = ConstrainedData::new(&sys);
             sys.update_position(&mut cd, &q).unwrap();
-            let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.0));
+            let v = in_null_space(cd.e_q().unwrap(), &random_vec(&mut r, model.dof(), 1.0));
             // the partition from a nearby configuration, as the paper's schedule does
             let q_near: Vec<f64> = q.iter().map(|x| x + 0.01).collect();
             let p = Partition::at(&sys, &mut cd, &q_near).unwrap();

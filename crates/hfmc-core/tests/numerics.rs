@@ -193,3 +193,251 @@ fn closed_form_projection_is_scale_equivariant() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// non-finite results from finite inputs
+// ---------------------------------------------------------------------------------------
+
+use hfmc_core::constrained::{ConditioningLimits, ConstrainedData, ConstrainedRobot};
+use hfmc_core::{Data, Error, algorithms, robots::paper_arm};
+
+/// `(input, output)` named by a `NonFiniteResult`, or a panic naming what came back instead.
+fn overflow_names<T: std::fmt::Debug>(r: hfmc_core::Result<T>) -> (&'static str, &'static str) {
+    match r {
+        Err(Error::NonFiniteResult { input, output, .. }) => (input, output),
+        other => panic!("expected NonFiniteResult, got {other:?}"),
+    }
+}
+
+#[test]
+fn huge_finite_inputs_give_a_typed_error_naming_the_input() {
+    let model = paper_arm();
+    let mut data = Data::new(&model);
+    let q = [0.3, -0.4, 0.5, 0.2, -0.1, 0.7];
+    let zero = [0.0; 6];
+    let big_v = [1e200; 6];
+    // the cases: v = 1e200 in rnea (v² overflows), τ = 1e308 in forward dynamics
+    let r = algorithms::rnea(&model, &mut data, &q, &big_v, &zero).map(|t| t.clone());
+    assert_eq!(overflow_names(r), ("v", "tau"));
+    let tau = [1e308; 6];
+    let r = algorithms::forward_dynamics(&model, &mut data, &q, &zero, &tau).map(|t| t.clone());
+    assert_eq!(overflow_names(r).0, "tau");
+    // a huge acceleration, not the (larger but bounded-effect) velocity, in rnea
+    let r = algorithms::rnea(&model, &mut data, &q, &[1e100; 6], &[1e308; 6]).map(|t| t.clone());
+    assert_eq!(overflow_names(r).0, "a");
+    let r = algorithms::nonlinear_effects(&model, &mut data, &q, &big_v).map(|t| t.clone());
+    assert_eq!(overflow_names(r), ("v", "nle"));
+    let r = algorithms::coriolis_matrix(&model, &mut data, &q, &[1e308; 6]).map(|t| t.clone());
+    assert_eq!(overflow_names(r), ("v", "C"));
+    let ee = model.frame_id("ee").unwrap();
+    let r = algorithms::frame_jdot_qdot(&model, &mut data, &q, &big_v, ee);
+    assert_eq!(overflow_names(r).0, "v");
+    let r = algorithms::frame_velocity(&model, &mut data, &q, &[1e308; 6], ee);
+    assert_eq!(overflow_names(r).0, "v");
+    // ordinary inputs still work, and the error message names the input
+    assert!(algorithms::rnea(&model, &mut data, &q, &[1.0; 6], &zero).is_ok());
+    let e = algorithms::rnea(&model, &mut data, &q, &big_v, &zero).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("rnea") && msg.contains("v[") && msg.contains("1e200"),
+        "{msg}"
+    );
+}
+
+fn paper_point_on_sphere() -> ConstrainedRobot<PointOnSurface> {
+    let c = PointOnSurface::sphere(Vector3::new(1.0, 0.0, 0.2), 0.4).unwrap();
+    ConstrainedRobot::with_frame_name(paper_arm(), c, "ee").unwrap()
+}
+
+#[test]
+fn constrained_dynamics_with_huge_velocity_is_a_typed_error() {
+    let sys = ConstrainedRobot::with_frame_name(paper_arm(), DiscOnSphere::paper(), "ee").unwrap();
+    let mut cd = ConstrainedData::new(&sys);
+    let q = [0.3, -0.4, 0.5, 0.2, -0.1, 0.7];
+    let r = sys.forward_dynamics(&mut cd, &q, &[1e200; 6], &[0.0; 6]);
+    assert_eq!(
+        overflow_names(r.map(|(a, b)| (a.clone(), b.clone()))).0,
+        "v"
+    );
+    // nothing velocity-level reads as current after the failure
+    assert!(matches!(cd.nle(), Err(Error::StaleData { .. })));
+    assert!(matches!(cd.lambda(), Err(Error::StaleData { .. })));
+    // τ = 1e308 at a regular state: the contact force overflows, named "tau"
+    let r = sys.forward_dynamics(&mut cd, &q, &[0.0; 6], &[1e308; 6]);
+    assert_eq!(
+        overflow_names(r.map(|(a, b)| (a.clone(), b.clone()))).0,
+        "tau"
+    );
+    // and a normal state still works with the same workspace
+    let (qdd, lam) = sys
+        .forward_dynamics(&mut cd, &q, &[0.1; 6], &[1.0; 6])
+        .unwrap();
+    assert!(qdd.iter().chain(lam.iter()).all(|v| v.is_finite()));
+}
+
+// ---------------------------------------------------------------------------------------
+// singular configurations
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn near_singular_configuration_is_refused_with_its_condition() {
+    let sys = paper_point_on_sphere();
+    let mut cd = ConstrainedData::new(&sys);
+    let mut q = [0.0; 6];
+    q[2] = 1e-7;
+    // was λ = −1.85e8 N, returned silently
+    let e = sys
+        .forward_dynamics(&mut cd, &q, &[0.0; 6], &[0.0; 6])
+        .map(|(a, b)| (a.clone(), b.clone()))
+        .unwrap_err();
+    let Error::SingularConfiguration {
+        what,
+        condition,
+        limit,
+    } = e
+    else {
+        panic!("expected SingularConfiguration, got {e:?}");
+    };
+    assert_eq!(what, "E_q relative to ‖E_g‖‖J‖");
+    assert_eq!(limit, ConditioningLimits::default().rank);
+    // ‖E_g‖_F ‖J‖_F / |E_q| = 0.591 · 3.105 / 2.157e-7 (measured: 8.5e6)
+    assert!(
+        (condition / 8.507e6 - 1.0).abs() < 1e-3,
+        "condition {condition:e}"
+    );
+    // q = 0 exactly: E_q = 0 to round-off, the same error (was an InvalidParameter)
+    let e = sys.update_position(&mut cd, &[0.0; 6]).unwrap_err();
+    assert!(matches!(e, Error::SingularConfiguration { .. }), "{e:?}");
+    // raising the limit gives the (huge but exact-model) force back: the limit decides
+    let loose = paper_point_on_sphere()
+        .with_limits(ConditioningLimits {
+            rank: 1e8,
+            ..ConditioningLimits::default()
+        })
+        .unwrap();
+    let mut cd2 = ConstrainedData::new(&loose);
+    let (_, lam) = loose
+        .forward_dynamics(&mut cd2, &q, &[0.0; 6], &[0.0; 6])
+        .unwrap();
+    assert!(lam[0] < -1e8, "λ = {lam}");
+    // a regular configuration nearby passes with the defaults
+    q[2] = 0.1;
+    sys.forward_dynamics(&mut cd, &q, &[0.0; 6], &[0.0; 6])
+        .unwrap();
+}
+
+#[test]
+fn each_conditioning_limit_can_trip_and_bad_limits_are_refused() {
+    let q = [0.3, -0.4, 0.5, 0.2, -0.1, 0.7];
+    for (limits, what) in [
+        (
+            ConditioningLimits {
+                mass: 10.0,
+                ..ConditioningLimits::default()
+            },
+            "M",
+        ),
+        (
+            ConditioningLimits {
+                constraint: 1.0,
+                ..ConditioningLimits::default()
+            },
+            "E_q M⁻¹ E_qᵀ",
+        ),
+        (
+            ConditioningLimits {
+                rank: 1.0,
+                ..ConditioningLimits::default()
+            },
+            "E_q relative to ‖E_g‖‖J‖",
+        ),
+    ] {
+        let sys = ConstrainedRobot::with_frame_name(paper_arm(), DiscOnSphere::paper(), "ee")
+            .unwrap()
+            .with_limits(limits)
+            .unwrap();
+        let mut cd = ConstrainedData::new(&sys);
+        match sys.update_position(&mut cd, &q) {
+            Err(Error::SingularConfiguration {
+                what: w,
+                condition,
+                limit,
+            }) => {
+                assert_eq!(w, what);
+                assert!(condition > limit && condition.is_finite());
+            }
+            other => panic!("{what}: expected SingularConfiguration, got {other:?}"),
+        }
+    }
+    for bad in [0.5, f64::NAN, -1.0] {
+        let r = ConstrainedRobot::with_frame_name(paper_arm(), DiscOnSphere::paper(), "ee")
+            .unwrap()
+            .with_limits(ConditioningLimits {
+                mass: bad,
+                ..ConditioningLimits::default()
+            });
+        assert!(matches!(r, Err(Error::InvalidOption { .. })), "{bad}");
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// stale constrained data
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn reads_after_a_failed_or_missing_update_are_errors() {
+    let sys = paper_point_on_sphere();
+    let mut cd = ConstrainedData::new(&sys);
+    // nothing computed yet
+    assert!(matches!(
+        cd.mass(),
+        Err(Error::StaleData { what: "mass", .. })
+    ));
+    assert!(matches!(cd.lambda(), Err(Error::StaleData { .. })));
+    // a good update, then one that fails at the singular q = 0: the old M must not read
+    // as the M of q = 0
+    let mut q = [0.0; 6];
+    q[2] = 0.1;
+    sys.update(&mut cd, &q, &[0.1; 6], false).unwrap();
+    assert!(cd.mass().is_ok() && cd.nle().is_ok());
+    assert!(sys.update(&mut cd, &[0.0; 6], &[0.1; 6], false).is_err());
+    for r in [cd.mass(), cd.e_q(), cd.m_lambda(), cd.minv_eqt()] {
+        assert!(matches!(r, Err(Error::StaleData { .. })), "{r:?}");
+    }
+    assert!(matches!(cd.pose(), Err(Error::StaleData { .. })));
+    assert!(matches!(cd.nle(), Err(Error::StaleData { .. })));
+    assert!(matches!(
+        sys.dynamics(&mut cd, &[0.0; 6]),
+        Err(Error::StaleData { .. })
+    ));
+    // a position-only update: position quantities yes, velocity quantities no
+    sys.update_position(&mut cd, &q).unwrap();
+    assert!(cd.mass().is_ok() && cd.e_q().is_ok());
+    for r in [cd.nle(), cd.gravity(), cd.e_q_dot_qdot(), cd.qd()] {
+        assert!(
+            matches!(
+                r,
+                Err(Error::StaleData {
+                    needs: "the velocity update",
+                    ..
+                })
+            ),
+            "{r:?}"
+        );
+    }
+    assert!(matches!(cd.twist(), Err(Error::StaleData { .. })));
+    // a velocity update without full = true: no C, J̇, Ė_q
+    sys.update_velocity(&mut cd, &[0.1; 6], false).unwrap();
+    assert!(cd.nle().is_ok());
+    assert!(matches!(cd.coriolis(), Err(Error::StaleData { .. })));
+    // λ and q̈ only after dynamics, and not after the next position update
+    sys.dynamics(&mut cd, &[0.0; 6]).unwrap();
+    assert!(cd.lambda().is_ok() && cd.qdd().is_ok());
+    sys.update_position(&mut cd, &q).unwrap();
+    assert!(matches!(cd.lambda(), Err(Error::StaleData { .. })));
+    // the scratch workspace invalidates everything
+    sys.update(&mut cd, &q, &[0.1; 6], true).unwrap();
+    assert!(cd.coriolis().is_ok());
+    let _ = cd.scratch_data();
+    assert!(matches!(cd.mass(), Err(Error::StaleData { .. })));
+}

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use hfmc_core::algorithms;
 use hfmc_core::cone::{ConeBlock, Projection, ProjectorOptions, cone_margin, project_wrench};
-use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
+use hfmc_core::constrained::{ConditioningLimits, ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::{
     Constraint, DiscOnPlane, DiscOnSphere, ImplicitSurface, PointOnSurface, TwistMatrix,
 };
@@ -569,9 +569,14 @@ pub type SharedSystem = ConstrainedRobot<Arc<dyn Constraint>>;
 /// A robot whose frame `frame` is held on a contact `constraint` (paper §3–§7).
 ///
 /// Every method is stateless (it takes the state it needs) and takes array-likes; a wrong
-/// shape, NaN or infinity raises `hfmc.InputError`. `residual`, `constraint_jacobian`,
+/// shape, NaN or infinity raises `hfmc.InputError`, and so does a finite input so large that
+/// a result overflows (the message names it). `residual`, `constraint_jacobian`,
 /// `constraint_bias`, `contact_wrench` and `contact_torques` also work where E_q loses rank;
-/// the other methods need E_q of full rank m (else `hfmc.InputError`).
+/// the other methods refuse configurations beyond the conditioning limits (`hfmc.SolverError`
+/// carrying the condition estimate): `rank_condition_limit` (default 1e5) on
+/// ‖E_g‖_F‖J‖_F / σ_min(E_q), `mass_condition_limit` (default 1e10) on the condition of M,
+/// `constraint_condition_limit` (default 1e12) on that of E_q M⁻¹ E_qᵀ (see the Rust
+/// `ConditioningLimits`; `float("inf")` switches a check off).
 #[pyclass(name = "ConstrainedRobot", module = "hfmc")]
 pub struct PyConstrainedRobot {
     sys: SharedSystem,
@@ -606,7 +611,7 @@ impl PyConstrainedRobot {
     /// The tool pose and `E_g` at `q` (no rank needed).
     fn pose_and_e_g(&mut self, q: &[f64]) -> PyResult<(Se3, TwistMatrix)> {
         let (model, frame) = (self.sys.model(), self.sys.frame());
-        let data = &mut self.cd.data;
+        let data = self.cd.scratch_data();
         let c = self.sys.constraint();
         core_call(|| {
             let g = algorithms::frame_pose(model, data, q, frame)?;
@@ -620,7 +625,8 @@ impl PyConstrainedRobot {
     fn e_q(&mut self, q: &[f64]) -> PyResult<DMatrix<f64>> {
         let (_, e_g) = self.pose_and_e_g(q)?;
         let (model, frame) = (self.sys.model(), self.frame());
-        let j = algorithms::frame_jacobian(model, &mut self.cd.data, q, frame).map_err(core_err)?;
+        let j = algorithms::frame_jacobian(model, self.cd.scratch_data(), q, frame)
+            .map_err(core_err)?;
         Ok(&e_g * j)
     }
 }
@@ -630,11 +636,22 @@ impl PyConstrainedRobot {
     /// Couples `robot`'s frame `frame` to `constraint` (needs 1 ≤ m < n and a frame that the
     /// joints move). The robot's model is copied.
     #[new]
-    #[pyo3(signature = (robot, constraint, frame = "ee"))]
+    #[pyo3(signature = (
+        robot,
+        constraint,
+        frame = "ee",
+        *,
+        rank_condition_limit = ConditioningLimits::default().rank,
+        mass_condition_limit = ConditioningLimits::default().mass,
+        constraint_condition_limit = ConditioningLimits::default().constraint,
+    ))]
     fn new(
         robot: &Bound<'_, PyRobot>,
         constraint: &Bound<'_, PyConstraint>,
         frame: &str,
+        rank_condition_limit: f64,
+        mass_condition_limit: f64,
+        constraint_condition_limit: f64,
     ) -> PyResult<Self> {
         let model = robot.borrow().model().clone();
         let c = constraint.get().shared();
@@ -647,7 +664,14 @@ impl PyConstrainedRobot {
                 model.dof()
             )));
         }
-        let sys = ConstrainedRobot::with_frame_name(model, c, frame).map_err(core_err)?;
+        let limits = ConditioningLimits {
+            mass: mass_condition_limit,
+            constraint: constraint_condition_limit,
+            rank: rank_condition_limit,
+        };
+        let sys = ConstrainedRobot::with_frame_name(model, c, frame)
+            .and_then(|s| s.with_limits(limits))
+            .map_err(core_err)?;
         let cd = ConstrainedData::new(&sys);
         Ok(Self {
             sys,
@@ -702,7 +726,7 @@ impl PyConstrainedRobot {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.q(q)?;
         let (model, frame) = (self.sys.model(), self.sys.frame());
-        let data = &mut self.cd.data;
+        let data = self.cd.scratch_data();
         let c = self.sys.constraint();
         let mut out = vec![0.0; c.dim()];
         core_call(|| {
@@ -732,7 +756,7 @@ impl PyConstrainedRobot {
         let (q, v) = (self.q(q)?, self.v(v)?);
         let (g, e_g) = self.pose_and_e_g(&q)?;
         let (model, frame) = (self.sys.model(), self.sys.frame());
-        let data = &mut self.cd.data;
+        let data = self.cd.scratch_data();
         let c = self.sys.constraint();
         let bias = core_call(|| {
             let twist = algorithms::frame_velocity(model, data, &q, &v, frame)?;
@@ -811,7 +835,7 @@ impl PyConstrainedRobot {
         let q = self.q(q)?;
         let (sys, cd) = (&self.sys, &mut self.cd);
         core_call(|| sys.update_position(cd, &q))?;
-        Ok(matrix_out(py, &self.cd.m_lambda))
+        Ok(matrix_out(py, self.cd.m_lambda().map_err(core_err)?))
     }
 
     /// The projectors (α_qᵀ, β_qᵀ), (n, n) each (eqs. (15), (17)): β_qᵀ = E_qᵀ M_λ E_q M⁻¹

@@ -14,7 +14,15 @@
 //!   → `InputError`;
 //! - an invalid constraint, controller or cone parameter (`InvalidParameter`, the wrench-cone
 //!   block errors; e.g. a rim radius not below the sphere radius, a partition matrix of the
-//!   wrong shape, a configuration where `E_q` loses rank) → `InputError`;
+//!   wrong shape) → `InputError`;
+//! - `NonFiniteResult` (a NaN or infinity computed from finite inputs: an input too large
+//!   for `f64`, e.g. `v = 1e200`; the message names it) → `InputError`: the value passed is
+//!   the cause;
+//! - `SingularConfiguration` (a configuration beyond a conditioning limit of the constrained
+//!   dynamics, e.g. where `E_q` loses rank; carries the condition estimate) → `SolverError`:
+//!   a valid configuration at which the numerical solve is refused;
+//! - `StaleData` (a workspace quantity read before its update) → the root `HfmcError`: the
+//!   Python layer always updates first, so it would be an internal error;
 //! - `NotPositiveDefinite` (the Cholesky factorisation of `M(q)` or `M_u` broke down
 //!   numerically), `Singular` (`[A; E_q]` is singular), `ConeSolverSetup` and
 //!   `ConeSolverFailed` (Clarabel returned no usable projection) → `SolverError`: the inputs
@@ -163,6 +171,10 @@ pub fn kind_of(e: &Error) -> Kind {
         | Error::ConeRowUncovered { .. }
         | Error::InvalidConeSlope { .. }
         | Error::EmptyConeBlock { .. } => Kind::Input,
+        // numbers that must not come back silently (issue 7)
+        Error::NonFiniteResult { .. } => Kind::Input,
+        Error::SingularConfiguration { .. } => Kind::Solver,
+        Error::StaleData { .. } => Kind::Hfmc,
         Error::NotPositiveDefinite { .. }
         | Error::Singular { .. }
         | Error::ConeSolverSetup { .. }

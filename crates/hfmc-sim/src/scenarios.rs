@@ -511,22 +511,22 @@ impl PreparedRun {
             r.ed_u.push(out.e_u_dot.as_slice());
             r.partition_index.push(out.partition_index);
             let cd = self.closed_loop.plant_data();
-            r.lam.push(cd.lambda.as_slice());
-            let w = self.closed_loop.plant().contact_wrench(cd, &cd.lambda)?;
+            r.lam.push(cd.lambda()?.as_slice());
+            let w = self.closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
             r.force.push(&[w[0], w[1], w[2]]);
             r.torque.push(&[w[3], w[4], w[5]]);
-            let d = cd.pose.trans - a0;
+            let d = cd.pose()?.trans - a0;
             r.gap.push(d.norm() - radius);
-            let z_e: Vector3<f64> = cd.pose.rot.column(2).into_owned();
+            let z_e: Vector3<f64> = cd.pose()?.rot.column(2).into_owned();
             let normal = d / d.norm();
             r.axis_angle
                 .push(z_e.cross(&normal).norm().atan2(z_e.dot(&normal)));
             r.cone_margin.push(cone_margin(
                 self.closed_loop.plant().constraint().cone(),
-                cd.lambda.as_slice(),
+                cd.lambda()?.as_slice(),
             )?);
-            r.omega.push(cd.twist.ang.as_slice());
-            r.position.push(cd.pose.trans.as_slice());
+            r.omega.push(cd.twist()?.ang.as_slice());
+            r.position.push(cd.pose()?.trans.as_slice());
             let g = self.reference.eval(t)?;
             r.ref_position.push(g.pose.trans.as_slice());
             // row-major R_d: the column-major storage of its transpose

@@ -199,11 +199,11 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             return Ok(());
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        let e = &cd.e_q;
+        let e = cd.e_q()?;
         gram_rows(e, &mut self.eet);
         cholesky_in_place(&mut self.eet, "E_q E_qᵀ")?;
         let (dq, dv) = dz.split_at_mut(n);
-        self.tmp_m.copy_from(&cd.residual);
+        self.tmp_m.copy_from(cd.residual()?);
         cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
         for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
@@ -213,7 +213,7 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
         e.mul_to(&vv, &mut self.tmp_m);
         cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, a), c) in dv.iter_mut().zip(cd.qdd.iter()).zip(self.tmp_n.iter()) {
+        for ((d, a), c) in dv.iter_mut().zip(cd.qdd()?.iter()).zip(self.tmp_n.iter()) {
             *d = a - self.gamma * c;
         }
         Ok(())

@@ -2,7 +2,7 @@ use nalgebra::{DMatrix, Matrix6, Vector6};
 
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use crate::error::Result;
+use crate::error::{Result, check_output};
 use crate::model::Model;
 use crate::spatial::{Motion, skew};
 
@@ -24,6 +24,8 @@ pub fn coriolis_matrix<'a>(
     super::check_qv(model, q, v)?;
     forward_kinematics_unchecked(model, data, q);
     coriolis_matrix_unchecked(model, data, v);
+    let inputs = [("q", q, 1), ("v", v, 1)];
+    check_output("coriolis_matrix", "C", data.coriolis.as_slice(), &inputs)?;
     Ok(&data.coriolis)
 }
 

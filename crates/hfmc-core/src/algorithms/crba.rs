@@ -2,7 +2,7 @@ use nalgebra::DMatrix;
 
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use crate::error::Result;
+use crate::error::{Result, check_output};
 use crate::model::Model;
 
 /// The joint-space mass matrix `M(q)` (n×n, symmetric, both triangles filled) by the
@@ -12,6 +12,7 @@ pub fn mass_matrix<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&
     super::check_q(model, q)?;
     forward_kinematics_unchecked(model, data, q);
     mass_matrix_unchecked(model, data);
+    check_output("mass_matrix", "M", data.mass.as_slice(), &[("q", q, 1)])?;
     Ok(&data.mass)
 }
 

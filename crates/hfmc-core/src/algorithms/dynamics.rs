@@ -4,7 +4,7 @@ use super::crba::mass_matrix_unchecked;
 use super::kinematics::forward_kinematics_unchecked;
 use super::rnea::rnea_unchecked;
 use crate::data::Data;
-use crate::error::{Result, check_vector};
+use crate::error::{Result, check_output, check_vector};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::Model;
 
@@ -26,11 +26,15 @@ pub fn forward_dynamics<'a>(
     mass_matrix_unchecked(model, data);
     rnea_unchecked(model, data, v, None, true);
     data.nle.copy_from(&data.tau);
+    let inputs = [("q", q, 1), ("v", v, 2), ("tau", tau, 1)];
+    check_output("forward_dynamics", "M", data.mass.as_slice(), &inputs)?;
+    check_output("forward_dynamics", "nle", data.nle.as_slice(), &inputs)?;
     data.mass_factor.copy_from(&data.mass);
     cholesky_in_place(&mut data.mass_factor, "mass matrix")?;
     for ((qdd, t), nle) in data.qdd.iter_mut().zip(tau).zip(data.nle.iter()) {
         *qdd = t - nle;
     }
     cholesky_solve_in_place(&data.mass_factor, &mut data.qdd);
+    check_output("forward_dynamics", "qdd", data.qdd.as_slice(), &inputs)?;
     Ok(&data.qdd)
 }

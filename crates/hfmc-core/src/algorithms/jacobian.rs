@@ -2,7 +2,7 @@ use nalgebra::{Matrix6xX, Vector6};
 
 use super::kinematics::{check_frame, forward_kinematics_unchecked, world_from_frame};
 use crate::data::Data;
-use crate::error::Result;
+use crate::error::{Result, check_output};
 use crate::model::{FrameId, Model};
 use crate::spatial::Motion;
 
@@ -19,6 +19,12 @@ pub fn frame_jacobian<'a>(
     super::check_q(model, q)?;
     forward_kinematics_unchecked(model, data, q);
     frame_jacobian_unchecked(model, data, frame);
+    check_output(
+        "frame_jacobian",
+        "J",
+        data.jacobian.as_slice(),
+        &[("q", q, 1)],
+    )?;
     Ok(&data.jacobian)
 }
 
@@ -55,7 +61,10 @@ pub fn frame_jdot_qdot(
     check_frame(model, frame)?;
     super::check_qv(model, q, v)?;
     forward_kinematics_unchecked(model, data, q);
-    Ok(frame_jdot_qdot_unchecked(model, data, v, frame))
+    let out = frame_jdot_qdot_unchecked(model, data, v, frame);
+    let inputs = [("q", q, 1), ("v", v, 2)];
+    check_output("frame_jdot_qdot", "jdot_qdot", out.as_slice(), &inputs)?;
+    Ok(out)
 }
 
 /// [`frame_jdot_qdot`] reusing the poses that the last forward kinematics (or
@@ -69,7 +78,15 @@ pub fn frame_jdot_qdot_from_poses(
 ) -> Result<Vector6<f64>> {
     check_frame(model, frame)?;
     crate::error::check_vector("v", v, model.dof())?;
-    Ok(frame_jdot_qdot_unchecked(model, data, v, frame))
+    let out = frame_jdot_qdot_unchecked(model, data, v, frame);
+    let inputs = [("v", v, 2)];
+    check_output(
+        "frame_jdot_qdot_from_poses",
+        "jdot_qdot",
+        out.as_slice(),
+        &inputs,
+    )?;
+    Ok(out)
 }
 
 /// `J̇ q̇` from the poses of the last forward kinematics (writes `data.v`, `data.a`).
@@ -116,6 +133,14 @@ pub fn frame_jacobian_dot<'a>(
     forward_kinematics_unchecked(model, data, q);
     frame_jacobian_unchecked(model, data, frame);
     frame_jacobian_dot_unchecked(model, data, v, frame);
+    let inputs = [("q", q, 1), ("v", v, 1)];
+    check_output("frame_jacobian_dot", "J", data.jacobian.as_slice(), &inputs)?;
+    check_output(
+        "frame_jacobian_dot",
+        "Jdot",
+        data.jacobian_dot.as_slice(),
+        &inputs,
+    )?;
     Ok(&data.jacobian_dot)
 }
 

@@ -1,5 +1,5 @@
 use crate::data::Data;
-use crate::error::Result;
+use crate::error::{Result, check_output};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
 
@@ -7,6 +7,16 @@ use crate::spatial::{Motion, Se3};
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<()> {
     super::check_q(model, q)?;
     forward_kinematics_unchecked(model, data, q);
+    // a rotation is finite for every finite angle: only the translations can overflow
+    // (prismatic joints, or offsets summed along a long chain)
+    for x in &data.world_from_body {
+        check_output(
+            "forward_kinematics",
+            "body translation",
+            x.trans.as_slice(),
+            &[("q", q, 1)],
+        )?;
+    }
     Ok(())
 }
 
@@ -35,7 +45,14 @@ pub(crate) fn world_from_frame(model: &Model, data: &Data, frame: FrameId) -> Se
 pub fn frame_pose(model: &Model, data: &mut Data, q: &[f64], frame: FrameId) -> Result<Se3> {
     check_frame(model, frame)?;
     forward_kinematics(model, data, q)?;
-    Ok(world_from_frame(model, data, frame))
+    let pose = world_from_frame(model, data, frame);
+    check_output(
+        "frame_pose",
+        "translation",
+        pose.trans.as_slice(),
+        &[("q", q, 1)],
+    )?;
+    Ok(pose)
 }
 
 /// The body twist `V = (v, ω)` of `frame` at `(q, q̇)`, in the frame's own coordinates
@@ -58,10 +75,18 @@ pub fn frame_velocity(
         };
     }
     let f = model.frame(frame);
-    Ok(match f.body {
+    let twist = match f.body {
         Some(b) => f.body_from_frame.act_inv_motion(&data.v[b]),
         None => Motion::zero(),
-    })
+    };
+    let inputs = [("q", q, 1), ("v", v, 1)];
+    check_output(
+        "frame_velocity",
+        "twist",
+        twist.to_vector().as_slice(),
+        &inputs,
+    )?;
+    Ok(twist)
 }
 
 pub(crate) fn check_frame(model: &Model, frame: FrameId) -> Result<()> {

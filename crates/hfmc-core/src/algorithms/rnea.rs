@@ -2,7 +2,7 @@ use nalgebra::DVector;
 
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use crate::error::{Result, check_vector};
+use crate::error::{Result, check_output, check_vector};
 use crate::model::Model;
 use crate::spatial::Motion;
 
@@ -20,6 +20,8 @@ pub fn rnea<'a>(
     check_vector("a", a, model.dof())?;
     forward_kinematics_unchecked(model, data, q);
     rnea_unchecked(model, data, v, Some(a), true);
+    let inputs = [("q", q, 1), ("v", v, 2), ("a", a, 1)];
+    check_output("rnea", "tau", data.tau.as_slice(), &inputs)?;
     Ok(&data.tau)
 }
 
@@ -78,6 +80,12 @@ pub fn gravity<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&'a D
     super::check_q(model, q)?;
     forward_kinematics_unchecked(model, data, q);
     gravity_unchecked(model, data);
+    check_output(
+        "gravity",
+        "gravity",
+        data.gravity.as_slice(),
+        &[("q", q, 1)],
+    )?;
     Ok(&data.gravity)
 }
 
@@ -109,5 +117,7 @@ pub fn nonlinear_effects<'a>(
     forward_kinematics_unchecked(model, data, q);
     rnea_unchecked(model, data, v, None, true);
     data.nle.copy_from(&data.tau);
+    let inputs = [("q", q, 1), ("v", v, 2)];
+    check_output("nonlinear_effects", "nle", data.nle.as_slice(), &inputs)?;
     Ok(&data.nle)
 }

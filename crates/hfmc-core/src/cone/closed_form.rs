@@ -67,6 +67,9 @@ pub fn project_exact(
         }
     }
     let distance = diff_norm(lambda_d, out);
+    let inputs = [("lambda_d", lambda_d, 1)];
+    crate::error::check_output("project_exact", "out", out, &inputs)?;
+    crate::error::check_output("project_exact", "distance", &[distance], &inputs)?;
     let moved = out != lambda_d;
     Ok(ProjectionReport {
         moved,

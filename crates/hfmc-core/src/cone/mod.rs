@@ -373,7 +373,19 @@ impl WrenchCone {
 /// for a NaN or infinity in `lambda`.
 pub fn cone_margin(cone: &WrenchCone, lambda: &[f64]) -> Result<f64> {
     check_vector("lambda", lambda, cone.dim)?;
-    Ok(margin_unchecked(cone, lambda))
+    let margin = margin_unchecked(cone, lambda);
+    // +∞ is the margin of an all-free cone; −∞ (or NaN) would be an overflow
+    if margin.is_nan() || margin == f64::NEG_INFINITY {
+        let inputs = [("lambda", lambda, 1)];
+        return Err(crate::error::non_finite_result(
+            "cone_margin",
+            "margin",
+            0,
+            margin,
+            &inputs,
+        ));
+    }
+    Ok(margin)
 }
 
 /// [`cone_margin`] for a `lambda` of the right size (a NaN in a constrained row gives NaN,

@@ -267,6 +267,14 @@ impl WrenchProjector {
         match result {
             Ok((iterations, solve_time, status)) => {
                 let distance = super::closed_form::diff_norm(lambda_d, out);
+                let inputs = [("lambda_d", lambda_d, 1)];
+                const F: &str = "WrenchProjector::project_into";
+                if let Err(e) = crate::error::check_output(F, "out", out, &inputs)
+                    .and_then(|()| crate::error::check_output(F, "distance", &[distance], &inputs))
+                {
+                    out.fill(f64::NAN); // as on any error: `out` holds no force
+                    return Err(e);
+                }
                 Ok(ProjectionReport {
                     moved: out != lambda_d,
                     on_apex: self.any_apex(out),
