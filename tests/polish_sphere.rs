@@ -320,3 +320,40 @@ fn the_recorded_reference_pose_is_row_major_and_tangent() {
         );
     }
 }
+
+#[test]
+fn the_paper_run_stays_well_inside_the_default_conditioning_limits() {
+    use hfmc::core::constrained::{ConditioningLimits, ConstrainedData, ConstrainedRobot};
+    use hfmc::core::constraints::DiscOnSphere;
+    let r = paper_run();
+    let sys = ConstrainedRobot::with_frame_name(
+        hfmc::core::robots::paper_arm(),
+        DiscOnSphere::paper(),
+        "ee",
+    )
+    .unwrap();
+    let mut cd = ConstrainedData::new(&sys);
+    let (mut mass, mut constraint, mut rank) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..r.len() {
+        // the run itself went through these updates with the defaults
+        sys.update_position(&mut cd, r.q.row(i)).unwrap();
+        let c = cd.conditions().unwrap();
+        (mass, constraint, rank) = (
+            mass.max(c.mass),
+            constraint.max(c.constraint),
+            rank.max(c.rank),
+        );
+    }
+    println!(
+        "max condition estimates along the run: M {mass:.3e}, E_q M⁻¹ E_qᵀ {constraint:.3e}, rank {rank:.3e}"
+    );
+    let d = ConditioningLimits::default();
+    // measured: M 3.09e3, E_q M⁻¹ E_qᵀ 6.03e2, rank 15.7; the bounds are a small factor
+    // above these, so that the defaults are shown to leave 6, 9 and 3 decades of room
+    assert!(mass < 1e-6 * d.mass, "cond M {mass:e}");
+    assert!(
+        constraint < 1e-9 * d.constraint,
+        "cond E_q M⁻¹ E_qᵀ {constraint:e}"
+    );
+    assert!(rank < 1e-3 * d.rank, "rank estimate {rank:e}");
+}

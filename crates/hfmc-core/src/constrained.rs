@@ -57,16 +57,19 @@ use crate::spatial::{Motion, Se3};
 ///   rank although `E_g` and `J` keep theirs: `M_λ` then grows like its square. Example: the
 ///   paper arm with `PointOnSurface.sphere((1, 0, 0.2), 0.4)` at `q = 1e-7 e₃` has
 ///   `8.5e6` (and `λ = −1.85e8 N` at rest); `q₃ = 1e-3` gives `850`, `q₃ = 0.1` gives `8.5`;
-///   along the paper's run it stays below `10` (tests). The default leaves four decades of
-///   room above such regular states and refuses states where `M_λ` is amplified `≥ 1e10`
-///   times against them.
+///   along the paper's run it stays below `16` (measured `15.7`; for the disc on the
+///   sphere, `E_g`'s rows mix units). The default leaves more than three decades of room
+///   above such regular states: it refuses states whose `σ_min(E_q)` is ~`1e4` times smaller
+///   than along the paper's run, where `M_λ` (growing like `σ_min⁻²`) is ~`1e8` times larger.
 /// - `mass` (default `1e10`): `max_i M_ii / min_i L_ii²` with `L` the Cholesky factor of `M`.
 ///   Since `max_i M_ii ≤ λ_max(M)` and `min_i L_ii² ≥ λ_min(M)`, this is a lower bound of
-///   the 2-norm condition `κ₂(M)` (never a false alarm; the paper arm: `2.8e3`, `κ₂ = 3.8e3`).
+///   the 2-norm condition `κ₂(M)` (never a false alarm; the paper arm at `q = 1e-7 e₃`:
+///   `2.8e3` with `κ₂ = 3.8e3`; at most `3.1e3` along the paper's run).
 ///   Beyond `1e10`, `q̈ = M⁻¹(…)` keeps fewer than ~6 significant digits (`κ ε`).
 /// - `constraint` (default `1e12`): `‖A‖_F ‖A⁻¹‖_F` for `A = E_q M⁻¹ E_qᵀ = M_λ⁻¹`, whose
 ///   inverse `M_λ` the update forms anyway; `κ₂(A) ≤ ‖A‖_F ‖A⁻¹‖_F ≤ m κ₂(A)`. Beyond `1e12`
-///   the contact parameters `λ` keep fewer than ~4 significant digits. (`κ₂(A) ≤ κ₂(M)
+///   the contact parameters `λ` keep fewer than ~4 significant digits (the paper's run: at
+///   most `6.0e2`). (`κ₂(A) ≤ κ₂(M)
 ///   κ₂(E_q)²`: it also grows near a loss of rank when `m ≥ 2`.)
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConditioningLimits {
@@ -106,6 +109,18 @@ impl ConditioningLimits {
         }
         Ok(())
     }
+}
+
+/// The three condition estimates of [`ConditioningLimits`] at the last position update (see
+/// [`ConstrainedData::conditions`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ConditionEstimates {
+    /// `max_i M_ii / min_i L_ii²` (a lower bound of `κ₂(M)`).
+    pub mass: f64,
+    /// `‖A‖_F ‖A⁻¹‖_F` for `A = E_q M⁻¹ E_qᵀ` (between `κ₂(A)` and `m κ₂(A)`).
+    pub constraint: f64,
+    /// `‖E_g‖_F ‖J‖_F / min_i L_ii` for `L L ᵀ = E_q E_qᵀ`.
+    pub rank: f64,
 }
 
 /// A robot whose frame `frame` is held on a contact `constraint`.
@@ -236,6 +251,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
             Ok(()) => scale / min_diagonal(&cd.m_lambda_factor),
             Err(_) => f64::INFINITY,
         };
+        cd.conditions.rank = rank_condition;
         self.check_condition("E_q relative to ‖E_g‖‖J‖", rank_condition, self.limits.rank)?;
         mass_matrix_unchecked(model, d);
         check_output(F, "M", d.mass.as_slice(), &inputs)?;
@@ -248,6 +264,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
             }
             Err(_) => f64::INFINITY,
         };
+        cd.conditions.mass = mass_condition;
         self.check_condition("M", mass_condition, self.limits.mass)?;
         cd.e_q.transpose_to(&mut cd.minv_eqt);
         cholesky_solve_columns(&d.mass_factor, &mut cd.minv_eqt);
@@ -262,6 +279,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
         } else {
             f64::INFINITY
         };
+        cd.conditions.constraint = constraint_condition;
         self.check_condition("E_q M⁻¹ E_qᵀ", constraint_condition, self.limits.constraint)?;
         check_output(F, "M⁻¹ E_qᵀ", cd.minv_eqt.as_slice(), &inputs)?;
         check_output(F, "M_λ", cd.m_lambda.as_slice(), &inputs)?;
@@ -655,6 +673,7 @@ pub struct ConstrainedData {
     n: usize,
     m: usize,
     fresh: Fresh,
+    conditions: ConditionEstimates,
     data: Data,
     pose: Se3,
     twist: Motion,
@@ -729,6 +748,8 @@ impl ConstrainedData {
             mass: DMatrix<f64> = data.mass;
             /// The Cholesky factor of `M`.
             mass_factor: DMatrix<f64> = data.mass_factor;
+            /// The condition estimates of [`ConditioningLimits`] at this configuration.
+            conditions: ConditionEstimates = conditions;
         }
         velocity, "the velocity update" {
             /// Joint velocities of the last velocity update.
@@ -809,6 +830,7 @@ impl ConstrainedData {
             n,
             m,
             fresh: Fresh::NONE,
+            conditions: ConditionEstimates::default(),
             data: Data::new(robot.model()),
             pose: Se3::identity(),
             twist: Motion::zero(),
