@@ -217,27 +217,72 @@ def test_paper_run_is_quick() -> None:
     assert wall < 2.0, wall
 
 
+# λ = λ_d is an algebraic identity of (38) in (34) with (18) on the exact model: round-off
+# only (20 N times a few hundred ε; measured 3.2e-14 N). It holds whatever the accuracy of
+# the run, so it does not validate the dynamics (tests/polish_sphere.rs shows it at
+# rtol = 1 with the disc 14 cm off the sphere).
+LAMBDA_ROUND_OFF = 5e-12
+# RK45 and Adams at rtol = atol = 1e-6 each follow the same solution to their global error
+# (measured max |Δq| = 1.06e-6 rad)
+RK45_VS_ADAMS = 5e-6
+
+
 def test_paper_run_tracks_the_wrench(paper_run: hfmc.SimResult) -> None:
     r = paper_run
     assert len(r) == 3001 and r.t[-1] == 3.0
     # λ = λ_d identically (computed torque on the exact model)
-    assert np.max(np.abs(r.lam - r.lam_ref)) <= 1e-9
+    assert np.max(np.abs(r.lam - r.lam_ref)) <= LAMBDA_ROUND_OFF
     # ρ = (0, 0, 20) N, l = 0 from t = 0 on
-    assert np.max(np.abs(r.force - [0.0, 0.0, 20.0])) <= 1e-9
-    assert np.max(np.abs(r.torque)) <= 1e-9
-    # drift-off stays small
-    assert np.max(np.abs(r.gap)) <= 1e-5
-    assert np.max(np.abs(r.axis_angle)) <= 1e-5
-    # ω3 converges to 20π rad/s (critically damped, ω_n = √10: e^{-3√10}(1 + 3√10) ≈ 8e-4)
+    assert np.max(np.abs(r.force - [0.0, 0.0, 20.0])) <= LAMBDA_ROUND_OFF
+    assert np.max(np.abs(r.torque)) <= LAMBDA_ROUND_OFF
+    # drift-off below the integrator's tolerance 1e-6 (measured 1.8e-7 m, 2.7e-7 rad)
+    assert np.max(np.abs(r.gap)) <= 1e-6
+    assert np.max(np.abs(r.axis_angle)) <= 1e-6
+    # ω3 converges to 20π rad/s like the critically damped closed form (ω_n = √10):
+    # ω3(3) − 20π = 20π (3√10 − 1) e^{−3√10} = 0.0404 rad/s, to rtol · 20π
     assert r.omega[0, 2] == 0.0
-    assert abs(r.omega[-1, 2] - 20 * math.pi) < 0.1
+    w = math.sqrt(10.0)
+    overshoot = 20 * math.pi * (3 * w - 1) * math.exp(-3 * w)
+    assert abs(r.omega[-1, 2] - 20 * math.pi - overshoot) < 1e-6 * 20 * math.pi
     assert abs(r.omega[-1, 2] - 20 * math.pi) < abs(r.omega[1500, 2] - 20 * math.pi)
-    # τ = τ_motion + τ_force
-    np.testing.assert_allclose(r.tau, r.tau_motion + r.tau_force, atol=1e-9)
     # inside the wrench cone all along
     assert np.all(r.cone_margin > 0)
     assert r.stats["restarts"] >= 2
     assert set(np.unique(r.partition_index)) == set(range(10))
+
+
+def test_paper_run_torque_parts_are_what_the_split_says(paper_run: hfmc.SimResult) -> None:
+    """τ_motion and τ_force as recorded (built separately by the controller (34)), checked
+    without their sum: τ_force ∈ σ° = range(E_qᵀ), E_q M⁻¹ τ_motion = 0, both equal the
+    projection (25) of the recorded τ, and τ_force alone gives the recorded λ in (18)/(26)
+    (Note 6.2: τ_motion does not change λ)."""
+    r = paper_run
+    robot = hfmc.Robot.paper_arm()
+    sys = hfmc.ConstrainedRobot(
+        robot, hfmc.DiscOnSphere(center=(1, 0, 0.2), radius=0.4, rim_radius=0.02)
+    )
+    worst_sub = worst_split = worst_lam = 0.0
+    for i in range(0, len(r), 50):
+        q, qd, tm, tf = r.q[i], r.qd[i], r.tau_motion[i], r.tau_force[i]
+        scale = max(1.0, float(np.max(np.abs(r.tau[i]))))
+        e_q = sys.constraint_jacobian(q)
+        minv = np.linalg.inv(robot.mass_matrix(q))
+        mu, *_ = np.linalg.lstsq(e_q.T, tf, rcond=None)
+        worst_sub = max(
+            worst_sub,
+            float(np.max(np.abs(e_q.T @ mu - tf))) / scale,
+            float(np.max(np.abs(e_q @ minv @ tm)))
+            / (np.max(np.abs(e_q)) * np.max(np.abs(minv)) * scale),
+        )
+        sm, sf = sys.split_torque(q, r.tau[i])
+        worst_split = max(worst_split, float(np.max(np.abs(sm - tm))) / scale,
+                          float(np.max(np.abs(sf - tf))) / scale)
+        _, lam_f = sys.forward_dynamics(q, qd, tf)
+        worst_lam = max(worst_lam, float(np.max(np.abs(lam_f - r.lam[i]))))
+    # round-off (measured ≈ 1e-15 relative, 3e-14 N in the Rust test of the same run)
+    assert worst_sub < 5e-14, worst_sub
+    assert worst_split < 5e-14, worst_split
+    assert worst_lam < 1e-12, worst_lam
 
 
 def test_save_mcap_has_every_channel_at_every_sample(tmp_path) -> None:
@@ -278,18 +323,38 @@ def test_variants_run(options: dict, paper_run: hfmc.SimResult) -> None:
     r = scenarios.polish_sphere(**options).run()
     assert len(r) == 3001
     assert r.metadata[next(iter(options))] == next(iter(options.values()))
-    assert np.max(np.abs(r.gap)) <= 1e-5 and np.max(np.abs(r.axis_angle)) <= 1e-5
-    assert abs(r.omega[-1, 2] - 20 * math.pi) < 0.5
+    # below the tolerance 1e-6 (measured ≤ 4.6e-8 m)
+    assert np.max(np.abs(r.gap)) <= 1e-6 and np.max(np.abs(r.axis_angle)) <= 1e-6
+    # measured 8.3e-4 (augmented PD) and 0.0404 rad/s (computed torque's closed form)
+    assert abs(r.omega[-1, 2] - 20 * math.pi) < 0.05
     assert not np.array_equal(r.q, paper_run.q)
     # the rk45 run agrees with the Adams run to the tolerances
     if options.get("integrator") == "rk45":
-        assert np.max(np.abs(r.q - paper_run.q)) < 1e-3
+        dq = np.max(np.abs(r.q - paper_run.q))
+        print(f"rk45 vs adams: max |Δq| = {dq:.2e} rad")
+        # both within a few times the tolerance 1e-6 of the same solution
+        assert dq < RK45_VS_ADAMS
 
 
 def test_model_error_changes_the_wrench(paper_run: hfmc.SimResult) -> None:
     r = scenarios.polish_sphere(plant_disc_mass=2.2, t_end=1.0).run()
-    # with a plant that differs from the model λ no longer equals λ_d exactly
-    assert np.max(np.abs(r.lam - r.lam_ref)) > 1e-6
+    # With a plant disc Δm = 0.2 kg heavier than the model's, the controller does not
+    # compensate the extra weight Δm g. At t = 0 the state is at rest (q̇ = 0, s̈(0) = 0,
+    # the spin acceleration loads no λ), the normal is vertical and the disc's centre is
+    # the contact point: the extra weight is a force −Δm g n through the contact, a wrench
+    # in σ°, which by Note 6.1 changes λ by exactly (Δm g, 0, 0) = (1.962, 0, 0) N. Later
+    # the normal tilts (cos of the arc angle) and inertial terms Δm·a add; over the run
+    # the largest error is the one at t = 0 (measured; with 2.5 kg: 4.905 N, the README's
+    # figure).
+    dm_g = (2.2 - 2.0) * 9.81
+    err = r.lam - r.lam_ref
+    np.testing.assert_allclose(err[0], [dm_g, 0.0, 0.0], rtol=0, atol=1e-12)
+    worst = float(np.max(np.abs(err)))
+    assert dm_g - 1e-12 <= worst <= dm_g * (1 + 1e-9), worst
+    # and it never vanishes (the force loop does not correct a model error): measured
+    # min_t max_k |λ_k − λ_d,k| = 0.10 N (= 0.05 Δm g), −0.73 N in λ1 at t = 1 s where
+    # the normal is horizontal
+    assert float(np.min(np.max(np.abs(err), axis=1))) > 0.025 * dm_g
     assert r.metadata["plant_disc_mass"] == "2.2"
 
 
