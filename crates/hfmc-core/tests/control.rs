@@ -117,11 +117,22 @@ fn computed_torque_closes_39_and_40_exactly() {
             out.lambda_ref
         );
         assert!((&out.lambda_ref - DVector::from_vec(vec![20.0, 0.0, 0.0])).amax() < TOL * 20.0);
-        // (31)–(33): the split, and each part in its subspace
-        assert!(
-            (&out.tau - &out.tau_motion - &out.tau_force).amax() <= 1e-14 * out.tau.amax().max(1.0)
-        );
+        // (31)–(33): each part in its subspace, from E_q and M (τ is built as their sum, so
+        // the sum itself proves nothing): τ_force ∈ σ° = range(E_qᵀ), and τ_motion
+        // M⁻¹-orthogonal to every σ° vector E_qᵀμ, i.e. E_q M⁻¹ τ_motion = 0
         let mut cd = ConstrainedData::new(&s.sys);
+        s.sys.update_position(&mut cd, &s.q).unwrap();
+        let e = cd.e_q.clone();
+        let minv = algorithms::mass_matrix(s.sys.model(), &mut Data::new(s.sys.model()), &s.q)
+            .unwrap()
+            .clone()
+            .try_inverse()
+            .unwrap();
+        let proj = e.transpose() * (&e * e.transpose()).try_inverse().unwrap() * &e;
+        let scale = out.tau.amax().max(1.0);
+        assert!((&proj * &out.tau_force - &out.tau_force).amax() < TOL * scale);
+        assert!((&e * &minv * &out.tau_motion).amax() < TOL * e.amax() * minv.amax() * scale);
+        // … and the projection (25) of the total gives the same parts
         let (tm, tf) = s
             .sys
             .split_torque(&mut cd, &s.q, out.tau.as_slice())
