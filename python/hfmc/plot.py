@@ -1,8 +1,11 @@
-"""Figures of the paper's polishing experiment (von Wattenwyl, Clerici & Brauchli 2000, §11).
+"""Figures of a run: of any task, and of the paper's polishing experiment (von Wattenwyl,
+Clerici & Brauchli 2000, §11).
 
-:func:`paper_figures` draws Figures 2–6 of the paper, plus a picture of the arm on the
-sphere, as PNG files; :func:`arm_on_sphere` draws that picture alone; :func:`load_mcap`
-reads a run's MCAP log (``specs/mcap-log.md``) into the attributes of a ``SimResult``.
+:func:`task_figures` draws what makes sense for any task (the path on the surface, force
+tracking, the joint torques split, the drift); :func:`paper_figures` draws Figures 2–6 of
+the paper, plus a picture of the arm on the sphere, as PNG files; :func:`arm_on_sphere`
+draws that picture alone. :func:`load_mcap` (from :mod:`hfmc.log`, which reads logs and
+their metadata) reads a run's MCAP log into the attributes of a ``SimResult``.
 
 Every function takes either a result object with the attributes of ``hfmc.SimResult``
 (``t``, ``q``, ``qd``, ``q_ref``, ``tau``, ``tau_motion``, ``tau_force``, ``lam``,
@@ -18,17 +21,16 @@ backend is left alone. The Rust extension is imported only to compute link frame
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import re
-import struct
 from pathlib import Path
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
+
+from .log import RunMetadata, load_mcap
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from matplotlib.axes import Axes
@@ -38,9 +40,11 @@ __all__ = [
     "DPI",
     "FIGURE_FILES",
     "FIGURE_SIZES",
+    "TASK_FIGURE_FILES",
     "arm_on_sphere",
     "load_mcap",
     "paper_figures",
+    "task_figures",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -66,7 +70,18 @@ FIGURE_SIZES: Dict[str, Tuple[float, float]] = {
     "fig5_joints123.png": (8.0, 9.0),
     "fig6_joints456.png": (8.0, 9.0),
     "arm.png": (8.0, 8.0),
+    "task_path.png": (13.0, 5.5),
+    "task_force.png": (8.0, 11.0),
+    "task_torques.png": (8.0, 9.0),
+    "task_drift.png": (8.0, 6.0),
 }
+#: File name of each figure of :func:`task_figures`, in the order it returns them.
+TASK_FIGURE_FILES: Tuple[str, ...] = (
+    "task_path.png",
+    "task_force.png",
+    "task_torques.png",
+    "task_drift.png",
+)
 
 # The scenario of specs/polish-sphere.md, used where the data do not say otherwise.
 _SPHERE_CENTER = (1.0, 0.0, 0.2)
@@ -80,243 +95,6 @@ _ARM_FRAMES = ("base_link", "link1", "link2", "link3", "link4", "link5", "link6"
 # Line styles of the paper's figures: Figure 4 (--- 1, -.- 2, — 3), Figures 5, 6 (— 1, --- 2, -.- 3).
 _STYLES_WRENCH = ("--", "-.", "-")
 _STYLES_JOINTS = ("-", "--", "-.")
-
-
-# --------------------------------------------------------------------------------------
-# Reading a log
-# --------------------------------------------------------------------------------------
-
-
-def _iter_json_messages(path: Path) -> Iterator[Tuple[str, int, Dict[str, Any]]]:
-    """(topic, log time [ns], decoded JSON) of every message of an MCAP file.
-
-    A complete log is read with the seeking reader; one that a run aborted part way (no
-    summary, no footer) is streamed, yielding every message of every complete chunk.
-    """
-    from mcap.reader import NonSeekingReader, make_reader
-
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            msgs = [
-                (ch.topic, int(msg.log_time), json.loads(msg.data))
-                for _sch, ch, msg in reader.iter_messages(log_time_order=True)
-            ]
-    except Exception:  # noqa: BLE001 - a truncated log: stream what is there
-        msgs = []
-        with open(path, "rb") as f:
-            try:
-                stream = NonSeekingReader(f)
-                for _sch, ch, msg in stream.iter_messages(log_time_order=False):
-                    msgs.append((ch.topic, int(msg.log_time), json.loads(msg.data)))
-            except (struct.error, Exception):  # noqa: BLE001 - the cut
-                pass
-        msgs.sort(key=lambda m: m[1])
-    yield from msgs
-
-
-def _read_metadata(path: Path) -> Dict[str, str]:
-    """The ``hfmc.run`` metadata record of a log (empty if there is none or it is cut)."""
-    from mcap.reader import make_reader
-
-    try:
-        with open(path, "rb") as f:
-            for rec in make_reader(f).iter_metadata():
-                if rec.name == "hfmc.run":
-                    return dict(rec.metadata)
-    except Exception:  # noqa: BLE001 - truncated log without a summary
-        pass
-    return {}
-
-
-def _quat_to_matrix(x: float, y: float, z: float, w: float) -> _Array:
-    """Rotation matrix of a (not necessarily normalised) quaternion."""
-    nrm = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
-    x, y, z, w = x / nrm, y / nrm, z / nrm, w / nrm
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _world_poses(transforms: Sequence[Dict[str, Any]]) -> Dict[str, _Array]:
-    """World ← frame homogeneous transforms from one ``foxglove.FrameTransforms`` message.
-
-    Each transform gives the child frame's pose in its parent; poses are composed up to
-    the root (a frame with no parent in the message, normally ``world``, is the identity).
-    """
-    local: Dict[str, Tuple[str, _Array]] = {}
-    order: List[str] = []
-    for tr in transforms:
-        tt, rr = tr["translation"], tr["rotation"]
-        m = np.eye(4)
-        m[:3, :3] = _quat_to_matrix(rr["x"], rr["y"], rr["z"], rr["w"])
-        m[:3, 3] = (tt["x"], tt["y"], tt["z"])
-        child = str(tr["child_frame_id"])
-        local[child] = (str(tr["parent_frame_id"]), m)
-        order.append(child)
-    world: Dict[str, _Array] = {}
-
-    def pose(name: str, depth: int = 0) -> _Array:
-        if name in world:
-            return world[name]
-        if name not in local or depth > len(local):
-            return np.eye(4)
-        parent, m = local[name]
-        out = pose(parent, depth + 1) @ m
-        world[name] = out
-        return out
-
-    return {name: pose(name) for name in order}
-
-
-def _parse_sphere(meta: Dict[str, str]) -> Tuple[Optional[_Array], Optional[float], Optional[float]]:
-    """Sphere centre, radius and rim radius from a log's ``hfmc.run`` metadata, if given.
-
-    Two spellings are understood: keys ``constraint.center`` ("[1.0, 0.0, 0.2]"),
-    ``constraint.radius``, ``constraint.rim_radius``; or one string
-    ``constraint = "DiscOnSphere(center=(1, 0, 0.2), radius=0.4, rim_radius=0.02)"``.
-    """
-    num = r"[-+0-9.eE]+"
-
-    def floats(text: str) -> List[float]:
-        return [float(v) for v in re.findall(num, text)]
-
-    center: Optional[_Array] = None
-    radius: Optional[float] = None
-    rim: Optional[float] = None
-    try:
-        if "constraint.center" in meta:
-            c = floats(meta["constraint.center"])
-            if len(c) == 3:
-                center = np.array(c)
-        if "constraint.radius" in meta:
-            radius = float(meta["constraint.radius"])
-        if "constraint.rim_radius" in meta:
-            rim = float(meta["constraint.rim_radius"])
-        text = meta.get("constraint", "")
-        if center is None:
-            mc = re.search(r"center\s*=\s*[\(\[]([^\)\]]*)[\)\]]", text)
-            if mc and len(floats(mc.group(1))) == 3:
-                center = np.array(floats(mc.group(1)))
-        if radius is None:
-            mr = re.search(r"(?<![_a-z])radius\s*=\s*(" + num + ")", text)
-            if mr:
-                radius = float(mr.group(1))
-        if rim is None:
-            mm = re.search(r"rim_radius\s*=\s*(" + num + ")", text)
-            if mm:
-                rim = float(mm.group(1))
-    except ValueError:
-        pass
-    return center, radius, rim
-
-
-def load_mcap(path: PathLike) -> SimpleNamespace:
-    """Read a run's MCAP log (``specs/mcap-log.md``) into numpy arrays.
-
-    Returns a ``SimpleNamespace`` with the attributes of ``hfmc.SimResult`` — ``t`` (k,);
-    ``q``, ``qd``, ``q_ref``, ``qd_ref``, ``qdd_ref``, ``tau``, ``tau_motion``, ``tau_force``
-    (k, n); ``lam``, ``lam_ref`` (k, m); ``force``, ``torque``, ``omega``, ``position``,
-    ``position_ref`` (k, 3); ``rotation_ref`` (k, 3, 3); ``twist_ref`` (k, 6); ``gap``,
-    ``axis_angle``, ``cone_margin`` (k,); ``e_u``, ``ed_u`` (k, f); ``step``, ``order``,
-    ``rhs_evals``, ``rejected`` (k,); ``stats`` (dict: steps, rejected, rhs_evals) —
-    and besides: ``frames`` (dict: frame name → (k, 4, 4) world ← frame transforms from
-    ``/tf``), ``metadata`` (the ``hfmc.run`` record) and ``sphere_center``,
-    ``sphere_radius``, ``rim_radius`` when the metadata give them.
-
-    Samples are the log times of ``/hfmc/state``; a value that another channel lacks at
-    one of them (a log cut short) is NaN. A log that a run aborted part way is read up to
-    its last complete chunk.
-    """
-    path = Path(path)
-    by_topic: Dict[str, Dict[int, Dict[str, Any]]] = {}
-    for topic, log_time, data in _iter_json_messages(path):
-        by_topic.setdefault(topic, {})[log_time] = data
-    state = by_topic.get("/hfmc/state", {})
-    if not state:
-        # No state channel: take the times of whatever channel there is.
-        times = sorted({lt for msgs in by_topic.values() for lt in msgs})
-    else:
-        times = sorted(state)
-    k = len(times)
-
-    def column(topic: str, field: str, shape: Tuple[int, ...] = ()) -> Optional[_Array]:
-        msgs = by_topic.get(topic, {})
-        first = next((m[field] for m in msgs.values() if field in m), None)
-        if first is None:
-            return None
-        width = np.asarray(first, dtype=float).shape
-        out = np.full((k,) + width, np.nan)
-        for i, lt in enumerate(times):
-            m = msgs.get(lt)
-            if m is not None and field in m:
-                out[i] = np.asarray(m[field], dtype=float)
-        if shape:
-            out = out.reshape((k,) + shape)
-        return out
-
-    ns = SimpleNamespace()
-    t = column("/hfmc/state", "t")
-    ns.t = t if t is not None else np.asarray(times, dtype=float) * 1e-9
-    ns.q = column("/hfmc/state", "q")
-    ns.qd = column("/hfmc/state", "qd")
-    ns.q_ref = column("/hfmc/reference", "q")
-    ns.qd_ref = column("/hfmc/reference", "qd")
-    ns.qdd_ref = column("/hfmc/reference", "qdd")
-    ns.position_ref = column("/hfmc/reference", "position")
-    ns.rotation_ref = column("/hfmc/reference", "rotation", (3, 3))
-    ns.twist_ref = column("/hfmc/reference", "twist")
-    ns.tau = column("/hfmc/torque", "total")
-    ns.tau_motion = column("/hfmc/torque", "motion")
-    ns.tau_force = column("/hfmc/torque", "force")
-    ns.lam = column("/hfmc/contact", "lambda")
-    ns.lam_ref = column("/hfmc/contact", "lambda_ref")
-    ns.force = column("/hfmc/contact", "force")
-    ns.torque = column("/hfmc/contact", "torque")
-    ns.gap = column("/hfmc/contact", "gap")
-    ns.axis_angle = column("/hfmc/contact", "axis_angle")
-    ns.cone_margin = column("/hfmc/contact", "cone_margin")
-    ns.e_u = column("/hfmc/tracking", "e_u")
-    ns.ed_u = column("/hfmc/tracking", "ed_u")
-    ns.position = column("/hfmc/tracking", "position")
-    ns.omega = column("/hfmc/tracking", "omega")
-    ns.step = column("/hfmc/solver", "step")
-    ns.order = column("/hfmc/solver", "order")
-    ns.rhs_evals = column("/hfmc/solver", "rhs_evals")
-    ns.rejected = column("/hfmc/solver", "rejected")
-
-    stats: Dict[str, Any] = {"samples": k}
-    for key, arr in (("rhs_evals", ns.rhs_evals), ("rejected", ns.rejected)):
-        if arr is not None and np.isfinite(arr).any():
-            stats[key] = int(np.nanmax(arr))
-    ns.stats = stats
-
-    frames: Dict[str, _Array] = {}
-    tf = by_topic.get("/tf", {})
-    for i, lt in enumerate(times):
-        msg = tf.get(lt)
-        if msg is None:
-            continue
-        for name, pose in _world_poses(msg.get("transforms", [])).items():
-            if name not in frames:
-                frames[name] = np.full((k, 4, 4), np.nan)
-            frames[name][i] = pose
-    ns.frames = frames
-
-    meta = _read_metadata(path)
-    ns.metadata = meta
-    center, radius, rim = _parse_sphere(meta)
-    if center is not None:
-        ns.sphere_center = center
-    if radius is not None:
-        ns.sphere_radius = radius
-    if rim is not None:
-        ns.rim_radius = rim
-    return ns
 
 
 # --------------------------------------------------------------------------------------
@@ -401,8 +179,8 @@ def _normalise(src: Source) -> SimpleNamespace:
         ("e_u", ("e_u",)),
         ("ed_u", ("ed_u",)),
         ("position", ("position", "ee_position")),
-        ("position_ref", ("position_ref",)),
-        ("twist_ref", ("twist_ref",)),
+        ("position_ref", ("position_ref", "ref_position")),
+        ("twist_ref", ("twist_ref", "ref_twist")),
     ):
         d.__dict__[name] = _get(raw, *alts)
     center = _get(raw, "sphere_center")
@@ -413,6 +191,19 @@ def _normalise(src: Source) -> SimpleNamespace:
         center = _get(constraint, "center")
         radius = _get(constraint, "radius") if radius is None else radius
         rim = _get(constraint, "rim_radius") if rim is None else rim
+    run = getattr(raw, "run", None)
+    if not isinstance(run, RunMetadata):
+        meta = getattr(raw, "metadata", None)
+        run = RunMetadata.from_mapping(meta) if isinstance(meta, Mapping) else RunMetadata()
+    d.run = run
+    sphere = run.sphere()
+    if center is None and sphere is not None:
+        center, radius = sphere[0], np.asarray(sphere[1])
+    if rim is None and run.constraint is not None:
+        r = run.constraint.number("rim_radius")
+        rim = np.asarray(r) if r is not None else None
+    # whether the data say the contact is on a sphere (else the paper's is assumed below)
+    d.sphere_known = center is not None and center.size == 3 and radius is not None
     d.sphere_center = (
         center.reshape(3) if center is not None and center.size == 3 else np.array(_SPHERE_CENTER)
     )
@@ -736,6 +527,169 @@ def _draw_arm(d: SimpleNamespace, path: Path, t: Optional[float]) -> Path:
 
 
 # --------------------------------------------------------------------------------------
+# Figures of any task
+# --------------------------------------------------------------------------------------
+
+
+def _series(d: SimpleNamespace, name: str, width: Optional[int] = None) -> Optional[_Array]:
+    """Field ``name`` of a normalised run if it has one row per sample (and ``width``
+    columns), some of them finite; else None (absent, or not recorded: 0 rows)."""
+    arr = getattr(d, name, None)
+    if arr is None or arr.shape[:1] != d.t.shape:
+        return None
+    if width is not None and (arr.ndim != 2 or arr.shape[1] != width):
+        return None
+    if not np.isfinite(arr).any():
+        return None
+    return np.asarray(arr, dtype=float)
+
+
+def _columns(ax: "Axes", t: _Array, arr: _Array, sym: str, ls: str = "-", **kw: Any) -> None:
+    """One line per column of ``arr``, coloured by column, labelled ``sym`` + index."""
+    for i in range(arr.shape[1]):
+        ax.plot(t, arr[:, i], ls, color=f"C{i % 10}", lw=1.1, label=f"{sym}{i + 1}", **kw)
+
+
+def _legend(ax: "Axes", count: int) -> None:
+    ax.legend(loc="best", fontsize=8, ncol=max(1, (count + 3) // 4))
+
+
+def _plot_task_path(d: SimpleNamespace, path: Path) -> Path:
+    """(a) the tool's path in 3-D, the reference dashed; (b) the path error over time."""
+    fig = _new_figure(path.name, "Path of the tool frame on the surface")
+    t = d.t
+    pos = _series(d, "position", 3)
+    ref = _series(d, "position_ref", 3)
+    if pos is not None or ref is not None:
+        ax: Any = fig.add_subplot(1, 2, 1, projection="3d")
+        pts = []
+        if d.sphere_known:
+            _sphere_wireframe(ax, d, alpha=0.35)
+            pts.append(_sphere_points(d))
+        if ref is not None:
+            ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=1.0, label="reference")
+            pts.append(ref)
+        if pos is not None:
+            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], "-", color="tab:blue", lw=1.8,
+                    label="tool frame origin")
+            ax.scatter(*pos[0], color="k", s=20, label=f"t = {t[0]:g} s")
+            pts.append(pos)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        _equal_3d(ax, np.vstack(pts))
+        ax.legend(loc="upper right", fontsize=8)
+    else:
+        ax = fig.add_subplot(1, 2, 1)
+        _note(ax, "no position of the tool frame in this result")
+    ax.set_title("(a) path: position and ref_position")
+    ax2 = fig.add_subplot(1, 2, 2)
+    if pos is not None and ref is not None:
+        err = pos - ref
+        for i, axis in enumerate("xyz"):
+            ax2.plot(t, err[:, i], "-", color=f"C{i}", lw=0.9, alpha=0.7, label=f"error {axis}")
+        ax2.plot(t, np.linalg.norm(err, axis=1), "k-", lw=1.4, label="|position − ref_position|")
+        ax2.set_ylabel("path error [m]")
+        ax2.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+        ax2.legend(loc="best", fontsize=8)
+    else:
+        _note(ax2, "no reference position in this result" if pos is not None
+              else "no position in this result")
+    ax2.set_title("(b) path error position − ref_position")
+    _time_axis(ax2, t)
+    return _save(fig, path)
+
+
+def _plot_task_force(d: SimpleNamespace, path: Path) -> Path:
+    """(a) λ and λ_ref, (b) λ − λ_ref, (c) the contact force, (d) the contact torque."""
+    fig = _new_figure(path.name, "Force tracking")
+    axes = fig.subplots(4, 1, sharex=True)
+    t = d.t
+    lam = _series(d, "lam")
+    lam_ref = _series(d, "lam_ref")
+    if lam is not None and lam.ndim == 2:
+        _columns(axes[0], t, lam, "λ")
+        if lam_ref is not None and lam_ref.shape == lam.shape:
+            for i in range(lam_ref.shape[1]):
+                axes[0].plot(t, lam_ref[:, i], "--", color="k", lw=0.9,
+                             label="λ_ref" if i == 0 else None)
+            _columns(axes[1], t, lam - lam_ref, "λ − λ_ref ")
+            axes[1].set_ylabel("λ − λ_ref")
+            axes[1].ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+            _legend(axes[1], lam.shape[1])
+        else:
+            _note(axes[1], "no λ_ref in this result")
+        axes[0].set_ylabel("λ")
+        _legend(axes[0], lam.shape[1] + 1)
+    else:
+        _note(axes[0], "no contact parameters λ in this result")
+        _note(axes[1], "no contact parameters λ in this result")
+    axes[0].set_title("(a) contact parameters λ and the desired λ_ref (dashed)")
+    axes[1].set_title("(b) force tracking error λ − λ_ref")
+    for ax, name, sym, unit, title in (
+        (axes[2], "force", "ρ", "N", "(c) contact force ρ in the tool frame"),
+        (axes[3], "torque", "l", "N·m", "(d) contact torque l in the tool frame"),
+    ):
+        arr = _series(d, name, 3)
+        if arr is not None:
+            _columns(ax, t, arr, sym)
+            ax.set_ylabel(f"{sym} [{unit}]")
+            _legend(ax, 3)
+        else:
+            _note(ax, f"no contact {name} in this result")
+        ax.set_title(title)
+    for i, ax in enumerate(axes):
+        _time_axis(ax, t, last=i == len(axes) - 1)
+    return _save(fig, path)
+
+
+def _plot_task_torques(d: SimpleNamespace, path: Path) -> Path:
+    """(a) τ, (b) τ_motion, (c) τ_force of every joint."""
+    fig = _new_figure(path.name, "Joint torques: τ = τ_motion + τ_force")
+    axes = fig.subplots(3, 1, sharex=True)
+    t = d.t
+    for j, (ax, name, sym, title) in enumerate((
+        (axes[0], "tau", "τ", "(a) total joint torques τ"),
+        (axes[1], "tau_motion", "τ_motion", "(b) motion-control torques τ_motion"),
+        (axes[2], "tau_force", "τ_force", "(c) force-control torques τ_force"),
+    )):
+        arr = _series(d, name)
+        if arr is not None and arr.ndim == 2:
+            for i in range(arr.shape[1]):
+                ax.plot(t, arr[:, i], "-", color=f"C{i % 10}", lw=1.0, label=f"joint {i + 1}")
+            ax.set_ylabel(f"{sym} [N·m]")
+            _legend(ax, arr.shape[1])
+        else:
+            _note(ax, f"no {sym} in this result")
+        ax.set_title(title)
+        _time_axis(ax, t, last=j == 2)
+    return _save(fig, path)
+
+
+def _plot_task_drift(d: SimpleNamespace, path: Path) -> Path:
+    """(a) the gap (distance of the contact from the surface), (b) the tilt of the tool axis."""
+    fig = _new_figure(path.name, "Drift from the constraint manifold")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    t = d.t
+    for ax, name, label, unit, title in (
+        (ax1, "gap", "gap", "m", "(a) gap: distance of the contact from the surface"),
+        (ax2, "axis_angle", "axis angle", "rad",
+         "(b) axis_angle: tilt of the tool axis from the surface normal"),
+    ):
+        arr = _series(d, name)
+        if arr is not None:
+            ax.plot(t, arr.reshape(len(t), -1)[:, 0], "k-", lw=1.2, label=label)
+            ax.set_ylabel(f"{label} [{unit}]")
+            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+            ax.legend(loc="best")
+        else:
+            _note(ax, f"no {name} in this result")
+        ax.set_title(title)
+        _time_axis(ax, t, last=ax is ax2)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
 # Public API
 # --------------------------------------------------------------------------------------
 
@@ -799,4 +753,43 @@ def paper_figures(
         _plot_joints(d, f5, (0, 1, 2), 5),
         _plot_joints(d, f6, (3, 4, 5), 6),
         _draw_arm(d, farm, arm_t),
+    ]
+
+
+def task_figures(res_or_mcap_path: Source, out_dir: PathLike) -> List[Path]:
+    """Figures that make sense for any task, as PNG files in ``out_dir``.
+
+    They use only what every result has (``t``, ``tau``, ``tau_motion``, ``tau_force``,
+    ``lam``, ``lam_ref``, ``force``, ``torque``, ``gap``, ``axis_angle``; ``position`` and
+    ``ref_position`` when present), whatever the robot (any n), the contact (any m) and
+    the path. Writes, in this order (see :data:`TASK_FIGURE_FILES`, sizes
+    :data:`FIGURE_SIZES` at :data:`DPI`):
+
+    - ``task_path.png``: (a) the tool frame's path in 3-D (``position``), its reference
+      dashed (``ref_position``), on the sphere when the run's contact is one; (b) the path
+      error ``position − ref_position`` [m], per axis and its norm;
+    - ``task_force.png``: (a) the contact parameters λ with λ_ref dashed, (b) λ − λ_ref,
+      (c) the contact force ρ [N] and (d) torque l [N·m] in the tool frame;
+    - ``task_torques.png``: (a) τ, (b) τ_motion, (c) τ_force of every joint [N·m];
+    - ``task_drift.png``: (a) ``gap`` [m], (b) ``axis_angle`` [rad].
+
+    A panel whose data the source lacks (or did not record) says so instead of failing.
+
+    Args:
+        res_or_mcap_path: an ``hfmc.SimResult`` (or an object with its attributes) or the
+            path of a run's MCAP log.
+        out_dir: folder for the PNG files (created if missing).
+
+    Returns:
+        The paths of the files written, in the order above.
+    """
+    d = _normalise(res_or_mcap_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fp, ff, ft, fd = (out / name for name in TASK_FIGURE_FILES)
+    return [
+        _plot_task_path(d, fp),
+        _plot_task_force(d, ff),
+        _plot_task_torques(d, ft),
+        _plot_task_drift(d, fd),
     ]
