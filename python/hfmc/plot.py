@@ -545,9 +545,11 @@ def _series(d: SimpleNamespace, name: str, width: Optional[int] = None) -> Optio
 
 
 def _columns(ax: "Axes", t: _Array, arr: _Array, sym: str, ls: str = "-", **kw: Any) -> None:
-    """One line per column of ``arr``, coloured by column, labelled ``sym`` + index."""
+    """One line per column of ``arr``, coloured by column, labelled ``sym`` with the index
+    (``{i}`` in ``sym`` marks where it goes, else it is appended)."""
     for i in range(arr.shape[1]):
-        ax.plot(t, arr[:, i], ls, color=f"C{i % 10}", lw=1.1, label=f"{sym}{i + 1}", **kw)
+        label = sym.replace("{i}", str(i + 1)) if "{i}" in sym else f"{sym}{i + 1}"
+        ax.plot(t, arr[:, i], ls, color=f"C{i % 10}", lw=1.1, label=label, **kw)
 
 
 def _legend(ax: "Axes", count: int) -> None:
@@ -566,14 +568,14 @@ def _plot_task_path(d: SimpleNamespace, path: Path) -> Path:
         if d.sphere_known:
             _sphere_wireframe(ax, d, alpha=0.35)
             pts.append(_sphere_points(d))
-        if ref is not None:
-            ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=1.0, label="reference")
-            pts.append(ref)
         if pos is not None:
-            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], "-", color="tab:blue", lw=1.8,
-                    label="tool frame origin")
+            ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], "-", color="tab:blue", lw=2.2,
+                    label="position (tool frame origin)")
             ax.scatter(*pos[0], color="k", s=20, label=f"t = {t[0]:g} s")
             pts.append(pos)
+        if ref is not None:  # on top: the actual path hides it where they agree
+            ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=0.9, label="ref_position")
+            pts.append(ref)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_zlabel("z [m]")
@@ -613,7 +615,7 @@ def _plot_task_force(d: SimpleNamespace, path: Path) -> Path:
             for i in range(lam_ref.shape[1]):
                 axes[0].plot(t, lam_ref[:, i], "--", color="k", lw=0.9,
                              label="λ_ref" if i == 0 else None)
-            _columns(axes[1], t, lam - lam_ref, "λ − λ_ref ")
+            _columns(axes[1], t, lam - lam_ref, "λ{i} − λ_ref,{i}")
             axes[1].set_ylabel("λ − λ_ref")
             axes[1].ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
             _legend(axes[1], lam.shape[1])
