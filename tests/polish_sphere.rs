@@ -237,7 +237,7 @@ fn the_torque_parts_lie_in_their_subspaces_and_act_as_the_notes_say() {
         );
         let scale = r.tau.row(i).iter().fold(1.0f64, |a, v| a.max(v.abs()));
         sys.update_position(&mut cd, q).unwrap();
-        let e = cd.e_q.clone();
+        let e = cd.e_q().unwrap().clone();
         let minv = hfmc::core::algorithms::mass_matrix(sys.model(), &mut data, q)
             .unwrap()
             .clone()

@@ -122,7 +122,7 @@ fn computed_torque_closes_39_and_40_exactly() {
         // M⁻¹-orthogonal to every σ° vector E_qᵀμ, i.e. E_q M⁻¹ τ_motion = 0
         let mut cd = ConstrainedData::new(&s.sys);
         s.sys.update_position(&mut cd, &s.q).unwrap();
-        let e = cd.e_q.clone();
+        let e = cd.e_q().unwrap().clone();
         let minv = algorithms::mass_matrix(s.sys.model(), &mut Data::new(s.sys.model()), &s.q)
             .unwrap()
             .clone()

@@ -333,19 +333,19 @@ fn constrained_robot_on_cylinder_and_torus() {
                 let sys = ConstrainedRobot::with_frame_name(model.clone(), c, frame).unwrap();
                 let mut cd = ConstrainedData::new(&sys);
                 sys.update_position(&mut cd, &q).unwrap();
-                let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.5));
+                let v = in_null_space(cd.e_q().unwrap(), &random_vec(&mut r, model.dof(), 1.5));
                 let tau = random_vec(&mut r, model.dof(), 5.0);
                 let (qdd, lam) = sys.forward_dynamics(&mut cd, &q, &v, &tau).unwrap();
                 let (qdd, lam) = (qdd.clone(), lam.clone());
-                assert!(cd.residual.amax() < TOL);
+                assert!(cd.residual().unwrap().amax() < TOL);
                 let vv = DVector::from_column_slice(&v);
-                assert!((&cd.e_q * &vv).amax() < TOL * 10.0);
-                let acc = &cd.e_q * &qdd + &cd.e_q_dot_qdot;
-                let scale = qdd.amax().max(1.0) * cd.e_q.amax().max(1.0);
+                assert!((cd.e_q().unwrap() * &vv).amax() < TOL * 10.0);
+                let acc = cd.e_q().unwrap() * &qdd + cd.e_q_dot_qdot().unwrap();
+                let scale = qdd.amax().max(1.0) * cd.e_q().unwrap().amax().max(1.0);
                 assert!(acc.amax() < 1e-9 * scale, "E_q q̈ + Ė_q q̇ = {acc}");
-                let lhs = &cd.data.mass * &qdd + &cd.data.nle
+                let lhs = cd.mass().unwrap() * &qdd + cd.nle().unwrap()
                     - DVector::from_column_slice(&tau)
-                    - cd.e_q.transpose() * &lam;
+                    - cd.e_q().unwrap().transpose() * &lam;
                 assert!(
                     lhs.amax() < 1e-9 * lam.amax().max(tau.iter().fold(1.0, |m, x| m.max(x.abs())))
                 );
@@ -353,12 +353,12 @@ fn constrained_robot_on_cylinder_and_torus() {
                 let qp: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + H * b).collect();
                 let qm: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a - H * b).collect();
                 sys.update_position(&mut cd, &qp).unwrap();
-                let ep = &cd.e_q * &vv;
+                let ep = cd.e_q().unwrap() * &vv;
                 sys.update_position(&mut cd, &qm).unwrap();
-                let em = &cd.e_q * &vv;
+                let em = cd.e_q().unwrap() * &vv;
                 sys.update(&mut cd, &q, &v, false).unwrap();
                 let fd = (ep - em) / (2.0 * H);
-                assert!((&fd - &cd.e_q_dot_qdot).amax() < FD_TOL * 10.0, "Ė_q q̇");
+                assert!((&fd - cd.e_q_dot_qdot().unwrap()).amax() < FD_TOL * 10.0, "Ė_q q̇");
             }
         }
     }
