@@ -47,6 +47,40 @@ pub enum Error {
         /// What went wrong.
         reason: String,
     },
+    /// A path could not be built or evaluated (bad waypoints, a heading parallel to the
+    /// normal, a surface it cannot follow).
+    #[error("path: {reason}")]
+    Path {
+        /// What was wrong.
+        reason: String,
+    },
+    /// The joint reference cannot follow the path: at time `t` the inverse kinematics found
+    /// no configuration reaching the path's pose (it leaves the workspace, or a robot with
+    /// fewer than 6 joints cannot take the path's orientation).
+    #[error(
+        "the path leaves the robot's workspace at t = {t} s: pose error {residual:e} ({reason})"
+    )]
+    PathUnreachable {
+        /// Time on the path (s).
+        t: f64,
+        /// Remaining pose error `‖log(g(q)⁻¹ g_d)‖` at the best configuration found.
+        residual: f64,
+        /// What the solver said.
+        reason: String,
+    },
+    /// The joint reference crosses (or comes closer than the limit to) a singularity of the
+    /// tool frame's Jacobian at time `t`.
+    #[error(
+        "the joint reference reaches a singularity at t = {t} s: σ_min(J) = {sigma_min:e} < {limit:e}"
+    )]
+    SingularPath {
+        /// Time on the path (s).
+        t: f64,
+        /// Smallest singular value of `J` there.
+        sigma_min: f64,
+        /// The limit asked for.
+        limit: f64,
+    },
     /// The MCAP log could not be created or written (see [`crate::log`]).
     #[error("MCAP log {path}: {reason}")]
     Log {

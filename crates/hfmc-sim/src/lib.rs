@@ -7,6 +7,7 @@ pub mod ik;
 pub mod integrators;
 pub mod log;
 pub mod paper_arm_ik;
+pub mod paths;
 pub mod reference;
 pub mod result;
 pub mod scenarios;
