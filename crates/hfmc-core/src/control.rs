@@ -299,6 +299,14 @@ impl<T: ForceLaw + ?Sized> ForceLaw for Box<T> {
 pub trait WrenchField: Send + Sync {
     /// Writes `D_d(g)` into `out`; must not allocate.
     fn wrench(&self, pose: &Se3, out: &mut Vector6<f64>) -> Result<()>;
+
+    /// `D_d(t, g)` for a field that also depends on time (a force ramped up on contact);
+    /// [`HybridController::step`] calls this one. By default the field does not depend on
+    /// `t`: [`wrench`](Self::wrench).
+    fn wrench_at(&self, t: f64, pose: &Se3, out: &mut Vector6<f64>) -> Result<()> {
+        let _ = t;
+        self.wrench(pose, out)
+    }
 }
 
 /// A wrench constant in the tool frame, as the paper's (56): `D_d = (20 e3, 0)`.
@@ -322,6 +330,9 @@ impl WrenchField for ConstantWrench {
 impl<T: WrenchField + ?Sized> WrenchField for Box<T> {
     fn wrench(&self, pose: &Se3, out: &mut Vector6<f64>) -> Result<()> {
         (**self).wrench(pose, out)
+    }
+    fn wrench_at(&self, t: f64, pose: &Se3, out: &mut Vector6<f64>) -> Result<()> {
+        (**self).wrench_at(t, pose, out)
     }
 }
 
@@ -570,7 +581,7 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         out.e_u_dot -= &out.u_dot_ref;
         // λ_d from the wrench field, eq. (50)
         let mut wrench = Vector6::zeros();
-        self.wrench.wrench(&self.cd.pose, &mut wrench)?;
+        self.wrench.wrench_at(t, &self.cd.pose, &mut wrench)?;
         sys.lambda_desired_from(&mut self.cd, &wrench)?;
         out.lambda_ref_raw.copy_from(&self.cd.lambda_d);
         let cone = sys.constraint().cone();

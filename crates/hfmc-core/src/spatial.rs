@@ -568,3 +568,100 @@ mod tests {
         assert!((lhs - rhs).abs() < 1e-13);
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Exponential coordinates of SO(3) and SE(3)
+// ---------------------------------------------------------------------------------------
+
+/// The rotation vector `ω = θ u` (`θ ∈ [0, π]`) with `exp(ω̂) = R`: the inverse of
+/// [`axis_angle`]. Robust at `θ → 0` (no division by `sin θ` of a small, inaccurate
+/// number: `θ = atan2(sin θ, cos θ)` with `sin θ u = (R − Rᵀ)^∨/2`) and at `θ → π` (the
+/// axis from the symmetric part `(R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ`). At exactly
+/// `θ = π` the sign of `ω` is arbitrary. `R` is assumed orthonormal.
+pub fn so3_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    let w = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let s = w.norm();
+    let theta = s.atan2(c);
+    if c > -0.7 {
+        // θ < ~2.35: (R − Rᵀ)/2 carries the axis to full relative precision.
+        if s == 0.0 {
+            return Vector3::zeros();
+        }
+        return w * (theta / s);
+    }
+    // θ near π: axis from the symmetric part.
+    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
+    let mut j = 0;
+    for k in 1..3 {
+        if b[(k, k)] > b[(j, j)] {
+            j = k;
+        }
+    }
+    let mut u: Vector3<f64> = b.column(j).into_owned();
+    let nu = u.norm();
+    if nu == 0.0 {
+        return Vector3::zeros();
+    }
+    u /= nu;
+    if u.dot(&w) < 0.0 {
+        u = -u;
+    }
+    u * theta
+}
+
+/// `coth`-type coefficient `β(θ) = (1 − (θ/2) cot(θ/2)) / θ²` of `V⁻¹` (series below 1e-2).
+#[inline]
+fn vinv_beta(theta: f64) -> f64 {
+    if theta < 1e-2 {
+        let t2 = theta * theta;
+        1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    } else {
+        let h = 0.5 * theta;
+        (1.0 - h * h.cos() / h.sin()) / (theta * theta)
+    }
+}
+
+/// The twist `ξ = (v, ω)` with `exp(ξ̂) = g` (`‖ω‖ ≤ π`): `ω = log R` ([`so3_log`]) and
+/// `v = V(ω)⁻¹ p` with `V⁻¹ = I − ½ω̂ + β(θ) ω̂²`, `β = (1 − (θ/2)cot(θ/2))/θ²` (its Taylor
+/// series `1/12 + θ²/720 + θ⁴/30240` for small `θ`).
+pub fn se3_log(g: &Se3) -> Motion {
+    let w = so3_log(&g.rot);
+    let theta = w.norm();
+    let wx = skew(&w);
+    let vinv = Matrix3::identity() - wx * 0.5 + wx * wx * vinv_beta(theta);
+    Motion::new(vinv * g.trans, w)
+}
+
+/// The exponential `exp(ξ̂)` of the twist `ξ = (v, ω)`: `R = exp(ω̂)`, `p = V(ω) v` with
+/// `V = I + (1 − cos θ)/θ² ω̂ + (θ − sin θ)/θ³ ω̂²` (Taylor series for small `θ`).
+pub fn se3_exp(xi: &Motion) -> Se3 {
+    let w = xi.ang;
+    let theta = w.norm();
+    let wx = skew(&w);
+    let (a, b) = if theta < 1e-2 {
+        let t2 = theta * theta;
+        (
+            0.5 - t2 / 24.0 + t2 * t2 / 720.0,
+            1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+        )
+    } else {
+        let h = 0.5 * theta;
+        let sh = h.sin();
+        (
+            2.0 * sh * sh / (theta * theta),
+            (theta - theta.sin()) / (theta * theta * theta),
+        )
+    };
+    let rot = if theta == 0.0 {
+        Matrix3::identity()
+    } else {
+        axis_angle(&(w / theta), theta)
+    };
+    let v = Matrix3::identity() + wx * a + wx * wx * b;
+    Se3::new(rot, v * xi.lin)
+}

@@ -11,117 +11,32 @@
 //!   `t` by Newton iterations seeded from the Hermite interpolation of the grid (so the
 //!   result is the IK solution to the solver's tolerance, not an interpolation), with
 //!   `q̇_d`, `q̈_d` from the Jacobian. Allocation-free per evaluation.
-//! * The paper arm's branch (`specs/polish-sphere.md` §3): [`paper_arm_branch`],
-//!   [`paper_arm_initial_guess`], [`paper_polish_trajectory`].
+//! * The paper arm's branch (`specs/polish-sphere.md` §3) lives in [`crate::paper`]
+//!   (re-exported here: [`paper_arm_branch`], [`paper_arm_initial_guess`],
+//!   [`paper_polish_trajectory`]).
 
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{PI, TAU};
 
 use hfmc_core::algorithms::{forward_kinematics, frame_jacobian, frame_jdot_qdot};
 use hfmc_core::error::{check_finite, check_vector};
 use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, lu_in_place, lu_solve_slice};
-use hfmc_core::spatial::{Motion, Se3, axis_angle, skew};
+use hfmc_core::spatial::{Motion, Se3};
 use hfmc_core::{Data, FrameId, Model};
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Matrix6xX, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector6};
 
 use crate::error::{Error, Result};
-use crate::reference::{PolishSphereReference, PoseReference, PoseSample};
+use crate::reference::{PoseReference, PoseSample};
+
+pub use crate::paper::branch::{
+    PaperArmBranch, paper_arm_branch, paper_arm_branch_solution, paper_arm_initial_guess,
+    paper_arm_seed_grid, paper_polish_trajectory,
+};
+/// The exponential coordinates live in `hfmc_core::spatial`; re-exported here.
+pub use hfmc_core::spatial::{se3_exp, se3_log, so3_log};
 
 // ---------------------------------------------------------------------------------------
 // Exponential coordinates
 // ---------------------------------------------------------------------------------------
-
-/// The rotation vector `ω = θ u` (`θ ∈ [0, π]`) with `exp(ω̂) = R`: the inverse of
-/// [`axis_angle`]. Robust at `θ → 0` (no division by `sin θ` of a small, inaccurate
-/// number: `θ = atan2(sin θ, cos θ)` with `sin θ u = (R − Rᵀ)^∨/2`) and at `θ → π` (the
-/// axis from the symmetric part `(R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ`). At exactly
-/// `θ = π` the sign of `ω` is arbitrary. `R` is assumed orthonormal.
-pub fn so3_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    let w = Vector3::new(
-        r[(2, 1)] - r[(1, 2)],
-        r[(0, 2)] - r[(2, 0)],
-        r[(1, 0)] - r[(0, 1)],
-    ) * 0.5;
-    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let s = w.norm();
-    let theta = s.atan2(c);
-    if c > -0.7 {
-        // θ < ~2.35: (R − Rᵀ)/2 carries the axis to full relative precision.
-        if s == 0.0 {
-            return Vector3::zeros();
-        }
-        return w * (theta / s);
-    }
-    // θ near π: axis from the symmetric part.
-    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
-    let mut j = 0;
-    for k in 1..3 {
-        if b[(k, k)] > b[(j, j)] {
-            j = k;
-        }
-    }
-    let mut u: Vector3<f64> = b.column(j).into_owned();
-    let nu = u.norm();
-    if nu == 0.0 {
-        return Vector3::zeros();
-    }
-    u /= nu;
-    if u.dot(&w) < 0.0 {
-        u = -u;
-    }
-    u * theta
-}
-
-/// `coth`-type coefficient `β(θ) = (1 − (θ/2) cot(θ/2)) / θ²` of `V⁻¹` (series below 1e-2).
-#[inline]
-fn vinv_beta(theta: f64) -> f64 {
-    if theta < 1e-2 {
-        let t2 = theta * theta;
-        1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
-    } else {
-        let h = 0.5 * theta;
-        (1.0 - h * h.cos() / h.sin()) / (theta * theta)
-    }
-}
-
-/// The twist `ξ = (v, ω)` with `exp(ξ̂) = g` (`‖ω‖ ≤ π`): `ω = log R` ([`so3_log`]) and
-/// `v = V(ω)⁻¹ p` with `V⁻¹ = I − ½ω̂ + β(θ) ω̂²`, `β = (1 − (θ/2)cot(θ/2))/θ²` (its Taylor
-/// series `1/12 + θ²/720 + θ⁴/30240` for small `θ`).
-pub fn se3_log(g: &Se3) -> Motion {
-    let w = so3_log(&g.rot);
-    let theta = w.norm();
-    let wx = skew(&w);
-    let vinv = Matrix3::identity() - wx * 0.5 + wx * wx * vinv_beta(theta);
-    Motion::new(vinv * g.trans, w)
-}
-
-/// The exponential `exp(ξ̂)` of the twist `ξ = (v, ω)`: `R = exp(ω̂)`, `p = V(ω) v` with
-/// `V = I + (1 − cos θ)/θ² ω̂ + (θ − sin θ)/θ³ ω̂²` (Taylor series for small `θ`).
-pub fn se3_exp(xi: &Motion) -> Se3 {
-    let w = xi.ang;
-    let theta = w.norm();
-    let wx = skew(&w);
-    let (a, b) = if theta < 1e-2 {
-        let t2 = theta * theta;
-        (
-            0.5 - t2 / 24.0 + t2 * t2 / 720.0,
-            1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
-        )
-    } else {
-        let h = 0.5 * theta;
-        let sh = h.sin();
-        (
-            2.0 * sh * sh / (theta * theta),
-            (theta - theta.sin()) / (theta * theta * theta),
-        )
-    };
-    let rot = if theta == 0.0 {
-        Matrix3::identity()
-    } else {
-        axis_angle(&(w / theta), theta)
-    };
-    let v = Matrix3::identity() + wx * a + wx * wx * b;
-    Se3::new(rot, v * xi.lin)
-}
 
 /// The body-frame pose error `e = log(current⁻¹ · target)^∨` ([`se3_log`]): the body twist
 /// (in `current`'s coordinates) that carries `current` to `target` in unit time. For a
@@ -1203,136 +1118,4 @@ impl<R: PoseReference> JointTrajectory<R> {
         self.eval_into(t, scratch)?;
         Ok(self.solver.sigma_min_of_jac())
     }
-}
-
-// ---------------------------------------------------------------------------------------
-// The paper arm's branch
-// ---------------------------------------------------------------------------------------
-
-/// The branch conditions of `specs/polish-sphere.md` §3 evaluated at one configuration of
-/// the paper arm ([`paper_arm_branch`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PaperArmBranch {
-    /// `q1 ∈ (−π/2, π/2)`.
-    pub q1_ok: bool,
-    /// `q5 ∈ (−π/2, π/2)`.
-    pub q5_ok: bool,
-    /// Signed distance (m) of the elbow from the shoulder–wrist line, positive above.
-    pub elbow_height: f64,
-    /// Horizontal reach of the wrist centre from the shoulder along the arm plane (m).
-    pub wrist_reach: f64,
-}
-
-impl PaperArmBranch {
-    /// All three conditions hold (`q1`, `q5`, elbow above).
-    pub fn holds(&self) -> bool {
-        self.q1_ok && self.q5_ok && self.elbow_height > 0.0
-    }
-}
-
-/// Checks the spec's branch of the paper arm at `q` (6, **not** wrapped: `q1` and `q5` are
-/// tested as given).
-///
-/// The elbow condition: the shoulder `S` (joint-2 origin), the elbow `E` (joint-3 origin)
-/// and the wrist centre `W` (joint-4 origin) lie in the vertical arm plane spanned by
-/// `x1` (link 1's x-axis, horizontal) and `e_z`. With `d = W − S`, `e = E − S` and the
-/// in-plane coordinates `(ρ, z) = (·x1, ·e_z)`, the elbow height is
-/// `h = sign(d_ρ)·(d_ρ e_z − d_z e_ρ)/|d|`: the distance of `E` from the line `SW`,
-/// positive when `E` is above it (on the side of the line's normal that points up). For
-/// the paper arm `h = sign(d_ρ) L2 L3 sin q3 / |d|`, so with the wrist in front of the
-/// shoulder (`d_ρ > 0`) the elbow is above iff `sin q3 > 0`. A vertical line `SW`
-/// (`d_ρ = 0`) gives `h = 0`: not on the branch.
-pub fn paper_arm_branch(model: &Model, data: &mut Data, q: &[f64]) -> Result<PaperArmBranch> {
-    if model.dof() != 6 {
-        return Err(hfmc_core::Error::DimensionMismatch {
-            what: "paper arm joints",
-            expected: 6,
-            got: model.dof(),
-        }
-        .into());
-    }
-    forward_kinematics(model, data, q)?;
-    let s = data.world_from_body[1].trans;
-    let e = data.world_from_body[2].trans - s;
-    let d = data.world_from_body[3].trans - s;
-    let x1: Vector3<f64> = data.world_from_body[0].rot.column(0).into_owned();
-    let (d_rho, d_z, e_rho, e_z) = (d.dot(&x1), d.z, e.dot(&x1), e.z);
-    let dn = d.norm();
-    let cross = d_rho * e_z - d_z * e_rho;
-    let elbow_height = if d_rho == 0.0 || dn == 0.0 {
-        0.0
-    } else {
-        d_rho.signum() * cross / dn
-    };
-    let open = |x: f64| x > -FRAC_PI_2 && x < FRAC_PI_2;
-    Ok(PaperArmBranch {
-        q1_ok: open(q[0]),
-        q5_ok: open(q[4]),
-        elbow_height,
-        wrist_reach: d_rho,
-    })
-}
-
-/// The seeds of [`paper_arm_initial_guess`]: the full grid `{−2π/3, 0, 2π/3}⁶`
-/// (729 seeds, not biased towards the branch).
-pub fn paper_arm_seed_grid() -> Vec<[f64; 6]> {
-    let vals = [-2.0 * PI / 3.0, 0.0, 2.0 * PI / 3.0];
-    let mut seeds = Vec::with_capacity(729);
-    for i in 0..729usize {
-        let mut s = [0.0; 6];
-        let mut k = i;
-        for x in &mut s {
-            *x = vals[k % 3];
-            k /= 3;
-        }
-        seeds.push(s);
-    }
-    seeds
-}
-
-/// The IK solution of the paper arm at `target` on the spec's branch, `q ∈ (−π, π]⁶`:
-/// multi-start damped Newton ([`IkSolver::solve_multistart`]) from
-/// [`paper_arm_seed_grid`]; every converged solution is wrapped into `(−π, π]` and kept if
-/// [`paper_arm_branch`] holds. `solver` must be a solver of the paper arm (6 joints, the
-/// joint order and link frames of [`hfmc_core::robots::paper_arm`]).
-pub fn paper_arm_branch_solution(solver: &mut IkSolver, target: &Se3) -> Result<MultiStart> {
-    let model = solver.model().clone();
-    let mut data = Data::new(&model);
-    let seeds = paper_arm_seed_grid();
-    solver.solve_multistart(
-        target,
-        seeds.iter(),
-        "q1 ∈ (−π/2, π/2), elbow above the shoulder–wrist line, q5 ∈ (−π/2, π/2)",
-        |q| {
-            for x in q.iter_mut() {
-                *x = wrap_angle(*x);
-            }
-            paper_arm_branch(&model, &mut data, q)
-                .map(|b| b.holds())
-                .unwrap_or(false)
-        },
-    )
-}
-
-/// `q_d(0)` of the polishing scenario: the branch solution ([`paper_arm_branch_solution`])
-/// of [`hfmc_core::robots::paper_arm`]'s `ee` frame at the paper reference's pose at
-/// `t = 0`, in `(−π, π]⁶`.
-pub fn paper_arm_initial_guess() -> Result<DVector<f64>> {
-    let arm = hfmc_core::robots::paper_arm();
-    let mut solver = IkSolver::for_frame(&arm, "ee", IkOptions::default())?;
-    let target = PolishSphereReference::paper().eval(0.0)?.pose;
-    Ok(paper_arm_branch_solution(&mut solver, &target)?.q)
-}
-
-/// The joint reference of the polishing scenario: [`hfmc_core::robots::paper_arm`]'s `ee`
-/// along [`PolishSphereReference::paper`] over `[0, 3]` s, from
-/// [`paper_arm_initial_guess`], continued on the grid of `options`.
-pub fn paper_polish_trajectory(
-    options: &JointTrajectoryOptions,
-) -> Result<JointTrajectory<PolishSphereReference>> {
-    let arm = hfmc_core::robots::paper_arm();
-    let frame = arm.frame_id("ee")?;
-    let reference = PolishSphereReference::paper();
-    let q0 = paper_arm_initial_guess()?;
-    JointTrajectory::new(&arm, frame, reference, (0.0, 3.0), q0.as_slice(), options)
 }

@@ -4,29 +4,15 @@
 //! 10 rev/s, computed torque on both loops, Adams at `rtol = atol = 1e-6`, `γ = 5`, a 1 ms
 //! output grid.
 
-use std::ops::ControlFlow;
-use std::time::Instant;
-
-use nalgebra::Vector3;
-
-use hfmc_core::cone::cone_margin;
-use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::{Constraint, DiscOnSphere};
-use hfmc_core::control::{
-    AugmentedPd, ComputedTorque, ConePolicy, ConstantWrench, ForceComputedTorque, ForceLaw, Gains,
-    HybridController, MotionLaw,
-};
-use hfmc_core::partition::{Partition, PartitionSchedule};
-use hfmc_core::robots::paper_arm;
+use hfmc_core::control::ConePolicy;
 
 use crate::error::{Error, Result};
-use crate::integrators::{
-    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, SolveReport, Stats,
-};
 use crate::paper_arm_ik::PaperArmReference;
-use crate::reference::{PolishSphereReference, PoseReference};
-use crate::result::{RunStats, SimResult};
-use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
+use crate::reference::PolishSphereReference;
+use crate::result::SimResult;
+use crate::simulate::{PreparedSimulation, SimOptions};
+use crate::task::{ControllerOptions, MotionKind, Task};
 
 /// The motion law of a scenario.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,34 +42,6 @@ impl ControllerKind {
     }
 }
 
-/// The integrator of a scenario.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IntegratorKind {
-    /// Variable-step, variable-order Adams–Bashforth–Moulton (as ode113): the paper's.
-    Adams,
-    /// Dormand–Prince 5(4) (as ode45 / scipy's RK45).
-    Rk45,
-}
-
-impl IntegratorKind {
-    /// `"adams"` or `"rk45"`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Adams => "adams",
-            Self::Rk45 => "rk45",
-        }
-    }
-
-    /// From its name.
-    pub fn from_name(s: &str) -> Result<Self> {
-        match s {
-            "adams" => Ok(Self::Adams),
-            "rk45" => Ok(Self::Rk45),
-            _ => Err(invalid("integrator", s, "adams | rk45")),
-        }
-    }
-}
-
 fn invalid(what: &str, value: &str, allowed: &str) -> Error {
     hfmc_core::Error::InvalidParameter {
         what: what.to_string(),
@@ -92,15 +50,7 @@ fn invalid(what: &str, value: &str, allowed: &str) -> Error {
     .into()
 }
 
-/// What a run records at its output times.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Recording {
-    /// Everything of `specs/polish-sphere.md` §6 (controller and contact re-evaluated at
-    /// each output sample).
-    Full,
-    /// Only `t`, `q`, `q̇` and the solver figures (for benchmarks and batches).
-    States,
-}
+pub use crate::simulate::{IntegratorKind, Recording};
 
 /// The polishing experiment (paper §10–11, `specs/polish-sphere.md`). Every field has the
 /// spec's value by default; change any and [`run`](Self::run).
@@ -164,14 +114,13 @@ impl Default for PolishSphere {
 pub type PolishReference = PaperArmReference<PolishSphereReference>;
 
 /// A run's set-up: everything built before integrating (reference, IK, partitions,
-/// controller), reusable for several integrations.
+/// controller), reusable for several integrations: the generic
+/// [`PreparedSimulation`] of [`crate::paper::polish_sphere_task`].
 pub struct PreparedRun {
     config: PolishSphere,
-    closed_loop: ClosedLoop<DiscOnSphere, Box<dyn MotionLaw>, Box<dyn ForceLaw>, PolishReference>,
-    reference: PolishSphereReference,
-    z0: Vec<f64>,
+    sim: PreparedSimulation,
+    sigma_reference: PolishReference,
     outputs: Vec<f64>,
-    discontinuities: Vec<f64>,
 }
 
 impl PolishSphere {
@@ -260,80 +209,54 @@ impl PolishSphere {
         v
     }
 
+    /// The task this configuration runs ([`crate::paper::polish_sphere_task`]) and the
+    /// options of [`crate::simulate`].
+    pub fn task(&self) -> Result<(Task, SimOptions)> {
+        let task = crate::paper::polish_sphere_task(self.normal_force, self.ik_grid_step)?;
+        let options = SimOptions {
+            controller: ControllerOptions {
+                motion: match self.controller {
+                    ControllerKind::ComputedTorque => MotionKind::ComputedTorque,
+                    ControllerKind::AugmentedPd => MotionKind::AugmentedPd,
+                },
+                kp: self.kp,
+                kd: Some(self.kd),
+                partition_dt: self.partition_dt,
+                cone: ConePolicy::Report,
+            },
+            integrator: self.integrator,
+            rtol: self.rtol,
+            atol: self.atol,
+            gamma: self.gamma,
+            t_end: Some(self.t_end),
+            output_dt: self.output_dt,
+            recording: self.recording,
+            q0: None,
+            // q̇(0) = 0: everything on the reference but the disc's spin
+            qd0: Some(vec![0.0; 6]),
+        };
+        Ok((task, options))
+    }
+
     /// Builds the reference, its inverse kinematics, the partition schedule and the
     /// controller.
     pub fn prepare(&self) -> Result<PreparedRun> {
         self.validate()?;
-        let reference = PolishSphereReference::paper();
-        let mut traj_ref =
-            PaperArmReference::new(reference.clone(), (0.0, 3.0), self.ik_grid_step)?;
-        let model = paper_arm();
-        let sys = ConstrainedRobot::with_frame_name(model.clone(), DiscOnSphere::paper(), "ee")?;
-        // A_k from the SVD of E_q(q_d(t_k)), t_k = 0, 0.3, …
-        let mut cd = ConstrainedData::new(&sys);
-        let n = sys.dof();
-        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let mut entries = Vec::new();
-        let mut k = 0usize;
-        loop {
-            let tk = k as f64 * self.partition_dt;
-            if tk >= self.t_end - 1e-12 && k > 0 {
-                break;
-            }
-            traj_ref.eval(tk, &mut q, &mut qd, &mut qdd)?;
-            entries.push((tk, Partition::at(&sys, &mut cd, &q)?));
-            k += 1;
-        }
-        let schedule = PartitionSchedule::new(entries)?;
-        let gains = Gains::diagonal(sys.free_dof(), self.kp, self.kd)?;
-        let motion: Box<dyn MotionLaw> = match self.controller {
-            ControllerKind::ComputedTorque => Box::new(ComputedTorque::new(gains)),
-            ControllerKind::AugmentedPd => Box::new(AugmentedPd::new(gains)),
-        };
-        let mut discontinuities: Vec<f64> = schedule
-            .switch_times()
-            .chain(reference.breakpoints().iter().copied())
-            .filter(|&t| t > 0.0 && t < self.t_end)
-            .collect();
-        discontinuities.sort_by(f64::total_cmp);
-        discontinuities.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-        let controller = HybridController::new(
-            &sys,
-            motion,
-            Box::new(ForceComputedTorque) as Box<dyn ForceLaw>,
-            schedule,
-            Box::new(ConstantWrench::normal_force(self.normal_force)),
-            ConePolicy::Report,
-        )?;
+        let (task, options) = self.task()?;
         // the plant: the same arm, with its disc's mass possibly off the model's
-        let (plant, model_sys) = if self.plant_disc_mass == 2.0 {
-            (sys, None)
+        let plant = if self.plant_disc_mass == 2.0 {
+            None
         } else {
-            let plant_model = with_disc_mass(&model, self.plant_disc_mass)?;
-            let plant =
-                ConstrainedRobot::with_frame_name(plant_model, DiscOnSphere::paper(), "ee")?;
-            (plant, Some(sys))
+            Some(with_disc_mass(&task.model, self.plant_disc_mass)?)
         };
-        traj_ref.eval(0.0, &mut q, &mut qd, &mut qdd)?;
-        // q(0) = q_d(0), q̇(0) = 0: everything on the reference but the disc's spin
-        let mut z0 = q.clone();
-        z0.extend(std::iter::repeat_n(0.0, n));
-        let closed_loop = ClosedLoop::new(plant, model_sys, controller, traj_ref, self.gamma)?;
-        let steps = (self.t_end / self.output_dt).round() as usize;
-        let mut outputs: Vec<f64> = (0..=steps).map(|i| i as f64 * self.output_dt).collect();
-        if let Some(last) = outputs.last_mut() {
-            *last = last.min(self.t_end);
-        }
-        if (outputs[outputs.len() - 1] - self.t_end).abs() > 1e-12 {
-            outputs.push(self.t_end);
-        }
+        let mut sim = crate::simulate::prepare(&task, &options, plant)?;
+        sim.set_metadata(self.metadata());
+        let outputs = sim.output_times().to_vec();
         Ok(PreparedRun {
             config: self.clone(),
-            closed_loop,
-            reference,
-            z0,
+            sim,
+            sigma_reference: crate::paper::paper_joint_reference(self.ik_grid_step)?,
             outputs,
-            discontinuities,
         })
     }
 
@@ -341,28 +264,6 @@ impl PolishSphere {
     pub fn run(&self) -> Result<SimResult> {
         self.prepare()?.run()
     }
-}
-
-fn integration_error(e: IntegrationError) -> Error {
-    Error::Integration {
-        reason: e.to_string(),
-    }
-}
-
-/// Runs `solve` and returns its outcome with the statistics reached (also on failure).
-fn integrate<I: Integrator, S: OdeSystem, F>(
-    integrator: &mut I,
-    sys: &mut S,
-    z0: &[f64],
-    outputs: &[f64],
-    discontinuities: &[f64],
-    callback: F,
-) -> (std::result::Result<SolveReport, IntegrationError>, Stats)
-where
-    F: FnMut(f64, &[f64], &Stats) -> ControlFlow<()>,
-{
-    let r = integrator.solve(sys, 0.0, z0, outputs, discontinuities, callback);
-    (r, *integrator.stats())
 }
 
 /// The paper arm with another disc mass (inertia scaled with it).
@@ -393,146 +294,34 @@ impl PreparedRun {
     /// reference, sampled on the output grid.
     pub fn sigma_min(&mut self) -> Result<(f64, f64)> {
         let times = self.outputs.clone();
-        self.closed_loop.reference_mut().sigma_min(times)
+        self.sigma_reference.sigma_min(times)
     }
 
     /// The initial state `z0 = (q_d(0), 0)`.
     pub fn initial_state(&self) -> &[f64] {
-        &self.z0
+        self.sim.initial_state()
     }
 
     /// One evaluation of the closed loop's right-hand side `ż = f(t, z)`.
     pub fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) -> Result<()> {
-        self.closed_loop.evaluate(t, z, Some(dz))
+        self.sim.rhs(t, z, dz)
     }
 
     /// Declared discontinuities of the right-hand side (partition switches, arc corners).
     pub fn discontinuities(&self) -> &[f64] {
-        &self.discontinuities
+        self.sim.discontinuities()
     }
 
     /// Integrates and records. On an integration failure returns
     /// [`Error::RunAborted`] holding everything recorded up to the failure.
     pub fn run(&mut self) -> Result<SimResult> {
-        let n = self.closed_loop.dof();
-        let cfg = self.config.clone();
-        let opts = Options::new(cfg.rtol, cfg.atol);
-        let mut times: Vec<f64> = Vec::with_capacity(self.outputs.len());
-        let mut states: Vec<f64> = Vec::with_capacity(self.outputs.len() * 2 * n);
-        let mut solver: Vec<SolverSample> = Vec::with_capacity(self.outputs.len());
-        let callback = |t: f64, y: &[f64], s: &Stats| {
-            times.push(t);
-            states.extend_from_slice(y);
-            solver.push(SolverSample {
-                step: s.last_step,
-                order: s.order,
-                rhs_evals: s.rhs_evals,
-                rejected: s.rejected,
-            });
-            ControlFlow::Continue(())
-        };
-        let start = Instant::now();
-        let (outcome, stats) = match cfg.integrator {
-            IntegratorKind::Adams => {
-                let mut a = Adams::new(2 * n, opts).map_err(integration_error)?;
-                integrate(
-                    &mut a,
-                    &mut self.closed_loop,
-                    &self.z0,
-                    &self.outputs,
-                    &self.discontinuities,
-                    callback,
-                )
-            }
-            IntegratorKind::Rk45 => {
-                let mut a = Dopri5::new(2 * n, opts).map_err(integration_error)?;
-                integrate(
-                    &mut a,
-                    &mut self.closed_loop,
-                    &self.z0,
-                    &self.outputs,
-                    &self.discontinuities,
-                    callback,
-                )
-            }
-        };
-        let wall_s = start.elapsed().as_secs_f64();
-        let mut result = SimResult::new(self.closed_loop.plant().model().clone(), 3);
-        result.metadata = cfg.metadata();
-        result.stats = RunStats {
-            steps: stats.steps,
-            rejected: stats.rejected,
-            rhs_evals: stats.rhs_evals,
-            restarts: stats.restarts,
-            wall_s,
-        };
-        self.record(&mut result, &times, &states, &solver)?;
-        match outcome {
-            Ok(_) => Ok(result),
-            Err(e) => Err(Error::RunAborted {
-                t: result.t.last().copied().unwrap_or(0.0),
-                reason: e.to_string(),
-                partial: Box::new(result),
-            }),
-        }
-    }
-
-    fn record(
-        &mut self,
-        r: &mut SimResult,
-        times: &[f64],
-        states: &[f64],
-        solver: &[SolverSample],
-    ) -> Result<()> {
-        let n = self.closed_loop.dof();
-        let full = self.config.recording == Recording::Full;
-        let sphere = DiscOnSphere::paper();
-        let (a0, radius) = (sphere.center(), sphere.radius());
-        for (i, &t) in times.iter().enumerate() {
-            let z = &states[i * 2 * n..(i + 1) * 2 * n];
-            r.t.push(t);
-            r.q.push(&z[..n]);
-            r.qd.push(&z[n..]);
-            r.solver.push(solver[i]);
-            if !full {
-                continue;
-            }
-            self.closed_loop.evaluate(t, z, None)?;
-            let (q_ref, qd_ref, qdd_ref) = self.closed_loop.joint_reference();
-            r.q_ref.push(q_ref);
-            r.qd_ref.push(qd_ref);
-            r.qdd_ref.push(qdd_ref);
-            let out = self.closed_loop.control_output();
-            r.tau.push(out.tau.as_slice());
-            r.tau_motion.push(out.tau_motion.as_slice());
-            r.tau_force.push(out.tau_force.as_slice());
-            r.lam_ref.push(out.lambda_ref.as_slice());
-            r.e_u.push(out.e_u.as_slice());
-            r.ed_u.push(out.e_u_dot.as_slice());
-            r.partition_index.push(out.partition_index);
-            let cd = self.closed_loop.plant_data();
-            r.lam.push(cd.lambda.as_slice());
-            let w = self.closed_loop.plant().contact_wrench(cd, &cd.lambda)?;
-            r.force.push(&[w[0], w[1], w[2]]);
-            r.torque.push(&[w[3], w[4], w[5]]);
-            let d = cd.pose.trans - a0;
-            r.gap.push(d.norm() - radius);
-            let z_e: Vector3<f64> = cd.pose.rot.column(2).into_owned();
-            let normal = d / d.norm();
-            r.axis_angle
-                .push(z_e.cross(&normal).norm().atan2(z_e.dot(&normal)));
-            r.cone_margin.push(cone_margin(
-                self.closed_loop.plant().constraint().cone(),
-                cd.lambda.as_slice(),
-            )?);
-            r.omega.push(cd.twist.ang.as_slice());
-            r.position.push(cd.pose.trans.as_slice());
-            let g = self.reference.eval(t)?;
-            r.ref_position.push(g.pose.trans.as_slice());
-            // row-major R_d: the column-major storage of its transpose
-            r.ref_rotation.push(g.pose.rot.transpose().as_slice());
-            r.ref_twist.push(g.twist.to_vector().as_slice());
-        }
-        Ok(())
+        self.sim.run().map_err(|f| match f.error {
+            Error::Integration { reason } if !f.partial.is_empty() => Error::RunAborted {
+                t: f.partial.t.last().copied().unwrap_or(0.0),
+                reason,
+                partial: f.partial,
+            },
+            other => other,
+        })
     }
 }

@@ -129,6 +129,7 @@ fn waypoints_on_a_sphere_are_great_circle_arcs() {
 fn waypoints_on_implicit_surfaces_are_projected_chords() {
     let cyl = TaskConstraint::point_on_surface(Arc::new(Cylinder {
         center: Vector3::new(0.5, 0.0, 0.0),
+        axis: Vector3::z(),
         radius: 0.15,
     }));
     let pts = [

@@ -1,1 +1,2 @@
+pub mod robots;
 pub mod surfaces;

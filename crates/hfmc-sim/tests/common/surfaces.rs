@@ -1,28 +1,36 @@
 //! Implicit surfaces defined in the tests (a cylinder and a torus), with gradients and
 //! Hessians written by hand.
+#![allow(dead_code)] // each test binary uses some of them
 
 use hfmc_core::constraints::ImplicitSurface;
 use nalgebra::{Matrix3, Vector3};
 
-/// The cylinder of axis `(c, e_z)` and radius `r`: `ψ = (ρ² − r²)/(2r)`, ρ the distance
-/// from the axis (a quadric: constant Hessian).
+/// The cylinder of axis `(c, u)` (`u` a unit vector) and radius `r`:
+/// `ψ = (ρ² − r²)/(2r)`, ρ the distance from the axis (a quadric: constant Hessian).
 #[derive(Clone, Debug)]
 pub struct Cylinder {
     pub center: Vector3<f64>,
+    pub axis: Vector3<f64>,
     pub radius: f64,
+}
+
+impl Cylinder {
+    fn radial(&self, a: &Vector3<f64>) -> Vector3<f64> {
+        let d = a - self.center;
+        d - self.axis * self.axis.dot(&d)
+    }
 }
 
 impl ImplicitSurface for Cylinder {
     fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
-        let d = a - self.center;
-        Ok((d.x * d.x + d.y * d.y - self.radius * self.radius) / (2.0 * self.radius))
+        let p = self.radial(a);
+        Ok((p.norm_squared() - self.radius * self.radius) / (2.0 * self.radius))
     }
     fn gradient(&self, a: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
-        let d = a - self.center;
-        Ok(Vector3::new(d.x, d.y, 0.0) / self.radius)
+        Ok(self.radial(a) / self.radius)
     }
     fn hessian(&self, _a: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
-        Ok(Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0)) / self.radius)
+        Ok((Matrix3::identity() - self.axis * self.axis.transpose()) / self.radius)
     }
 }
 

@@ -1,0 +1,220 @@
+//! Tasks end to end: a UR5 rastering a table with a disc at 15 N, a Panda (7 DOF) with a
+//! disc on a sphere and its null space drawn to a rest posture, a point tool on a cylinder.
+//! For each: drift ≤ 1e-6 m, |λ − λ_d| at round-off, path error ≤ 1e-5 m from q(0) on the
+//! reference, and the controller of `task.controller()` reproducing the recorded τ.
+
+mod common;
+
+use std::sync::Arc;
+
+use hfmc_core::constraints::{DiscOnPlane, DiscOnSphere};
+use hfmc_core::control::JointReference;
+use hfmc_sim::paths::{Path, RasterOptions, TaskConstraint, WaypointOptions, raster, waypoints};
+use hfmc_sim::result::SimResult;
+use hfmc_sim::simulate::SimOptions;
+use hfmc_sim::task::{ControllerOptions, Task, TaskWrench};
+use hfmc_sim::{Error, simulate};
+use nalgebra::{Vector3, Vector6};
+
+use common::robots::{panda_with_disc, ur5_with_disc, ur5_with_tip};
+use common::surfaces::Cylinder;
+
+fn max_abs(x: impl Iterator<Item = f64>) -> f64 {
+    x.fold(0.0, |a, v| a.max(v.abs()))
+}
+
+/// UR5 "tool down" configuration near the table.
+const UR5_SEED: [f64; 6] = [0.0, -1.9, 1.9, -1.57, -1.57, 0.0];
+
+fn ur5_raster_task() -> Option<Task> {
+    let model = ur5_with_disc()?;
+    let table = TaskConstraint::disc_on_plane(
+        DiscOnPlane::new(Vector3::new(0.0, 0.0, 0.1), Vector3::z(), 0.05).unwrap(),
+    );
+    let pattern = RasterOptions {
+        corner: Vector3::new(0.35, -0.05, 0.1),
+        along: Vector3::x(),
+        across: Vector3::y(),
+        length: 0.15,
+        width: 0.1,
+        spacing: 0.05,
+    };
+    let opts = WaypointOptions {
+        speed: 0.1,
+        ..WaypointOptions::default()
+    };
+    let path = raster(&table, &pattern, &opts).unwrap();
+    let mut task = Task::new(
+        model,
+        table,
+        Arc::new(path),
+        "disc",
+        TaskWrench::Constant(Vector6::new(0.0, 0.0, 15.0, 0.0, 0.0, 0.0)),
+    );
+    task.q_seed = Some(UR5_SEED.to_vec());
+    task.name = "ur5_raster".into();
+    Some(task)
+}
+
+/// The checks of the issue on a full run.
+fn check_run(name: &str, task: &Task, r: &SimResult, path_tol: f64) {
+    assert!(r.len() > 10);
+    let gap = max_abs(r.gap.iter().copied());
+    let tilt = max_abs(r.axis_angle.iter().copied());
+    // drift-off: the integrator's tolerance 1e-6, stabilised at γ = 5
+    assert!(gap <= 1e-6, "{name}: max |gap| = {gap:e}");
+    if r.dim() == 3 {
+        assert!(tilt <= 1e-6, "{name}: max tilt = {tilt:e}");
+    }
+    // exact model: the computed-torque force loop gives λ = λ_d up to round-off of the
+    // O(10–100) N terms of (50)
+    let dl = max_abs(r.lam.data.iter().zip(&r.lam_ref.data).map(|(a, b)| a - b));
+    assert!(dl <= 1e-8, "{name}: max |λ − λ_d| = {dl:e}");
+    // the tool follows its path (q(0) on the reference, errors at integrator tolerance)
+    let pe = max_abs(
+        r.position
+            .data
+            .iter()
+            .zip(&r.ref_position.data)
+            .map(|(a, b)| a - b),
+    );
+    assert!(pe <= path_tol, "{name}: max path error = {pe:e} m");
+    // the controller handed out reproduces the recorded torques on the recorded states
+    let mut ctl = task.controller(&ControllerOptions::default()).unwrap();
+    let mut worst: f64 = 0.0;
+    for i in (0..r.len()).step_by(7) {
+        let reference = JointReference {
+            q: r.q_ref.row(i),
+            qd: r.qd_ref.row(i),
+            qdd: r.qdd_ref.row(i),
+        };
+        let tau = ctl
+            .tau(r.t[i], r.q.row(i), r.qd.row(i), &reference)
+            .unwrap();
+        let d = max_abs(tau.iter().zip(r.tau.row(i)).map(|(a, b)| a - b));
+        worst = worst.max(d / (1.0 + max_abs(tau.iter().copied())));
+    }
+    assert!(
+        worst <= 1e-12,
+        "{name}: controller vs recorded τ: {worst:e}"
+    );
+    // the reference the simulation used is the task's
+    let mut reference = task.joint_reference().unwrap();
+    let n = task.model.dof();
+    for i in (0..r.len()).step_by(101) {
+        let (q, _, _) = reference.eval(r.t[i], n).unwrap();
+        assert!(max_abs(q.iter().zip(r.q_ref.row(i)).map(|(a, b)| a - b)) <= 1e-15);
+    }
+}
+
+#[test]
+fn ur5_rasters_a_table_at_15_newtons() {
+    let Some(task) = ur5_raster_task() else {
+        return;
+    };
+    assert!(task.path.duration() > 10.0);
+    let reference = task.joint_reference().unwrap();
+    let (_, s) = reference.sigma_min().unwrap();
+    assert!(s > 0.01, "σ_min = {s}");
+    let opts = SimOptions {
+        t_end: Some(10.0),
+        ..SimOptions::default()
+    };
+    let r = simulate(&task, &opts).unwrap();
+    check_run("ur5 raster", &task, &r, 1e-5);
+    // the normal force is the task's 15 N
+    for i in 0..r.len() {
+        assert!((r.force.row(i)[2] - 15.0).abs() < 1e-8);
+    }
+}
+
+#[test]
+fn panda_disc_on_a_sphere_with_a_rest_posture() {
+    let Some(model) = panda_with_disc() else {
+        return;
+    };
+    assert_eq!(model.dof(), 7);
+    let sphere = DiscOnSphere::new(Vector3::new(0.5, 0.0, 0.1), 0.2, 0.01).unwrap();
+    let c = TaskConstraint::disc_on_sphere(sphere);
+    let a0 = Vector3::new(0.5, 0.0, 0.1);
+    let pts = [
+        a0 + Vector3::new(0.0, 0.0, 0.2),
+        a0 + Vector3::new(0.08, 0.05, 0.17),
+        a0 + Vector3::new(-0.05, 0.1, 0.16),
+    ];
+    let path = waypoints(&c, &pts, &WaypointOptions::default()).unwrap();
+    let rest = vec![0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785];
+    let mut task = Task::new(
+        model,
+        c,
+        Arc::new(path),
+        "disc",
+        TaskWrench::ramp(Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0), 0.0, 0.5).unwrap(),
+    );
+    task.q_seed = Some(rest.clone());
+    task.rest_posture = Some(rest.clone());
+    let r = simulate(&task, &SimOptions::default()).unwrap();
+    check_run("panda sphere", &task, &r, 1e-5);
+    // the ramp: λ_d(0) = 0, the full 10 N after 0.5 s
+    assert!(r.force.row(0)[2].abs() < 1e-8);
+    let i = r.t.iter().position(|&t| t >= 0.6).unwrap();
+    assert!((r.force.row(i)[2] - 10.0).abs() < 1e-8);
+}
+
+#[test]
+fn point_tool_follows_waypoints_on_a_cylinder() {
+    let Some(model) = ur5_with_tip() else { return };
+    // a horizontal cylinder (axis along y) lying in front of the robot; the tip runs over
+    // its top, pointing down
+    let cyl = Arc::new(Cylinder {
+        center: Vector3::new(0.45, 0.0, 0.0),
+        axis: Vector3::y(),
+        radius: 0.1,
+    });
+    let c = TaskConstraint::point_on_surface(cyl);
+    let pts = [
+        Vector3::new(0.42, -0.05, 0.1),
+        Vector3::new(0.49, 0.0, 0.1),
+        Vector3::new(0.44, 0.06, 0.1),
+    ];
+    let path = waypoints(&c, &pts, &WaypointOptions::default()).unwrap();
+    let mut task = Task::new(
+        model,
+        c,
+        Arc::new(path),
+        "tip",
+        TaskWrench::Constant(Vector6::new(0.0, 0.0, 5.0, 0.0, 0.0, 0.0)),
+    );
+    task.q_seed = Some(UR5_SEED.to_vec());
+    let r = simulate(&task, &SimOptions::default()).unwrap();
+    check_run("cylinder point", &task, &r, 1e-5);
+}
+
+#[test]
+fn a_path_out_of_reach_is_refused_with_its_time() {
+    let Some(mut task) = ur5_raster_task() else {
+        return;
+    };
+    let table = TaskConstraint::disc_on_plane(
+        DiscOnPlane::new(Vector3::new(0.0, 0.0, 0.1), Vector3::z(), 0.05).unwrap(),
+    );
+    let pts = [Vector3::new(0.4, 0.0, 0.1), Vector3::new(1.5, 0.0, 0.1)];
+    task.path = Arc::new(
+        waypoints(
+            &table,
+            &pts,
+            &WaypointOptions {
+                speed: 0.5,
+                ..Default::default()
+            },
+        )
+        .unwrap(),
+    );
+    match task.joint_reference() {
+        Err(Error::PathUnreachable { t, .. }) | Err(Error::SingularPath { t, .. }) => {
+            assert!(t > 0.0 && t < task.path.duration(), "t = {t}");
+        }
+        Err(e) => panic!("expected a refusal naming the time, got {e}"),
+        Ok(_) => panic!("a path 1.5 m out is not reachable by a UR5"),
+    }
+}
