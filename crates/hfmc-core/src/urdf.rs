@@ -215,13 +215,33 @@ pub fn from_urdf_str(xml: &str, options: &UrdfOptions) -> Result<Model> {
 }
 
 /// Loads a model from a URDF file ([`Error::Io`] if it cannot be read). See
-/// [`from_urdf_str`].
+/// [`from_urdf_str`]. At most [`UrdfLimits::max_bytes`] + 1 bytes are read: a larger file
+/// (or an endless one, such as a device) is [`Error::UrdfTooLarge`] without being read.
 pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<Model> {
+    use std::io::Read;
     let path = path.as_ref();
-    let xml = std::fs::read_to_string(path).map_err(|e| Error::Io {
+    let io = |e: std::io::Error| Error::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
-    })?;
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let max = options.limits.max_bytes;
+    let on_disk = file.metadata().map_err(io)?.len();
+    let mut bytes = Vec::new();
+    file.take((max as u64).saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() > max {
+        return Err(Error::UrdfTooLarge {
+            what: "document size in bytes",
+            limit: max,
+            got: usize::try_from(on_disk)
+                .unwrap_or(usize::MAX)
+                .max(bytes.len()),
+        });
+    }
+    let xml = String::from_utf8(bytes)
+        .map_err(|_| io(std::io::Error::from(std::io::ErrorKind::InvalidData)))?;
     from_urdf_str(&xml, options)
 }
 

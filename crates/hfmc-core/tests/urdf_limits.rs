@@ -559,3 +559,33 @@ fn allegro_hand_loads_with_warnings_and_strict_refuses_it() {
         other => panic!("expected InvalidInertia, got {other:?}"),
     }
 }
+
+// --- files ------------------------------------------------------------------------------
+
+#[test]
+fn a_file_beyond_the_size_limit_is_not_read_whole() {
+    let small = UrdfOptions {
+        limits: UrdfLimits {
+            max_bytes: 100,
+            ..UrdfLimits::default()
+        },
+        ..UrdfOptions::default()
+    };
+    let dir = std::env::temp_dir().join(format!("hfmc-urdf-limits-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("big.urdf");
+    let xml = pendulum_with("");
+    std::fs::write(&path, &xml).unwrap();
+    assert_eq!(
+        too_large(from_urdf_file(&path, &small)),
+        ("document size in bytes", 100, xml.len())
+    );
+    assert!(from_urdf_file(&path, &UrdfOptions::default()).is_ok());
+    // an endless file: refused after max_bytes + 1 bytes
+    if std::path::Path::new("/dev/zero").exists() {
+        let (what, limit, got) = too_large(from_urdf_file("/dev/zero", &small));
+        assert_eq!((what, limit), ("document size in bytes", 100));
+        assert!(got > 100);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
