@@ -35,6 +35,7 @@ __all__ = [
     "HybridController",
     "InputError",
     "ModelError",
+    "ModelWarning",
     "PointOnSurface",
     "PolishSphere",
     "Robot",
@@ -51,6 +52,9 @@ __version__: str
 _Vector = npt.NDArray[np.float64]
 _Matrix = npt.NDArray[np.float64]
 
+class ModelWarning(UserWarning):
+    """A robot description loaded although part of it is suspect (names the link and why)."""
+
 @final
 class Robot:
     """A robot manipulator: its kinematic tree and the workspace of the dynamics."""
@@ -61,6 +65,7 @@ class Robot:
         gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
         mimic: str = "independent",
         lock_joints: Optional[Mapping[str, float]] = None,
+        inertia: str = "warn",
     ) -> Robot: ...
     @staticmethod
     def from_urdf_string(
@@ -68,6 +73,7 @@ class Robot:
         gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
         mimic: str = "independent",
         lock_joints: Optional[Mapping[str, float]] = None,
+        inertia: str = "warn",
     ) -> Robot: ...
     @staticmethod
     def paper_arm() -> Robot: ...
@@ -83,6 +89,8 @@ class Robot:
     def gravity_vector(self) -> _Vector: ...
     @property
     def ignored_mimics(self) -> list[dict[str, Any]]: ...
+    @property
+    def model_warnings(self) -> list[str]: ...
     def rnea(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike) -> _Vector: ...
     def mass_matrix(self, q: npt.ArrayLike) -> _Matrix: ...
     def coriolis_matrix(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Matrix: ...

@@ -8,7 +8,8 @@
 //! Mapping of [`hfmc_core::Error`]:
 //! - a bad robot description (URDF parse, unreadable file, unsupported joint, loop, several
 //!   roots, missing link, duplicate name, zero axis, non-finite or invalid number, negative
-//!   mass, invalid inertia, massless subtree, refused mimic, no moving joint) → `ModelError`;
+//!   mass, invalid inertia, massless subtree, refused mimic, no moving joint, a document
+//!   beyond one of the loader's size limits (`UrdfTooLarge`)) → `ModelError`;
 //!   an unreadable URDF file is a bad robot description too (`ModelError`, not `OSError`);
 //! - a bad argument (wrong size, NaN/inf, unknown frame or joint name, bad option value)
 //!   → `InputError`;
@@ -47,6 +48,11 @@
 //!   `OSError`: the tree has no class that is both, and every error hfmc raises is an
 //!   `HfmcError` (as an unreadable URDF is a `ModelError`, not an `OSError`);
 //! - any variant added later → the root `HfmcError`.
+//!
+//! One warning class: [`ModelWarning`] (`hfmc.ModelWarning`, a `UserWarning`), issued by
+//! `Robot.from_urdf*` for each entry of the loaded model's `warnings` (e.g. an inertia that
+//! breaks the triangle inequality, loaded with `inertia="warn"`); defined here with
+//! `create_exception!`, as it needs a single base.
 //!
 //! The original exception travels through `hfmc-core` (whose errors are plain values) in a
 //! thread-local slot: the callback wrapper stores the `PyErr` ([`store_callback_error`]) and
@@ -151,7 +157,8 @@ pub fn kind_of(e: &Error) -> Kind {
         | Error::InvalidInertia { .. }
         | Error::MasslessSubtree { .. }
         | Error::MimicRefused { .. }
-        | Error::NoDof => Kind::Model,
+        | Error::NoDof
+        | Error::UrdfTooLarge { .. } => Kind::Model,
         Error::UnknownJoint { .. }
         | Error::UnknownFrame { .. }
         | Error::InvalidOption { .. }
@@ -223,13 +230,35 @@ pub fn core_call<T>(f: impl FnOnce() -> hfmc_core::Result<T>) -> PyResult<T> {
     f().map_err(core_err)
 }
 
-/// Imports the four classes (so that raising never has to) and adds them to the module,
-/// where `hfmc._hfmc.InputError is hfmc.InputError`.
+pyo3::create_exception!(
+    hfmc,
+    ModelWarning,
+    pyo3::exceptions::PyUserWarning,
+    "A robot description that was loaded although part of it is suspect (e.g. an inertia that \
+     breaks the triangle inequality, with inertia=\"warn\"): the message names the link and \
+     why; Robot.model_warnings lists them all."
+);
+
+/// Issues each of `warnings` as a [`ModelWarning`] (`warnings.warn`, pointing at the
+/// caller's line). Fails if a warnings filter turns them into errors.
+pub fn warn_model(py: Python<'_>, warnings: &[String]) -> PyResult<()> {
+    let category = py.get_type::<ModelWarning>();
+    for w in warnings {
+        // XML text holds no NUL, but never panic on one
+        let message = std::ffi::CString::new(w.replace('\0', " ")).unwrap_or_default();
+        PyErr::warn(py, category.as_any(), &message, 1)?;
+    }
+    Ok(())
+}
+
+/// Imports the four exception classes (so that raising never has to) and adds them, and
+/// [`ModelWarning`], to the module, where `hfmc._hfmc.InputError is hfmc.InputError`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     for kind in Kind::ALL {
         m.add(kind.name(), kind.class(py)?)?;
     }
+    m.add("ModelWarning", py.get_type::<ModelWarning>())?;
     Ok(())
 }
 

@@ -3,14 +3,14 @@
 use std::path::PathBuf;
 
 use hfmc_core::algorithms;
-use hfmc_core::urdf::{self, MimicPolicy, UrdfOptions};
+use hfmc_core::urdf::{self, InertiaCheck, MimicPolicy, UrdfOptions};
 use hfmc_core::{Data, FrameId, Model};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::conversions::{finite_float, matrix_out, vector, vector_out, vector3};
-use crate::errors::{core_err, input_error};
+use crate::errors::{core_err, input_error, warn_model};
 
 /// A robot manipulator: its kinematic tree and the workspace of the dynamics algorithms.
 ///
@@ -55,6 +55,7 @@ fn urdf_options(
     gravity: Option<&Bound<'_, PyAny>>,
     mimic: &str,
     lock_joints: Option<&Bound<'_, PyAny>>,
+    inertia: &str,
 ) -> PyResult<UrdfOptions> {
     let mut options = UrdfOptions::default();
     if let Some(g) = gravity {
@@ -72,7 +73,22 @@ fn urdf_options(
     if let Some(locks) = lock_joints {
         options.lock_joints = lock_joint_list(locks)?;
     }
+    options.inertia = match inertia {
+        "warn" => InertiaCheck::Warn,
+        "strict" => InertiaCheck::Strict,
+        other => {
+            return Err(input_error(format!(
+                "inertia is '{other}', expected 'warn' or 'strict'"
+            )));
+        }
+    };
     Ok(options)
+}
+
+/// The robot of a loaded model, after issuing its warnings as `hfmc.ModelWarning`s.
+fn loaded(py: Python<'_>, model: Model) -> PyResult<PyRobot> {
+    warn_model(py, model.warnings())?;
+    Ok(PyRobot::new(model))
 }
 
 /// `{joint name: position}` (any mapping, or an iterable of `(name, position)` pairs).
@@ -102,38 +118,51 @@ impl PyRobot {
     ///
     /// `gravity` is in the root link's frame; `mimic` is "independent" (each mimic joint
     /// keeps its own coordinate, as Pinocchio does) or "error" (refuse mimic joints);
-    /// `lock_joints` maps joint names to the positions at which they are made fixed.
+    /// `lock_joints` maps joint names to the positions at which they are made fixed;
+    /// `inertia` is "warn" (an inertia that is positive semidefinite but breaks the triangle
+    /// inequality is loaded as written, with an `hfmc.ModelWarning` naming the link, also
+    /// listed in `model_warnings`) or "strict" (refuse it: `ModelError`). A document beyond
+    /// the loader's size limits (32 MiB, nesting depth 64, 10⁶ elements, 256 attributes on
+    /// an element, 1000 degrees of freedom) is a `ModelError` naming the limit.
     #[staticmethod]
     #[pyo3(
-        signature = (path, gravity = None, mimic = "independent", lock_joints = None),
-        text_signature = "(path, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None)"
+        signature = (path, gravity = None, mimic = "independent", lock_joints = None, inertia = "warn"),
+        text_signature = "(path, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None, inertia='warn')"
     )]
     fn from_urdf(
+        py: Python<'_>,
         path: PathBuf,
         gravity: Option<&Bound<'_, PyAny>>,
         mimic: &str,
         lock_joints: Option<&Bound<'_, PyAny>>,
+        inertia: &str,
     ) -> PyResult<Self> {
-        let options = urdf_options(gravity, mimic, lock_joints)?;
-        let model = urdf::from_urdf_file(&path, &options).map_err(core_err)?;
-        Ok(Self::new(model))
+        let options = urdf_options(gravity, mimic, lock_joints, inertia)?;
+        let model = py
+            .detach(|| urdf::from_urdf_file(&path, &options))
+            .map_err(core_err)?;
+        loaded(py, model)
     }
 
     /// Loads a robot from URDF text; the options are those of `from_urdf`.
     #[staticmethod]
     #[pyo3(
-        signature = (xml, gravity = None, mimic = "independent", lock_joints = None),
-        text_signature = "(xml, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None)"
+        signature = (xml, gravity = None, mimic = "independent", lock_joints = None, inertia = "warn"),
+        text_signature = "(xml, gravity=(0.0, 0.0, -9.81), mimic='independent', lock_joints=None, inertia='warn')"
     )]
     fn from_urdf_string(
+        py: Python<'_>,
         xml: &str,
         gravity: Option<&Bound<'_, PyAny>>,
         mimic: &str,
         lock_joints: Option<&Bound<'_, PyAny>>,
+        inertia: &str,
     ) -> PyResult<Self> {
-        let options = urdf_options(gravity, mimic, lock_joints)?;
-        let model = urdf::from_urdf_str(xml, &options).map_err(core_err)?;
-        Ok(Self::new(model))
+        let options = urdf_options(gravity, mimic, lock_joints, inertia)?;
+        let model = py
+            .detach(|| urdf::from_urdf_str(xml, &options))
+            .map_err(core_err)?;
+        loaded(py, model)
     }
 
     /// The six-joint arm of the paper (end-effector frame "ee").
@@ -186,6 +215,14 @@ impl PyRobot {
             list.append(d)?;
         }
         Ok(list)
+    }
+
+    /// What the robot was loaded with although it is suspect, one sentence per item naming
+    /// the link and why (each was also issued as an `hfmc.ModelWarning`); `[]` for a clean
+    /// description.
+    #[getter]
+    fn model_warnings(&self) -> Vec<String> {
+        self.model.warnings().to_vec()
     }
 
     /// Inverse dynamics `M(q) a + C(q, v) v + N(q)`, (n,).
