@@ -14,6 +14,7 @@ use hfmc_core::constrained::{ConditioningLimits, ConstrainedData, ConstrainedRob
 use hfmc_core::constraints::{
     Constraint, DiscOnPlane, DiscOnSphere, ImplicitSurface, PointOnSurface, TwistMatrix,
 };
+use hfmc_core::error::check_output;
 use hfmc_core::partition::Partition;
 use hfmc_core::spatial::Se3;
 use hfmc_core::{Error, FrameId};
@@ -763,7 +764,15 @@ impl PyConstrainedRobot {
             let jdqd = algorithms::frame_jdot_qdot(model, data, &q, &v, frame)?;
             let mut e_g_dot = TwistMatrix::zeros(c.dim());
             c.jacobian_dot(&g, &twist, &mut e_g_dot)?;
-            Ok(&e_g_dot * twist.to_vector() + &e_g * jdqd)
+            let bias = &e_g_dot * twist.to_vector() + &e_g * jdqd;
+            let inputs = [("q", q.as_slice(), 1), ("v", v.as_slice(), 2)];
+            check_output(
+                "ConstrainedRobot.constraint_bias",
+                "bias",
+                bias.as_slice(),
+                &inputs,
+            )?;
+            Ok(bias)
         })?;
         Ok(vector_out(py, bias.as_slice()))
     }
@@ -885,6 +894,14 @@ impl PyConstrainedRobot {
         let lam = self.lambda(lam)?;
         let (_, e_g) = self.pose_and_e_g(&q)?;
         let w: Vector6<f64> = e_g.tr_mul(&lam);
+        let inputs = [("lam", lam.as_slice(), 1), ("q", q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot.contact_wrench",
+            "D",
+            w.as_slice(),
+            &inputs,
+        )
+        .map_err(core_err)?;
         Ok(vector_out(py, w.as_slice()))
     }
 
@@ -898,7 +915,16 @@ impl PyConstrainedRobot {
         let q = self.q(q)?;
         let lam = self.lambda(lam)?;
         let e_q = self.e_q(&q)?;
-        Ok(vector_out(py, e_q.tr_mul(&lam).as_slice()))
+        let d_q = e_q.tr_mul(&lam);
+        let inputs = [("lam", lam.as_slice(), 1), ("q", q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot.contact_torques",
+            "D_q",
+            d_q.as_slice(),
+            &inputs,
+        )
+        .map_err(core_err)?;
+        Ok(vector_out(py, d_q.as_slice()))
     }
 
     /// The coordinate partition A, (f, n), at `q` from the SVD of E_q(q) (paper §9.1,
