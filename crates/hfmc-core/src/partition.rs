@@ -76,7 +76,7 @@ impl Partition {
         let smallest = s[order[m - 1]];
         // a valid (finite) E_q of rank < m: a singular configuration, not a bad argument
         let condition = smax / smallest;
-        if !(condition < PARTITION_RANK_LIMIT) {
+        if condition.is_nan() || condition >= PARTITION_RANK_LIMIT {
             return Err(Error::SingularConfiguration {
                 what: "E_q (its m-th singular value, for the partition)",
                 condition,

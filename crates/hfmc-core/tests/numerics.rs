@@ -217,17 +217,17 @@ fn huge_finite_inputs_give_a_typed_error_naming_the_input() {
     let zero = [0.0; 6];
     let big_v = [1e200; 6];
     // the cases: v = 1e200 in rnea (v² overflows), τ = 1e308 in forward dynamics
-    let r = algorithms::rnea(&model, &mut data, &q, &big_v, &zero).map(|t| t.clone());
+    let r = algorithms::rnea(&model, &mut data, &q, &big_v, &zero).cloned();
     assert_eq!(overflow_names(r), ("v", "tau"));
     let tau = [1e308; 6];
-    let r = algorithms::forward_dynamics(&model, &mut data, &q, &zero, &tau).map(|t| t.clone());
+    let r = algorithms::forward_dynamics(&model, &mut data, &q, &zero, &tau).cloned();
     assert_eq!(overflow_names(r).0, "tau");
     // a huge acceleration, not the (larger but bounded-effect) velocity, in rnea
-    let r = algorithms::rnea(&model, &mut data, &q, &[1e100; 6], &[1e308; 6]).map(|t| t.clone());
+    let r = algorithms::rnea(&model, &mut data, &q, &[1e100; 6], &[1e308; 6]).cloned();
     assert_eq!(overflow_names(r).0, "a");
-    let r = algorithms::nonlinear_effects(&model, &mut data, &q, &big_v).map(|t| t.clone());
+    let r = algorithms::nonlinear_effects(&model, &mut data, &q, &big_v).cloned();
     assert_eq!(overflow_names(r), ("v", "nle"));
-    let r = algorithms::coriolis_matrix(&model, &mut data, &q, &[1e308; 6]).map(|t| t.clone());
+    let r = algorithms::coriolis_matrix(&model, &mut data, &q, &[1e308; 6]).cloned();
     assert_eq!(overflow_names(r), ("v", "C"));
     let ee = model.frame_id("ee").unwrap();
     let r = algorithms::frame_jdot_qdot(&model, &mut data, &q, &big_v, ee);
