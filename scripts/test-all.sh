@@ -1,20 +1,48 @@
 #!/usr/bin/env bash
-# Sets up everything and runs every test of hfmc (Rust and Python) on a fresh machine.
-#   - a venv (.venv, or $HFMC_VENV) with the test dependencies from PyPI,
-#   - the wheel built by maturin through pyproject.toml and installed into it,
-#   - EXAMPLE_ROBOT_DATA_DIR pointing at example-robot-data's robots/ folder,
-#   - cargo test (workspace default members) and pytest on the installed wheel.
+# Sets up everything and runs every gate and test of hfmc (Rust and Python) on a fresh
+# machine; .ci/run calls exactly this. In order, stopping at the first failure:
+#   1. a venv (.venv, or $HFMC_VENV) with maturin (the build backend of pyproject.toml);
+#   2. cargo fmt --check, cargo clippy on every target (hfmc-py included, built against
+#      the venv's python through PYO3_PYTHON) with warnings as errors, and cargo doc with
+#      warnings as errors;
+#   3. cargo test --release (workspace default members; hfmc-py is tested through pytest);
+#   4. the wheel, built by maturin and installed into the venv together with the `test`
+#      extra of pyproject.toml (the one list of the Python test dependencies);
+#   5. python -m mypy.stubtest hfmc (the .pyi stubs against the built module) and pytest.
+# EXAMPLE_ROBOT_DATA_DIR points at the installed example-robot-data's robots/ folder (the
+# UR5 and Panda tests need it; under CI=true they fail without it instead of skipping).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${HFMC_VENV:-.venv}
+case $VENV in /*) ;; *) VENV="$PWD/$VENV" ;; esac
 PY=${PYTHON:-python3}
+PIP=("$VENV/bin/python" -m pip --disable-pip-version-check)
+step() { printf '\n== %s\n' "$*"; }
 
+step "venv $VENV"
 if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-  "maturin>=1.7,<2" numpy scipy pytest pin example-robot-data matplotlib mcap mypy
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps .
+"${PIP[@]}" install --quiet "maturin>=1.7,<2"
+# pyo3's build script of hfmc-py (clippy, doc) uses this interpreter
+export PYO3_PYTHON="$VENV/bin/python"
+
+step "cargo fmt --all --check"
+cargo fmt --all --check
+
+step "cargo clippy --workspace --all-targets -- -D warnings"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "cargo doc --workspace --no-deps (RUSTDOCFLAGS=-D warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
+step "the wheel and the test extra"
+wheels=$(mktemp -d)
+trap 'rm -rf "$wheels"' EXIT
+"$VENV/bin/maturin" build --release --quiet --interpreter "$VENV/bin/python" --out "$wheels"
+wheel=$(ls "$wheels"/hfmc-*.whl)
+"${PIP[@]}" install --quiet --force-reinstall --no-deps "$wheel"
+"${PIP[@]}" install --quiet "$wheel[test]"
 
 site=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
 export EXAMPLE_ROBOT_DATA_DIR="$site/cmeel.prefix/share/example-robot-data/robots"
@@ -24,5 +52,14 @@ if [ ! -d "$EXAMPLE_ROBOT_DATA_DIR" ]; then
 fi
 echo "EXAMPLE_ROBOT_DATA_DIR=$EXAMPLE_ROBOT_DATA_DIR"
 
+step "cargo test --release --workspace --exclude hfmc-py"
 cargo test --release --workspace --exclude hfmc-py
+
+step "python -m mypy.stubtest hfmc"
+# from a neutral directory, so that `hfmc` is the installed package; mypy's cache there too
+(cd "$wheels" && MYPY_CACHE_DIR="$wheels/.mypy_cache" "$VENV/bin/python" -m mypy.stubtest hfmc)
+
+step "pytest python/tests"
 "$VENV/bin/python" -m pytest python/tests -q -p no:cacheprovider
+
+step "all gates and tests passed"

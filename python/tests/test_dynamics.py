@@ -12,9 +12,11 @@ quantities, at every frame of ``Case.frames`` (the tool frame and others). The e
     relative error = max |ours − pin| / max(max |pin|, 1.0)
 
 (max over the entries of one result, then over all states and frames), and must be
-``≤ TOL = 1e-10``: both libraries evaluate the same recursive algorithms in float64 on
-O(1)–O(100) numbers, so they agree to a few hundred ulps; 1e-10 leaves room for the
-different orders of summation, not for a wrong term.
+``≤ TOL = 1e-13``: both libraries evaluate the same recursive algorithms in float64 on
+O(1)–O(100) numbers, so they agree to a few hundred ulps (measured ≤ 5.5e-15); 1e-13
+leaves room for different orders of summation, not for a wrong term. Forward dynamics
+solves with M, so its error scales with κ(M) ε: κ(M) reaches 6e6 on the paper arm (its
+massless wrist links), κ(M) ε ≈ 1.3e-9; measured 2.8e-12, limit ``TOL_FD = 1e-10``.
 
 Coordinates are matched by joint name. Pinocchio gives a continuous joint two coordinates
 (cos θ, sin θ) and one velocity; hfmc one angle — q is mapped accordingly. Pinocchio keeps
@@ -43,7 +45,12 @@ from conftest import PAPER_ARM_URDF, example_robot  # noqa: E402
 
 SEED = 20000521
 N_STATES = 100
-TOL = 1e-10
+TOL = 1e-13
+TOL_FD = 1e-10
+
+
+def tolerance(quantity: str) -> float:
+    return TOL_FD if quantity == "forward_dynamics" else TOL
 
 QUANTITIES = [
     "rnea",
@@ -258,7 +265,8 @@ def compare(case: str, quantity: str) -> float:
 def test_against_pinocchio(case: str, quantity: str, record_property) -> None:
     err = compare(case, quantity)
     record_property("max_rel_err", err)
-    assert err <= TOL, f"{quantity} on {case}: max relative error {err:.3e} > {TOL:.0e}"
+    tol = tolerance(quantity)
+    assert err <= tol, f"{quantity} on {case}: max relative error {err:.3e} > {tol:.0e}"
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -302,7 +310,7 @@ if __name__ == "__main__":
             except BaseException as e:  # pytest.skip raises a BaseException
                 row.append(f"{'skipped: ' + type(e).__name__:>20}")
                 continue
-            failed |= err > TOL
-            row.append(f"{err:20.2e}" + ("!" if err > TOL else ""))
+            failed |= err > tolerance(quantity)
+            row.append(f"{err:20.2e}" + ("!" if err > tolerance(quantity) else ""))
         print(f"{quantity:{width}}  " + "  ".join(row))
     sys.exit(1 if failed else 0)

@@ -106,12 +106,12 @@ fn energy_is_conserved_and_drift_bounded_with_zero_torque() {
         "the arm should slide along the sphere under gravity"
     );
     // the arm falls along the sphere under gravity: energy moves between potential and
-    // kinetic, the total stays to the tolerance (scaled by the energy swing)
-    assert!(
-        worst_e < 1e-5 * e0.abs().max(1.0),
-        "energy drift {worst_e:e}"
-    );
-    assert!(worst_gap < 1e-6, "drift-off {worst_gap:e}");
+    // kinetic (E0 = 22.7 J), the total stays to the accumulated integration error of
+    // rtol = atol = 1e-9 over 10 s (measured 7.6e-8 J; the stabilisation only removes
+    // drift, which is of that order too)
+    assert!(worst_e < 1e-6, "energy drift {worst_e:e} J");
+    // ten times the tolerance (measured 3.9e-10 m)
+    assert!(worst_gap < 1e-8, "drift-off {worst_gap:e}");
 }
 
 #[test]
