@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ast
 import importlib.metadata as md
+import importlib.util
 import re
 import sys
 from pathlib import Path
@@ -47,6 +48,25 @@ def _requirements() -> Dict[str, List[str]]:
     return out
 
 
+def _distributions_of(mod: str, known: Dict[str, List[str]]) -> Set[str]:
+    """The distributions that provide the top-level module `mod`: from
+    ``packages_distributions()``, else (cmeel packages such as ``pin`` install under
+    ``cmeel.prefix`` and declare no top level) the distribution whose files hold the
+    module's origin."""
+    if mod in known:
+        return {_norm(d) for d in known[mod]}
+    spec = importlib.util.find_spec(mod)
+    if spec is None or spec.origin is None:
+        return set()
+    origin = Path(spec.origin).resolve()
+    found = set()
+    for dist in md.distributions():
+        for f in dist.files or []:
+            if f.name == origin.name and Path(str(dist.locate_file(f))).resolve() == origin:
+                found.add(_norm(dist.metadata["Name"]))
+    return found
+
+
 def _norm(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name).lower()
 
@@ -63,7 +83,7 @@ def test_every_test_import_is_in_the_test_extra() -> None:
         for mod in _top_level_imports(path):
             if mod in sys.stdlib_module_names or mod in local or mod == "hfmc":
                 continue
-            provided = {_norm(d) for d in dists.get(mod, [])}
+            provided = _distributions_of(mod, dists)
             if not provided & allowed:
                 missing.setdefault(mod, []).append(path.name)
     assert not missing, f"imported by the tests but not in the `test` extra: {missing}"
