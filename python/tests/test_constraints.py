@@ -8,10 +8,12 @@ Velocities are taken in σ_q (``q̇ = Aᵀ w`` with the rows of A spanning the n
 E_q), so that ``E_q q̇ = 0``.
 
 Tolerances: identities between exact linear-algebra expressions are compared relative to
-the size of the quantities, at ``TOL = 1e-9``: the matrices involved (M, M_λ, the projectors)
-have condition numbers below ~1e4 at the sampled states, so float64 round-off stays below
-~1e-11 relative. Finite differences are central with step ``H = 1e-6``: truncation error
-O(H²) ≈ 1e-12 and round-off O(ε/H) ≈ 1e-10, so ``FD_TOL = 1e-7`` relative.
+the size of the quantities, at ``TOL = 1e-10``: the matrices involved (M, M_λ, the
+projectors) have condition numbers below ~1e4 at the sampled states, so float64 round-off
+stays below ~1e-11 relative (measured: ≤ 1.5e-13, and 6.1e-12 for E_q M⁻¹ τ_motion, which
+goes through M⁻¹). Finite differences are central with step ``H = 1e-6``: truncation error
+O(H²) ≈ 1e-12 and round-off O(ε/H) ≈ 1e-10 (measured ≤ 3.9e-10), so ``FD_TOL = 5e-9``
+relative.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ import hfmc
 
 SEED = 20000521
 N_STATES = 12
-TOL = 1e-9
+TOL = 1e-10
 H = 1e-6
-FD_TOL = 1e-7
+FD_TOL = 5e-9
 FRAME = "ee"
 RADIUS = 0.4
 RIM = 0.02

@@ -8,9 +8,9 @@ closed-loop identities of the paper hold at a single step to round-off:
 - augmented PD (44): M_u ë_u + C_u ė_u + K_D ė_u + K_P e_u = 0 (43).
 
 States: the paper arm on a sphere through its tool pose at random configurations (fixed
-seed), q̇ in σ_q, a joint reference near the state. Tolerance ``TOL = 1e-9`` relative: the
+seed), q̇ in σ_q, a joint reference near the state. Tolerance ``TOL = 1e-11`` relative: the
 identities are exact in exact arithmetic; M, M_u and M_λ have condition numbers below ~1e4 at
-these states, so float64 round-off stays below ~1e-11 relative.
+these states, so float64 round-off stays below ~1e-11 relative (measured ≤ 2.9e-13).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import hfmc
 
 SEED = 20000522
 N_STATES = 8
-TOL = 1e-9
+TOL = 1e-11
 FRAME = "ee"
 RADIUS = 0.4
 
@@ -105,7 +105,14 @@ def test_computed_torque_closed_loop(robot, gains) -> None:
         # (34): the torques split mass-orthogonally
         tm, tf = st.sys.split_torque(st.q, out["tau"])
         assert rel_err(tm, out["tau_motion"]) < TOL and rel_err(tf, out["tau_force"]) < TOL
-        assert rel_err(out["tau_motion"] + out["tau_force"], out["tau"]) < TOL
+        # each part in its subspace, from E_q and M rather than from their sum (which is
+        # how τ is built): τ_force ∈ σ° = range(E_qᵀ), E_q M⁻¹ τ_motion = 0
+        e_q = st.sys.constraint_jacobian(st.q)
+        minv = np.linalg.inv(robot.mass_matrix(st.q))
+        mu, *_ = np.linalg.lstsq(e_q.T, out["tau_force"], rcond=None)
+        assert rel_err(e_q.T @ mu, out["tau_force"]) < TOL
+        scale = np.abs(e_q).max() * np.abs(minv).max() * max(1.0, np.abs(out["tau"]).max())
+        assert np.abs(e_q @ minv @ out["tau_motion"]).max() < TOL * scale
 
 
 def test_default_gains_are_the_papers(robot) -> None:
