@@ -252,6 +252,22 @@ impl Model {
     ///   [`check_inertia`], the same as the loader's, with the tool's name as the link.
     ///
     /// The tool's inertia is checked even on a base frame, where it is not used.
+    ///
+    /// ```
+    /// use hfmc_core::spatial::{Inertia, Se3};
+    /// use nalgebra::{Matrix3, Vector3};
+    /// let arm = hfmc_core::robots::paper_arm();
+    /// // a 1.5 kg disc 5 cm out along the flange's z axis
+    /// let disc = Inertia::new(
+    ///     1.5,
+    ///     Vector3::new(0.0, 0.0, 0.01),
+    ///     Matrix3::from_diagonal(&Vector3::new(1e-3, 1e-3, 1.9e-3)),
+    /// );
+    /// let offset = Se3::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.05));
+    /// let tooled = arm.with_tool("ee", "disc", &offset, &disc).unwrap();
+    /// assert_eq!(tooled.frame_names().last().map(String::as_str), Some("disc"));
+    /// assert!((tooled.total_mass() - arm.total_mass() - 1.5).abs() < 1e-12);
+    /// ```
     pub fn with_tool(
         &self,
         parent: &str,
