@@ -14,13 +14,17 @@ from ._hfmc import (
     DiscOnPlane,
     DiscOnSphere,
     HybridController,
+    JointReference,
+    Path,
     PointOnSurface,
     Robot,
     SimResult,
+    Task,
     __version__,
+    simulate,
     solve_ivp,
 )
-from . import plot, scenarios
+from . import paths, plot, scenarios
 
 __all__ = [
     "ConstrainedRobot",
@@ -30,13 +34,18 @@ __all__ = [
     "HfmcError",
     "HybridController",
     "InputError",
+    "JointReference",
     "ModelError",
+    "Path",
     "PointOnSurface",
     "Robot",
     "SimResult",
     "SolverError",
+    "Task",
     "__version__",
+    "paths",
     "plot",
     "scenarios",
+    "simulate",
     "solve_ivp",
 ]

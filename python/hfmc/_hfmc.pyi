@@ -34,16 +34,25 @@ __all__ = [
     "HfmcError",
     "HybridController",
     "InputError",
+    "JointReference",
     "ModelError",
+    "Path",
     "PointOnSurface",
     "PolishSphere",
     "Robot",
     "SimResult",
     "SolverError",
+    "Task",
     "__version__",
+    "custom",
+    "great_circles",
     "polish_sphere",
+    "raster",
     "run_batch",
+    "simulate",
     "solve_ivp",
+    "task_defaults",
+    "waypoints",
 ]
 
 __version__: str
@@ -309,6 +318,15 @@ class HybridController:
         qd_ref: npt.ArrayLike,
         qdd_ref: npt.ArrayLike,
     ) -> _StepOutput: ...
+    def tau(
+        self,
+        t: float,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        q_ref: npt.ArrayLike,
+        qd_ref: npt.ArrayLike,
+        qdd_ref: npt.ArrayLike,
+    ) -> _Vector: ...
 
 # --- scenarios (hfmc.scenarios) -----------------------------------------------------------
 
@@ -503,3 +521,103 @@ def solve_ivp(
     discontinuities: npt.ArrayLike | None = None,
     max_steps: int | None = None,
 ) -> dict[str, Any]: ...
+
+# --- tasks (specs/tasks.md) ---------------------------------------------------------------
+
+class _PathSample(TypedDict):
+    pose: _Matrix
+    twist: _Vector
+    twist_dot: _Vector
+
+@final
+class Path:
+    """A path of the tool frame (made by hfmc.paths.*)."""
+
+    @property
+    def duration(self) -> float: ...
+    @property
+    def breakpoints(self) -> list[float]: ...
+    def eval(self, t: float) -> _PathSample: ...
+
+def waypoints(
+    constraint: Constraint,
+    points: npt.ArrayLike,
+    speed: Optional[float] = None,
+    spin_rate: Optional[float] = None,
+    heading: Optional[npt.ArrayLike] = None,
+    time_law: Optional[str] = None,
+    dwell: Optional[float] = None,
+) -> Path: ...
+def raster(
+    plane: Constraint,
+    corner: npt.ArrayLike,
+    along: npt.ArrayLike,
+    across: npt.ArrayLike,
+    length: float,
+    width: float,
+    spacing: float,
+    speed: Optional[float] = None,
+    spin_rate: Optional[float] = None,
+    heading: Optional[npt.ArrayLike] = None,
+    dwell: Optional[float] = None,
+) -> Path: ...
+def great_circles(
+    sphere: Constraint,
+    points: Optional[npt.ArrayLike] = None,
+    arc_durations: Optional[Sequence[float]] = None,
+    spin_rate: Optional[float] = None,
+) -> Path: ...
+def custom(
+    fn_: Callable[[float], tuple[npt.ArrayLike, npt.ArrayLike, npt.ArrayLike]],
+    duration: float,
+    breakpoints: Sequence[float] = ...,
+) -> Path: ...
+
+@final
+class JointReference:
+    """IK of a task along its path: eval(t) -> (q_d, qd_d, qdd_d)."""
+
+    def eval(self, t: float) -> tuple[_Vector, _Vector, _Vector]: ...
+    def sigma_min(self) -> tuple[float, float]: ...
+
+@final
+class Task:
+    """A robot's tool frame on a constraint, following a path with a wrench."""
+
+    def __new__(
+        cls,
+        robot: Robot,
+        constraint: Constraint,
+        path: Path,
+        frame: str = "ee",
+        wrench: Union[None, npt.ArrayLike, Callable[[float], npt.ArrayLike]] = None,
+        q_seed: Optional[npt.ArrayLike] = None,
+        rest_posture: Optional[npt.ArrayLike] = None,
+    ) -> Task: ...
+    @property
+    def path(self) -> Path: ...
+    @property
+    def frame(self) -> str: ...
+    def joint_reference(self) -> JointReference: ...
+    def controller(
+        self,
+        motion: str = "computed_torque",
+        force: str = "computed_torque",
+        kp: Optional[float] = None,
+        kd: Optional[float] = None,
+        partition_dt: Optional[float] = None,
+        cone: str = "report",
+    ) -> HybridController: ...
+
+def simulate(
+    task: Task,
+    controller: Optional[Mapping[str, Any]] = None,
+    integrator: Optional[str] = None,
+    rtol: Optional[float] = None,
+    atol: Optional[float] = None,
+    gamma: Optional[float] = None,
+    t_end: Optional[float] = None,
+    output_dt: Optional[float] = None,
+    plant: None = None,
+) -> SimResult: ...
+def task_defaults() -> dict[str, Any]: ...

@@ -658,6 +658,40 @@ impl PyHybridController {
         Ok(d)
     }
 
+    /// `τ` (n,) alone: the torque of `step` without its diagnostics (for 1 kHz loops).
+    #[allow(clippy::too_many_arguments)]
+    fn tau<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        q_ref: &Bound<'py, PyAny>,
+        qd_ref: &Bound<'py, PyAny>,
+        qdd_ref: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if let State::Pending(_) = state(&mut self.state) {
+            let d = self.step(py, t, q, qd, q_ref, qd_ref, qdd_ref)?;
+            return d
+                .get_item("tau")?
+                .ok_or_else(|| crate::errors::input_error("step() returned no tau"));
+        }
+        let n = self.sys.dof();
+        let t = finite_float(t, "t")?;
+        let q = vector(q, "q", n)?;
+        let qd = vector(qd, "qd", n)?;
+        let q_ref = vector(q_ref, "q_ref", n)?;
+        let qd_ref = vector(qd_ref, "qd_ref", n)?;
+        let qdd_ref = vector(qdd_ref, "qdd_ref", n)?;
+        let reference = JointReference {
+            q: &q_ref,
+            qd: &qd_ref,
+            qdd: &qdd_ref,
+        };
+        let tau = self.tau_only(t, &q, &qd, &reference)?;
+        Ok(vector_out(py, &tau).into_any())
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "HybridController(motion='{}', force='{}', cone='{}', n={}, m={})",
@@ -667,6 +701,51 @@ impl PyHybridController {
             self.sys.dof(),
             self.sys.dim()
         )
+    }
+}
+
+impl PyHybridController {
+    /// The controller of a task (`task.controller()`, `crates/hfmc-py/src/tasks.rs`): the
+    /// very core controller `hfmc.simulate` builds, wrapped for Python.
+    pub(crate) fn from_task(
+        sys_object: Bound<'_, PyConstrainedRobot>,
+        ctl: hfmc_sim::task::TaskController,
+        cone: &str,
+    ) -> PyResult<Self> {
+        let options = ctl.options().clone();
+        let (sys, controller) = ctl.into_parts();
+        let f = sys.free_dof();
+        Ok(Self {
+            sys,
+            sys_object: sys_object.unbind(),
+            state: Mutex::new(State::Ready(Box::new(controller))),
+            motion_name: options.motion.name().to_string(),
+            force_name: "computed_torque".into(),
+            cone: cone.to_string(),
+            kp: DMatrix::identity(f, f) * options.kp,
+            kd: DMatrix::identity(f, f) * options.kd(),
+        })
+    }
+
+    /// `τ` (n,) alone: [`Self::step`] without building the diagnostics' dictionary.
+    pub(crate) fn tau_only(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        reference: &JointReference<'_>,
+    ) -> PyResult<Vec<f64>> {
+        let sys = &self.sys;
+        match state(&mut self.state) {
+            State::Ready(ctrl) => core_call(|| {
+                ctrl.step(sys, t, q, qd, reference)
+                    .map(|o| o.tau.as_slice().to_vec())
+            }),
+            _ => Err(crate::errors::new_err(
+                crate::errors::Kind::Hfmc,
+                "tau() needs a controller whose partitions are known (call step() first)",
+            )),
+        }
     }
 }
 

@@ -243,6 +243,7 @@ pub fn sim_kind_of(e: &hfmc_sim::Error) -> Kind {
         | S::Continuation { .. }
         | S::Integration { .. }
         | S::RunAborted { .. } => Kind::Solver,
+        S::Path { .. } | S::PathUnreachable { .. } | S::SingularPath { .. } => Kind::Input,
         S::Log { .. } | S::LogNonFinite { .. } | S::LogShape { .. } | S::LogTime { .. } => {
             Kind::Hfmc
         }

@@ -1,5 +1,5 @@
 //! `hfmc._hfmc`: the thin pyo3 layer over `hfmc-core` (registration only; see
-//! `conversions.rs`, `errors.rs`, `robot.rs`, `constraints.rs`, `control.rs` and `scenarios.rs`).
+//! `conversions.rs`, `errors.rs`, `robot.rs`, `constraints.rs`, `control.rs`, `scenarios.rs` and `tasks.rs`).
 
 mod constraints;
 mod control;
@@ -8,6 +8,7 @@ mod errors;
 mod integrators;
 mod robot;
 mod scenarios;
+mod tasks;
 
 use pyo3::prelude::*;
 
@@ -28,5 +29,14 @@ fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenarios::polish_sphere, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios::run_batch, m)?)?;
     m.add_function(wrap_pyfunction!(integrators::solve_ivp, m)?)?;
+    m.add_class::<tasks::PyPath>()?;
+    m.add_class::<tasks::PyTask>()?;
+    m.add_class::<tasks::PyJointReference>()?;
+    m.add_function(wrap_pyfunction!(tasks::waypoints, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks::raster, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks::great_circles, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks::custom, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks::task_defaults, m)?)?;
     Ok(())
 }

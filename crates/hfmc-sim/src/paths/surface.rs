@@ -243,6 +243,19 @@ impl TaskConstraint {
         }
     }
 
+    /// A constraint with its surface and kind (a binding that knows both).
+    pub fn with_surface(
+        constraint: Arc<dyn Constraint>,
+        surface: Surface,
+        kind: ContactKind,
+    ) -> Self {
+        Self {
+            constraint,
+            surface,
+            kind,
+        }
+    }
+
     /// Any constraint with the surface its paths run on.
     pub fn custom(constraint: Arc<dyn Constraint>, surface: Surface) -> Self {
         Self {

@@ -1,3 +1,4 @@
+#![allow(dead_code)] // each test binary uses some of them
 //! Robots of the task tests: example-robot-data URDFs with a tool link added to the text
 //! (until `Model::with_tool` lands), skipped with a note when EXAMPLE_ROBOT_DATA_DIR is unset.
 

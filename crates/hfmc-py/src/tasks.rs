@@ -1,0 +1,668 @@
+//! Tasks in Python (`specs/tasks.md`): `hfmc.paths.*` (the `Path` class), `hfmc.Task`,
+//! its `JointReference`, `task.controller()` (an `hfmc.HybridController`) and
+//! `hfmc.simulate`. Every default lives in Rust (`hfmc_sim`): a keyword left at `None`
+//! takes the Rust default, which the docstrings name and `task_defaults()` returns.
+
+use std::sync::Arc;
+
+use hfmc_core::constraints::ImplicitSurface;
+use hfmc_core::control::ConePolicy;
+use hfmc_core::spatial::Motion;
+use hfmc_sim::paths::{
+    self, ContactKind, Path, PoseReference, PoseSample, RasterOptions, Surface, TaskConstraint,
+    TimeLaw, WaypointOptions,
+};
+use hfmc_sim::simulate::{IntegratorKind, SimOptions};
+use hfmc_sim::task::{ControllerOptions, MotionKind, Task, TaskReference, TaskWrench};
+use nalgebra::{Matrix3, Vector3, Vector6};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::constraints::{PyConstrainedRobot, PyConstraint};
+use crate::control::PyHybridController;
+use crate::conversions::{
+    finite_float, matrix, matrix_out, pose, twist, vector, vector_out, vector3,
+};
+use crate::errors::{callback_failure, input_error, sim_err, with_note};
+use crate::robot::PyRobot;
+use crate::scenarios::PySimResult;
+
+// ---------------------------------------------------------------------------------------
+// Paths
+// ---------------------------------------------------------------------------------------
+
+/// A path of the tool frame: `g_d(t)` (4×4), its body twist `V_d` (6,) and `V̇_d` (6,) for
+/// `t ∈ [0, duration]`, C² inside segments, `breakpoints` where `V̇_d` may jump. Made by
+/// `hfmc.paths.waypoints`, `raster`, `great_circles`, `custom`.
+#[pyclass(name = "Path", module = "hfmc.paths", frozen)]
+pub struct PyPath {
+    pub(crate) inner: Arc<dyn Path>,
+}
+
+fn sample_dict<'py>(py: Python<'py>, s: &PoseSample) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("pose", matrix_out(py, &s.pose.to_homogeneous()))?;
+    d.set_item("twist", vector_out(py, s.twist.to_vector().as_slice()))?;
+    d.set_item(
+        "twist_dot",
+        vector_out(py, s.twist_dot.to_vector().as_slice()),
+    )?;
+    Ok(d)
+}
+
+#[pymethods]
+impl PyPath {
+    /// Duration (s).
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration()
+    }
+
+    /// Times (s) where `V̇_d` may jump (segment ends).
+    #[getter]
+    fn breakpoints(&self) -> Vec<f64> {
+        self.inner.breakpoints().to_vec()
+    }
+
+    /// `{"pose": (4, 4), "twist": (6,), "twist_dot": (6,)}` at `t`.
+    fn eval<'py>(&self, py: Python<'py>, t: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let t = finite_float(t, "t")?;
+        let s = self.inner.eval(t).map_err(sim_err)?;
+        sample_dict(py, &s)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Path(duration={}, breakpoints={})",
+            self.inner.duration(),
+            self.inner.breakpoints().len()
+        )
+    }
+}
+
+/// A Python implicit surface (`value`, `gradient`, `hessian` methods) for paths.
+struct PySurfaceRef {
+    object: Py<PyAny>,
+}
+
+impl PySurfaceRef {
+    fn call<T>(
+        &self,
+        method: &str,
+        a: &Vector3<f64>,
+        convert: impl FnOnce(&Bound<'_, PyAny>, &str) -> PyResult<T>,
+    ) -> hfmc_core::Result<T> {
+        let callback = format!("surface.{method}(a)");
+        Python::attach(|py| {
+            let out = self
+                .object
+                .bind(py)
+                .call_method1(method, (vector_out(py, a.as_slice()),))?;
+            convert(&out, &format!("the return value of {callback}"))
+        })
+        .map_err(|err| hfmc_core::Error::Constraint {
+            constraint: "point_on_surface".into(),
+            reason: callback_failure(&callback, err),
+        })
+    }
+}
+
+impl ImplicitSurface for PySurfaceRef {
+    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
+        self.call("value", a, |x, n| finite_float(x, n))
+    }
+    fn gradient(&self, a: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
+        self.call("gradient", a, vector3)
+    }
+    fn hessian(&self, a: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
+        self.call("hessian", a, |x, name| {
+            let m = matrix(x, name, 3, 3)?;
+            Ok(Matrix3::from_fn(|i, j| m[(i, j)]))
+        })
+    }
+}
+
+/// The task contact of a Python constraint: the constraint and its surface (read from the
+/// object's `center`/`radius`, `point`/`normal` or `surface` attributes).
+fn task_constraint(c: &Bound<'_, PyConstraint>) -> PyResult<TaskConstraint> {
+    let shared = c.get().shared();
+    let name = shared.name().to_string();
+    let any = c.as_any();
+    let (surface, kind) = match name.as_str() {
+        "disc_on_sphere" => (
+            Surface::Sphere {
+                center: vector3(&any.getattr("center")?, "center")?,
+                radius: finite_float(&any.getattr("radius")?, "radius")?,
+            },
+            ContactKind::Disc,
+        ),
+        "disc_on_plane" => (
+            Surface::Plane {
+                point: vector3(&any.getattr("point")?, "point")?,
+                normal: vector3(&any.getattr("normal")?, "normal")?,
+            },
+            ContactKind::Disc,
+        ),
+        _ => match any.getattr_opt("surface")? {
+            Some(s) if !s.is_none() => (
+                Surface::Implicit(Arc::new(PySurfaceRef { object: s.unbind() })),
+                ContactKind::Point,
+            ),
+            _ => {
+                return Err(input_error(format!(
+                    "constraint '{name}' has no surface paths can run on (needs a \
+                     DiscOnSphere, a DiscOnPlane or a PointOnSurface with a surface object)"
+                )));
+            }
+        },
+    };
+    Ok(TaskConstraint::with_surface(shared, surface, kind))
+}
+
+fn waypoint_options(
+    speed: Option<f64>,
+    spin_rate: Option<f64>,
+    heading: Option<&Bound<'_, PyAny>>,
+    time_law: Option<&str>,
+    dwell: Option<f64>,
+) -> PyResult<WaypointOptions> {
+    let d = WaypointOptions::default();
+    Ok(WaypointOptions {
+        speed: speed.unwrap_or(d.speed),
+        spin_rate: spin_rate.unwrap_or(d.spin_rate),
+        spin0: d.spin0,
+        heading: match heading {
+            Some(h) => vector3(h, "heading")?,
+            None => d.heading,
+        },
+        time_law: match time_law {
+            Some(s) => TimeLaw::from_name(s).map_err(sim_err)?,
+            None => d.time_law,
+        },
+        dwell: dwell.unwrap_or(d.dwell),
+    })
+}
+
+fn points(x: &Bound<'_, PyAny>) -> PyResult<Vec<Vector3<f64>>> {
+    let (shape, data) = crate::conversions::float_array(x, "points")?;
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(input_error(format!(
+            "points must have shape (k, 3), got {}",
+            crate::conversions::fmt_shape(&shape)
+        )));
+    }
+    crate::conversions::check_finite("points", &data)?;
+    Ok(data
+        .chunks(3)
+        .map(|c| Vector3::new(c[0], c[1], c[2]))
+        .collect())
+}
+
+/// Waypoints on the constraint's surface, rest to rest (quintic time law, peak speed
+/// `speed`; `None` = Rust's defaults: speed 0.05 m/s, spin_rate 0, heading (1, 0, 0),
+/// time_law "quintic", dwell 0 s).
+#[pyfunction]
+#[pyo3(signature = (constraint, points, speed=None, spin_rate=None, heading=None, time_law=None, dwell=None))]
+pub fn waypoints(
+    constraint: &Bound<'_, PyConstraint>,
+    points: &Bound<'_, PyAny>,
+    speed: Option<f64>,
+    spin_rate: Option<f64>,
+    heading: Option<&Bound<'_, PyAny>>,
+    time_law: Option<&str>,
+    dwell: Option<f64>,
+) -> PyResult<PyPath> {
+    let c = task_constraint(constraint)?;
+    let pts = self::points(points)?;
+    let o = waypoint_options(speed, spin_rate, heading, time_law, dwell)?;
+    let p = paths::waypoints(&c, &pts, &o).map_err(sim_err)?;
+    Ok(PyPath { inner: Arc::new(p) })
+}
+
+/// A raster on a plane (a DiscOnPlane): strokes of `length` along `along`, `spacing` apart
+/// across `across` over `width`, from `corner`; the other keywords as `waypoints`.
+#[pyfunction]
+#[pyo3(signature = (plane, corner, along, across, length, width, spacing, speed=None, spin_rate=None, heading=None, dwell=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn raster(
+    plane: &Bound<'_, PyConstraint>,
+    corner: &Bound<'_, PyAny>,
+    along: &Bound<'_, PyAny>,
+    across: &Bound<'_, PyAny>,
+    length: f64,
+    width: f64,
+    spacing: f64,
+    speed: Option<f64>,
+    spin_rate: Option<f64>,
+    heading: Option<&Bound<'_, PyAny>>,
+    dwell: Option<f64>,
+) -> PyResult<PyPath> {
+    let c = task_constraint(plane)?;
+    let pattern = RasterOptions {
+        corner: vector3(corner, "corner")?,
+        along: vector3(along, "along")?,
+        across: vector3(across, "across")?,
+        length,
+        width,
+        spacing,
+    };
+    let o = waypoint_options(speed, spin_rate, heading, None, dwell)?;
+    let p = paths::raster(&c, &pattern, &o).map_err(sim_err)?;
+    Ok(PyPath { inner: Arc::new(p) })
+}
+
+/// Great-circle arcs through `points` on a sphere (a DiscOnSphere), the orientation
+/// transported along them and spinning at `spin_rate`; arc i lasts `arc_durations[i]`
+/// (one value: all). Without points: the paper's reference (sphere of
+/// `DiscOnSphere.paper`, top → −x → −y → top, 1 s per arc, 10 rev/s).
+#[pyfunction]
+#[pyo3(signature = (sphere, points=None, arc_durations=None, spin_rate=None))]
+pub fn great_circles(
+    sphere: &Bound<'_, PyConstraint>,
+    points: Option<&Bound<'_, PyAny>>,
+    arc_durations: Option<Vec<f64>>,
+    spin_rate: Option<f64>,
+) -> PyResult<PyPath> {
+    let c = task_constraint(sphere)?;
+    let p = match points {
+        None => {
+            if arc_durations.is_some() || spin_rate.is_some() {
+                return Err(input_error(
+                    "arc_durations and spin_rate need points (without points: the paper's path)",
+                ));
+            }
+            paths::GreatCircles::paper()
+        }
+        Some(pts) => {
+            let pts = self::points(pts)?;
+            let durations = arc_durations.unwrap_or_else(|| vec![1.0]);
+            paths::great_circles(&c, &pts, &durations, spin_rate.unwrap_or(0.0), None)
+                .map_err(sim_err)?
+        }
+    };
+    Ok(PyPath { inner: Arc::new(p) })
+}
+
+/// A path given by `fn(t) -> (pose (4, 4), twist (6,), twist_dot (6,))` on
+/// `[0, duration]`, with `breakpoints`.
+#[pyfunction]
+#[pyo3(signature = (fn_, duration, breakpoints=Vec::new()))]
+pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> PyResult<PyPath> {
+    if !fn_.is_callable() {
+        return Err(input_error("custom needs a callable fn(t)"));
+    }
+    let f = fn_.clone().unbind();
+    let call = move |t: f64| -> hfmc_sim::Result<PoseSample> {
+        Python::attach(|py| -> PyResult<PoseSample> {
+            let out = f.bind(py).call1((t,)).map_err(|e| {
+                with_note(
+                    py,
+                    e,
+                    "raised by the fn(t) of an hfmc.paths.custom path".into(),
+                )
+            })?;
+            let tup = out.cast::<PyTuple>().map_err(|_| {
+                input_error("a custom path's fn(t) must return (pose, twist, twist_dot)")
+            })?;
+            if tup.len() != 3 {
+                return Err(input_error(
+                    "a custom path's fn(t) must return (pose, twist, twist_dot)",
+                ));
+            }
+            Ok(PoseSample {
+                pose: pose(&tup.get_item(0)?, "pose")?,
+                twist: twist(&tup.get_item(1)?, "twist")?,
+                twist_dot: Motion::from_vector(&crate::conversions::vector6(
+                    &tup.get_item(2)?,
+                    "twist_dot",
+                )?),
+            })
+        })
+        .map_err(|e| hfmc_sim::Error::Path {
+            reason: callback_failure("fn(t)", e),
+        })
+    };
+    let p = paths::custom(Arc::new(call), duration, &breakpoints).map_err(sim_err)?;
+    Ok(PyPath { inner: Arc::new(p) })
+}
+
+// ---------------------------------------------------------------------------------------
+// Task
+// ---------------------------------------------------------------------------------------
+
+/// A task: `robot`'s frame `frame` on `constraint` following `path` while pressing with
+/// `wrench` ((6,) in the tool frame, or `fn(t) -> (6,)`). `q_seed`: IK start at t = 0
+/// (None: the zero configuration); `rest_posture` (n,): for n > 6 the null space is drawn
+/// to it.
+#[pyclass(name = "Task", module = "hfmc", frozen)]
+pub struct PyTask {
+    inner: Task,
+    robot: Py<PyRobot>,
+    constraint: Py<PyConstraint>,
+}
+
+fn wrench_of(w: &Bound<'_, PyAny>) -> PyResult<TaskWrench> {
+    if w.is_callable() {
+        let f = w.clone().unbind();
+        return Ok(TaskWrench::Function(Arc::new(move |t: f64| {
+            Python::attach(|py| -> PyResult<Vector6<f64>> {
+                let out = f.bind(py).call1((t,))?;
+                crate::conversions::vector6(&out, "the return value of wrench(t)")
+            })
+            .map_err(|e| hfmc_sim::Error::Path {
+                reason: callback_failure("wrench(t)", e),
+            })
+        })));
+    }
+    Ok(TaskWrench::Constant(crate::conversions::vector6(
+        w, "wrench",
+    )?))
+}
+
+#[pymethods]
+impl PyTask {
+    #[new]
+    #[pyo3(signature = (robot, constraint, path, frame="ee", wrench=None, q_seed=None, rest_posture=None))]
+    fn new(
+        robot: &Bound<'_, PyRobot>,
+        constraint: &Bound<'_, PyConstraint>,
+        path: &Bound<'_, PyPath>,
+        frame: &str,
+        wrench: Option<&Bound<'_, PyAny>>,
+        q_seed: Option<&Bound<'_, PyAny>>,
+        rest_posture: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let model = robot.borrow().model().clone();
+        let n = model.dof();
+        let c = task_constraint(constraint)?;
+        if c.dim() >= n {
+            return Err(input_error(format!(
+                "the constraint has m = {} rows, the robot n = {n} joints (needs m < n)",
+                c.dim()
+            )));
+        }
+        let wrench = match wrench {
+            Some(w) => wrench_of(w)?,
+            None => TaskWrench::Constant(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0)),
+        };
+        let mut task = Task::new(model, c, path.get().inner.clone(), frame, wrench);
+        task.q_seed = q_seed.map(|q| vector(q, "q_seed", n)).transpose()?;
+        task.rest_posture = rest_posture
+            .map(|q| vector(q, "rest_posture", n))
+            .transpose()?;
+        task.validate().map_err(sim_err)?;
+        Ok(Self {
+            inner: task,
+            robot: robot.clone().unbind(),
+            constraint: constraint.clone().unbind(),
+        })
+    }
+
+    /// The path.
+    #[getter]
+    fn path(&self) -> PyPath {
+        PyPath {
+            inner: self.inner.path.clone(),
+        }
+    }
+
+    /// The tool frame.
+    #[getter]
+    fn frame(&self) -> &str {
+        &self.inner.frame
+    }
+
+    /// IK along the path, continued (any n): a `JointReference`. Raises `hfmc.InputError`
+    /// naming the time where the path leaves the workspace or meets a singularity.
+    fn joint_reference(&self, py: Python<'_>) -> PyResult<PyJointReference> {
+        let task = &self.inner;
+        let r = py.detach(|| task.joint_reference()).map_err(sim_err)?;
+        Ok(PyJointReference {
+            inner: std::sync::Mutex::new(r),
+            n: task.model.dof(),
+        })
+    }
+
+    /// The controller `hfmc.simulate` uses: an `hfmc.HybridController` with the partition
+    /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
+    /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
+    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report"))]
+    fn controller(
+        &self,
+        py: Python<'_>,
+        motion: &str,
+        force: &str,
+        kp: Option<f64>,
+        kd: Option<f64>,
+        partition_dt: Option<f64>,
+        cone: &str,
+    ) -> PyResult<PyHybridController> {
+        let options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        let task = &self.inner;
+        let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
+        let sys = py
+            .get_type::<PyConstrainedRobot>()
+            .call1((
+                self.robot.bind(py),
+                self.constraint.bind(py),
+                task.frame.as_str(),
+            ))?
+            .cast_into::<PyConstrainedRobot>()?;
+        PyHybridController::from_task(sys, ctl, cone)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Task(robot='{}', constraint='{}', frame='{}', duration={})",
+            self.inner.model.name(),
+            self.inner.constraint.constraint().name(),
+            self.inner.frame,
+            self.inner.path.duration()
+        )
+    }
+}
+
+fn controller_options(
+    motion: &str,
+    force: &str,
+    kp: Option<f64>,
+    kd: Option<f64>,
+    partition_dt: Option<f64>,
+    cone: &str,
+) -> PyResult<ControllerOptions> {
+    let d = ControllerOptions::default();
+    if force != "computed_torque" {
+        return Err(input_error(format!(
+            "force is '{force}': a task's controller supports 'computed_torque' (other force \
+             laws come with the plant issue)"
+        )));
+    }
+    let cone = match cone {
+        "report" => ConePolicy::Report,
+        "project_exact" => ConePolicy::ProjectExact,
+        "refuse" => ConePolicy::Refuse,
+        other => {
+            return Err(input_error(format!(
+                "cone is '{other}', expected 'report', 'project_exact' or 'refuse'"
+            )));
+        }
+    };
+    Ok(ControllerOptions {
+        motion: MotionKind::from_name(motion).map_err(sim_err)?,
+        kp: kp.unwrap_or(d.kp),
+        kd,
+        partition_dt: partition_dt.unwrap_or(d.partition_dt),
+        cone,
+    })
+}
+
+/// The joint reference of a task: `eval(t) -> (q_d, q̇_d, q̈_d)`, `sigma_min() -> (t, σ)`.
+#[pyclass(name = "JointReference", module = "hfmc")]
+pub struct PyJointReference {
+    inner: std::sync::Mutex<TaskReference>,
+    n: usize,
+}
+
+type Triple<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+#[pymethods]
+impl PyJointReference {
+    /// `(q_d, q̇_d, q̈_d)` at `t`, each (n,).
+    fn eval<'py>(&self, py: Python<'py>, t: &Bound<'py, PyAny>) -> PyResult<Triple<'py>> {
+        let t = finite_float(t, "t")?;
+        let mut r = self
+            .inner
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (q, qd, qdd) = r.eval(t, self.n).map_err(sim_err)?;
+        Ok((
+            vector_out(py, &q),
+            vector_out(py, &qd),
+            vector_out(py, &qdd),
+        ))
+    }
+
+    /// `(t, σ_min(J))` where the Jacobian's smallest singular value is smallest along the
+    /// reference (on its grid).
+    fn sigma_min(&self) -> PyResult<(f64, f64)> {
+        let r = self
+            .inner
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        r.sigma_min()
+            .ok_or_else(|| input_error("this reference does not report σ_min"))
+    }
+}
+
+/// Simulates the task with the exact model (`plant=None`): `controller=None` is
+/// `task.controller()` with its defaults; `None` keywords take Rust's defaults (integrator
+/// "adams", rtol = atol = 1e-6, gamma 5, t_end the path's duration, output_dt 1e-3).
+#[pyfunction]
+#[pyo3(signature = (task, controller=None, integrator=None, rtol=None, atol=None, gamma=None, t_end=None, output_dt=None, plant=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    py: Python<'_>,
+    task: &Bound<'_, PyTask>,
+    controller: Option<&Bound<'_, PyAny>>,
+    integrator: Option<&str>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    gamma: Option<f64>,
+    t_end: Option<f64>,
+    output_dt: Option<f64>,
+    plant: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PySimResult> {
+    if plant.is_some_and(|p| !p.is_none()) {
+        return Err(input_error(
+            "plant: only plant=None (the exact model) is supported so far; hfmc.Plant comes \
+             with the plant issue",
+        ));
+    }
+    let d = SimOptions::default();
+    let controller = match controller {
+        None => d.controller.clone(),
+        Some(c) if c.is_none() => d.controller.clone(),
+        Some(c) => match c.cast::<PyDict>() {
+            Ok(kw) => {
+                let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> { kw.get_item(k) };
+                let s = |k: &str, dflt: &str| -> PyResult<String> {
+                    Ok(match get(k)? {
+                        Some(v) => v.extract()?,
+                        None => dflt.to_string(),
+                    })
+                };
+                let f = |k: &str| -> PyResult<Option<f64>> {
+                    match get(k)? {
+                        Some(v) if !v.is_none() => Ok(Some(finite_float(&v, k)?)),
+                        _ => Ok(None),
+                    }
+                };
+                for key in kw.keys() {
+                    let key: String = key.extract()?;
+                    if !["motion", "force", "kp", "kd", "partition_dt", "cone"]
+                        .contains(&key.as_str())
+                    {
+                        return Err(input_error(format!(
+                            "controller options: unknown key '{key}'"
+                        )));
+                    }
+                }
+                controller_options(
+                    &s("motion", "computed_torque")?,
+                    &s("force", "computed_torque")?,
+                    f("kp")?,
+                    f("kd")?,
+                    f("partition_dt")?,
+                    &s("cone", "report")?,
+                )?
+            }
+            Err(_) => {
+                return Err(input_error(
+                    "controller: pass None (task.controller() with its defaults) or a dict of \
+                     task.controller()'s keywords; a HybridController object cannot be handed \
+                     back to hfmc.simulate yet",
+                ));
+            }
+        },
+    };
+    let options = SimOptions {
+        controller,
+        integrator: match integrator {
+            Some(s) => IntegratorKind::from_name(s).map_err(sim_err)?,
+            None => d.integrator,
+        },
+        rtol: rtol.unwrap_or(d.rtol),
+        atol: atol.unwrap_or(d.atol),
+        gamma: gamma.unwrap_or(d.gamma),
+        t_end,
+        output_dt: output_dt.unwrap_or(d.output_dt),
+        ..d
+    };
+    let task = &task.get().inner;
+    let r = py.detach(|| hfmc_sim::simulate(task, &options));
+    match r {
+        Ok(r) => Ok(PySimResult::from(r)),
+        Err(f) => {
+            let partial = f.partial;
+            let err = match f.error {
+                hfmc_sim::Error::Integration { reason } if !partial.is_empty() => {
+                    hfmc_sim::Error::RunAborted {
+                        t: partial.t.last().copied().unwrap_or(0.0),
+                        reason,
+                        partial,
+                    }
+                }
+                other => other,
+            };
+            Err(sim_err(err))
+        }
+    }
+}
+
+/// The defaults Rust fills in for `None` keywords (so tests and stubs can check them).
+#[pyfunction]
+pub fn task_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let w = WaypointOptions::default();
+    let c = ControllerOptions::default();
+    let s = SimOptions::default();
+    d.set_item("speed", w.speed)?;
+    d.set_item("spin_rate", w.spin_rate)?;
+    d.set_item("heading", vector_out(py, w.heading.as_slice()))?;
+    d.set_item("time_law", w.time_law.name())?;
+    d.set_item("dwell", w.dwell)?;
+    d.set_item("kp", c.kp)?;
+    d.set_item("kd", c.kd())?;
+    d.set_item("partition_dt", c.partition_dt)?;
+    d.set_item("integrator", s.integrator.name())?;
+    d.set_item("rtol", s.rtol)?;
+    d.set_item("atol", s.atol)?;
+    d.set_item("gamma", s.gamma)?;
+    d.set_item("output_dt", s.output_dt)?;
+    Ok(d)
+}
