@@ -15,13 +15,17 @@ from ._hfmc import (
     DiscOnSphere,
     HybridController,
     ModelWarning,
+    JointReference,
+    Path,
     PointOnSurface,
     Robot,
     SimResult,
+    Task,
     __version__,
+    simulate,
     solve_ivp,
 )
-from . import plot, scenarios
+from . import paths, plot, scenarios
 
 __all__ = [
     "ConstrainedRobot",
@@ -31,14 +35,19 @@ __all__ = [
     "HfmcError",
     "HybridController",
     "InputError",
+    "JointReference",
     "ModelError",
     "ModelWarning",
+    "Path",
     "PointOnSurface",
     "Robot",
     "SimResult",
     "SolverError",
+    "Task",
     "__version__",
+    "paths",
     "plot",
     "scenarios",
+    "simulate",
     "solve_ivp",
 ]
