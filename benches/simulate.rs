@@ -1,6 +1,8 @@
 //! `simulate/polish_sphere`: the whole 3 s polishing run of `specs/polish-sphere.md`
 //! (reference and IK set-up, partitions, Adams at 1e-6, states on the 1 ms grid; no
-//! logging, no re-evaluation of the outputs). `simulate/polish_sphere_integrate`: the
+//! logging, no re-evaluation of the outputs). `simulate/polish_sphere_full`: the same run
+//! with full recording (controller and contact re-evaluated at every output sample), as
+//! the example does. `simulate/polish_sphere_integrate`: the
 //! integration alone, on a prepared run. `simulate/rhs`: one right-hand-side evaluation.
 
 use std::hint::black_box;
@@ -15,6 +17,13 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("simulate/polish_sphere", |b| {
         b.iter(|| black_box(cfg.run().unwrap()))
+    });
+    let full = PolishSphere {
+        recording: Recording::Full,
+        ..Default::default()
+    };
+    c.bench_function("simulate/polish_sphere_full", |b| {
+        b.iter(|| black_box(full.run().unwrap()))
     });
     let mut prepared = cfg.prepare().unwrap();
     c.bench_function("simulate/polish_sphere_integrate", |b| {
