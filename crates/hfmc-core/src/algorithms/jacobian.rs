@@ -1,6 +1,8 @@
 use nalgebra::{Matrix6xX, Vector6};
 
-use super::kinematics::{check_frame, forward_kinematics_unchecked, world_from_frame};
+use super::kinematics::{
+    body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
+};
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::{FrameId, Model};
@@ -79,18 +81,15 @@ pub(crate) fn frame_jdot_qdot_unchecked(
     v: &[f64],
     frame: FrameId,
 ) -> Vector6<f64> {
+    body_velocities_unchecked(model, data, v);
+    // A_i = X_{i←p} A_p + V_i × S_i v_i (q̈ = 0)
     for (i, joint) in model.joints().iter().enumerate() {
         let s = *model.subspace(i) * v[i];
-        let (vp, ap) = match joint.parent {
-            Some(p) => (
-                data.parent_from_body[i].act_inv_motion(&data.v[p]),
-                data.parent_from_body[i].act_inv_motion(&data.a[p]),
-            ),
-            None => (Motion::zero(), Motion::zero()),
+        let ap = match joint.parent {
+            Some(p) => data.parent_from_body[i].act_inv_motion(&data.a[p]),
+            None => Motion::zero(),
         };
-        let vi = vp + s;
-        data.v[i] = vi;
-        data.a[i] = ap + vi.cross_motion(&s);
+        data.a[i] = ap + data.v[i].cross_motion(&s);
     }
     let f = model.frame(frame);
     match f.body {
@@ -130,13 +129,7 @@ pub(crate) fn frame_jacobian_dot_unchecked(
     let Some(body) = model.frame(frame).body else {
         return;
     };
-    for (i, joint) in model.joints().iter().enumerate() {
-        let s = *model.subspace(i) * v[i];
-        data.v[i] = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
-            None => s,
-        };
-    }
+    body_velocities_unchecked(model, data, v);
     let world_from_frame = world_from_frame(model, data, frame);
     let frame_from_world = world_from_frame.inverse();
     let vf = model

@@ -21,6 +21,20 @@ pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[
     }
 }
 
+/// The body twists `data.v[i]` (body coordinates) at `v` from the poses of the last forward
+/// kinematics: `V_i = X_{i←p} V_p + S_i v_i`. The one velocity pass every algorithm that
+/// needs body twists without accelerations shares.
+#[inline]
+pub(crate) fn body_velocities_unchecked(model: &Model, data: &mut Data, v: &[f64]) {
+    for (i, joint) in model.joints().iter().enumerate() {
+        let s = *model.subspace(i) * v[i];
+        data.v[i] = match joint.parent {
+            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
+            None => s,
+        };
+    }
+}
+
 /// `world_from_frame` from the poses of the last forward kinematics.
 #[inline]
 pub(crate) fn world_from_frame(model: &Model, data: &Data, frame: FrameId) -> Se3 {
@@ -50,13 +64,7 @@ pub fn frame_velocity(
     check_frame(model, frame)?;
     super::check_qv(model, q, v)?;
     forward_kinematics_unchecked(model, data, q);
-    for (i, joint) in model.joints().iter().enumerate() {
-        let s = *model.subspace(i) * v[i];
-        data.v[i] = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
-            None => s,
-        };
-    }
+    body_velocities_unchecked(model, data, v);
     let f = model.frame(frame);
     Ok(match f.body {
         Some(b) => f.body_from_frame.act_inv_motion(&data.v[b]),
