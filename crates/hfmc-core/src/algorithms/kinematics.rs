@@ -1,6 +1,6 @@
 use crate::data::Data;
 use crate::error::Result;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, Joint, JointKind, Model};
 use crate::spatial::{Motion, Se3};
 
 /// Forward kinematics: writes `data.parent_from_body` and `data.world_from_body` at `q` (n).
@@ -10,9 +10,45 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     Ok(())
 }
 
+/// `parent_from_body` of `joint` at `q`: [`Joint::placement`], with the rotation about a
+/// coordinate axis `±e_k` (every joint of the UR5, the Panda and the paper arm) applied as a
+/// plane rotation of two columns of the fixed placement (12 products instead of Rodrigues'
+/// matrix and a 3×3 product).
+#[inline]
+pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Se3 {
+    if joint.kind == JointKind::Prismatic {
+        return joint.placement(q);
+    }
+    let a = &joint.axis;
+    // (i, j, sign): R = rotation in the plane of columns (i, j) by sign · q
+    let (i, j, sign) = if a.x == 0.0 && a.y == 0.0 && a.z.abs() == 1.0 {
+        (0, 1, a.z)
+    } else if a.y == 0.0 && a.z == 0.0 && a.x.abs() == 1.0 {
+        (1, 2, a.x)
+    } else if a.z == 0.0 && a.x == 0.0 && a.y.abs() == 1.0 {
+        (2, 0, a.y)
+    } else {
+        return joint.placement(q);
+    };
+    let (s, c) = q.sin_cos();
+    let s = s * sign;
+    let p = &joint.parent_from_joint.rot;
+    let mut rot = *p;
+    // (P R)_i = c P_i + s P_j, (P R)_j = −s P_i + c P_j
+    for r in 0..3 {
+        let (pi, pj) = (p[(r, i)], p[(r, j)]);
+        rot[(r, i)] = c * pi + s * pj;
+        rot[(r, j)] = c * pj - s * pi;
+    }
+    Se3 {
+        rot,
+        trans: joint.parent_from_joint.trans,
+    }
+}
+
 pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
     for (i, joint) in model.joints().iter().enumerate() {
-        let x = joint.placement(q[i]);
+        let x = joint_placement(joint, q[i]);
         data.parent_from_body[i] = x;
         data.world_from_body[i] = match joint.parent {
             Some(p) => data.world_from_body[p].compose(&x),
