@@ -5,7 +5,7 @@ use super::kinematics::{
 };
 use crate::data::Data;
 use crate::error::Result;
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointKind, Model};
 use crate::spatial::Motion;
 
 /// The body-frame Jacobian `J(q)` (6×n) of `frame`: `V = J q̇` with `V = (v, ω)` in the
@@ -24,22 +24,28 @@ pub fn frame_jacobian<'a>(
     Ok(&data.jacobian)
 }
 
-/// Fills `data.jacobian` from the poses of the last forward kinematics.
+/// Fills `data.jacobian` from the poses of the last forward kinematics: column `j` is the
+/// joint axis `S_j` moved to the world (`Ad_{W←j} S_j`) and then into the frame
+/// (`Ad_{F←W}`), in one step: `ω = R_j S_ω`, `v = R_j S_v + (t_j − t_F) × ω`, column
+/// `(R_Fᵀ v, R_Fᵀ ω)` (no pose products per column).
 pub(crate) fn frame_jacobian_unchecked(model: &Model, data: &mut Data, frame: FrameId) {
     data.jacobian.fill(0.0);
     let Some(body) = model.frame(frame).body else {
         return;
     };
-    let frame_from_world = world_from_frame(model, data, frame).inverse();
+    let world_from_frame = world_from_frame(model, data, frame);
+    let rft = world_from_frame.rot.transpose();
     for &j in model.support(body) {
-        let x = frame_from_world.compose(&data.world_from_body[j]);
-        let col = x.act_motion(model.subspace(j));
-        data.jacobian
-            .fixed_view_mut::<3, 1>(0, j)
-            .copy_from(&col.lin);
-        data.jacobian
-            .fixed_view_mut::<3, 1>(3, j)
-            .copy_from(&col.ang);
+        let x = &data.world_from_body[j];
+        let s = model.subspace(j);
+        let (lin, ang) = if model.joints()[j].kind == JointKind::Prismatic {
+            (rft * (x.rot * s.lin), nalgebra::Vector3::zeros())
+        } else {
+            let w = x.rot * s.ang;
+            (rft * (x.trans - world_from_frame.trans).cross(&w), rft * w)
+        };
+        data.jacobian.fixed_view_mut::<3, 1>(0, j).copy_from(&lin);
+        data.jacobian.fixed_view_mut::<3, 1>(3, j).copy_from(&ang);
     }
 }
 
