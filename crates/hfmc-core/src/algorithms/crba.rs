@@ -18,9 +18,9 @@ pub fn mass_matrix<'a>(model: &Model, data: &'a mut Data, q: &[f64]) -> Result<&
 /// CRBA from the poses of the last forward kinematics.
 pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
     let n = model.dof();
-    for (i, joint) in model.joints().iter().enumerate() {
-        data.composite[i] = (&joint.inertia).into();
-    }
+    data.composite.copy_from_slice(&data.body_inertia);
+    // entries between bodies on different branches stay zero
+    data.mass.fill(0.0);
     for i in (0..n).rev() {
         let s = model.subspace(i);
         let mut f = data.composite[i].apply(s);
@@ -36,15 +36,6 @@ pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
         if let Some(p) = model.parent(i) {
             let moved = data.composite[i].transformed(&data.parent_from_body[i]);
             data.composite[p] += moved;
-        }
-    }
-    // entries between bodies on different branches are zero
-    for i in 0..n {
-        for j in 0..i {
-            if !model.support(i).contains(&j) {
-                data.mass[(i, j)] = 0.0;
-                data.mass[(j, i)] = 0.0;
-            }
         }
     }
 }
