@@ -1,10 +1,10 @@
 use nalgebra::{DMatrix, Matrix6, Vector6};
 
-use super::kinematics::forward_kinematics_unchecked;
+use super::kinematics::{body_velocities_unchecked, forward_kinematics_unchecked};
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
-use crate::spatial::{Motion, skew};
+use crate::spatial::{Motion, OriginInertia, skew};
 
 /// The Coriolis matrix `C(q, v)` (n×n) with `C v` the Coriolis and centrifugal torques and
 /// `Ṁ − 2C` skew-symmetric (so `Ṁ = C + Cᵀ`), the same matrix as Pinocchio's
@@ -27,59 +27,59 @@ pub fn coriolis_matrix<'a>(
     Ok(&data.coriolis)
 }
 
-/// `[v×]` acting on motions, linear part first.
+/// The 6×6 matrix of an inertia about the frame origin: `[[m 1, −[h]×], [[h]×, I_o]]`.
 #[inline]
-fn motion_cross_matrix(m: &Motion) -> Matrix6<f64> {
-    let w = skew(&m.ang);
-    let l = skew(&m.lin);
+fn origin_inertia_matrix(i: &OriginInertia) -> Matrix6<f64> {
+    let h = skew(&i.first_moment);
     let mut x = Matrix6::zeros();
-    x.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
-    x.fixed_view_mut::<3, 3>(0, 3).copy_from(&l);
-    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&w);
+    x[(0, 0)] = i.mass;
+    x[(1, 1)] = i.mass;
+    x[(2, 2)] = i.mass;
+    x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-h));
+    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&h);
+    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&i.inertia);
     x
 }
 
-/// `(h ×̄)`: the matrix with `(h ×̄) v = v ×* h` for a wrench `h = (f, n)`.
+/// `B = ½ (v ×* I − I v× + (I v) ×̄)` in closed form, for the inertia `I = (m, h, I_o)` and
+/// the twist `v = (v, ω)`, both in one frame. With `(f, n) = I v`, `W = [ω]×`, the blocks
+/// are `B = [[0, −[f]×], [0, ½ (W I_o + (W I_o)ᵀ − h vᵀ − v hᵀ − [n]×) + (h·v) 1]]`
+/// (from `[a]×[b]× − [b]×[a]× = [a × b]×` and `[a]×[b]× = b aᵀ − (a·b) 1`): a few dozen
+/// products instead of two 6×6 matrix products.
 #[inline]
-fn force_bar_matrix(f: &nalgebra::Vector3<f64>, n: &nalgebra::Vector3<f64>) -> Matrix6<f64> {
-    let sf = skew(f);
-    let sn = skew(n);
-    let mut x = Matrix6::zeros();
-    x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-sf));
-    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-sf));
-    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-sn));
-    x
+fn coriolis_operator(i: &OriginInertia, v: &Motion) -> Matrix6<f64> {
+    let mom = i.apply(v);
+    let wio = skew(&v.ang) * i.inertia;
+    let hv = i.first_moment * v.lin.transpose();
+    let mut b22 = (wio + wio.transpose() - hv - hv.transpose() - skew(&mom.ang)) * 0.5;
+    let d = i.first_moment.dot(&v.lin);
+    b22[(0, 0)] += d;
+    b22[(1, 1)] += d;
+    b22[(2, 2)] += d;
+    let mut b = Matrix6::zeros();
+    b.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&mom.lin)));
+    b.fixed_view_mut::<3, 3>(3, 3).copy_from(&b22);
+    b
 }
 
 /// Coriolis matrix from the poses of the last forward kinematics.
 pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64]) {
     let n = model.dof();
+    body_velocities_unchecked(model, data, v);
     // forward: world twists, world axes and their derivatives, world inertias and B
-    for (i, joint) in model.joints().iter().enumerate() {
+    // pairs on different branches stay zero
+    data.coriolis.fill(0.0);
+    for i in 0..n {
         let s = model.subspace(i);
-        let sv = *s * v[i];
-        data.v[i] = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + sv,
-            None => sv,
-        };
         let x = &data.world_from_body[i];
         let ov = x.act_motion(&data.v[i]);
         let os = x.act_motion(s);
         data.world_v[i] = ov;
         data.world_subspace[i] = os;
         data.world_subspace_dot[i] = ov.cross_motion(&os);
-        let inertia = joint.inertia.transformed(x).to_matrix();
-        let h = inertia * ov.to_vector();
-        let cross = motion_cross_matrix(&ov);
-        // v×* = −(v×)ᵀ
-        let b = (-(cross.transpose() * inertia) - inertia * cross
-            + force_bar_matrix(
-                &nalgebra::Vector3::new(h[0], h[1], h[2]),
-                &nalgebra::Vector3::new(h[3], h[4], h[5]),
-            ))
-            * 0.5;
-        data.world_composite[i] = inertia;
-        data.world_b[i] = b;
+        let inertia = data.body_inertia[i].transformed(x);
+        data.world_composite[i] = origin_inertia_matrix(&inertia);
+        data.world_b[i] = coriolis_operator(&inertia, &ov);
     }
     // backward: composite B and I over each subtree
     for k in (0..n).rev() {
@@ -103,14 +103,6 @@ pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64
         if let Some(p) = model.parent(k) {
             data.world_composite[p] += ic;
             data.world_b[p] += bc;
-        }
-    }
-    for i in 0..n {
-        for j in 0..i {
-            if !model.support(i).contains(&j) {
-                data.coriolis[(i, j)] = 0.0;
-                data.coriolis[(j, i)] = 0.0;
-            }
         }
     }
 }
