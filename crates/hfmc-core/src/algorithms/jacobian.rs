@@ -1,9 +1,11 @@
 use nalgebra::{Matrix6xX, Vector6};
 
-use super::kinematics::{check_frame, forward_kinematics_unchecked, world_from_frame};
+use super::kinematics::{
+    body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
+};
 use crate::data::Data;
 use crate::error::{Result, check_output};
-use crate::model::{FrameId, Model};
+use crate::model::{FrameId, JointKind, Model};
 use crate::spatial::Motion;
 
 /// The body-frame Jacobian `J(q)` (6×n) of `frame`: `V = J q̇` with `V = (v, ω)` in the
@@ -28,22 +30,28 @@ pub fn frame_jacobian<'a>(
     Ok(&data.jacobian)
 }
 
-/// Fills `data.jacobian` from the poses of the last forward kinematics.
+/// Fills `data.jacobian` from the poses of the last forward kinematics: column `j` is the
+/// joint axis `S_j` moved to the world (`Ad_{W←j} S_j`) and then into the frame
+/// (`Ad_{F←W}`), in one step: `ω = R_j S_ω`, `v = R_j S_v + (t_j − t_F) × ω`, column
+/// `(R_Fᵀ v, R_Fᵀ ω)` (no pose products per column).
 pub(crate) fn frame_jacobian_unchecked(model: &Model, data: &mut Data, frame: FrameId) {
     data.jacobian.fill(0.0);
     let Some(body) = model.frame(frame).body else {
         return;
     };
-    let frame_from_world = world_from_frame(model, data, frame).inverse();
+    let world_from_frame = world_from_frame(model, data, frame);
+    let rft = world_from_frame.rot.transpose();
     for &j in model.support(body) {
-        let x = frame_from_world.compose(&data.world_from_body[j]);
-        let col = x.act_motion(model.subspace(j));
-        data.jacobian
-            .fixed_view_mut::<3, 1>(0, j)
-            .copy_from(&col.lin);
-        data.jacobian
-            .fixed_view_mut::<3, 1>(3, j)
-            .copy_from(&col.ang);
+        let x = &data.world_from_body[j];
+        let s = model.subspace(j);
+        let (lin, ang) = if model.joints()[j].kind == JointKind::Prismatic {
+            (rft * (x.rot * s.lin), nalgebra::Vector3::zeros())
+        } else {
+            let w = x.rot * s.ang;
+            (rft * (x.trans - world_from_frame.trans).cross(&w), rft * w)
+        };
+        data.jacobian.fixed_view_mut::<3, 1>(0, j).copy_from(&lin);
+        data.jacobian.fixed_view_mut::<3, 1>(3, j).copy_from(&ang);
     }
 }
 
@@ -96,18 +104,15 @@ pub(crate) fn frame_jdot_qdot_unchecked(
     v: &[f64],
     frame: FrameId,
 ) -> Vector6<f64> {
+    body_velocities_unchecked(model, data, v);
+    // A_i = X_{i←p} A_p + V_i × S_i v_i (q̈ = 0)
     for (i, joint) in model.joints().iter().enumerate() {
         let s = *model.subspace(i) * v[i];
-        let (vp, ap) = match joint.parent {
-            Some(p) => (
-                data.parent_from_body[i].act_inv_motion(&data.v[p]),
-                data.parent_from_body[i].act_inv_motion(&data.a[p]),
-            ),
-            None => (Motion::zero(), Motion::zero()),
+        let ap = match joint.parent {
+            Some(p) => data.parent_from_body[i].act_inv_motion(&data.a[p]),
+            None => Motion::zero(),
         };
-        let vi = vp + s;
-        data.v[i] = vi;
-        data.a[i] = ap + vi.cross_motion(&s);
+        data.a[i] = ap + data.v[i].cross_motion(&s);
     }
     let f = model.frame(frame);
     match f.body {
@@ -155,13 +160,7 @@ pub(crate) fn frame_jacobian_dot_unchecked(
     let Some(body) = model.frame(frame).body else {
         return;
     };
-    for (i, joint) in model.joints().iter().enumerate() {
-        let s = *model.subspace(i) * v[i];
-        data.v[i] = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
-            None => s,
-        };
-    }
+    body_velocities_unchecked(model, data, v);
     let world_from_frame = world_from_frame(model, data, frame);
     let frame_from_world = world_from_frame.inverse();
     let vf = model
