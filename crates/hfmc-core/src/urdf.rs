@@ -119,8 +119,8 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 pub use crate::model::InertiaCheck;
 use crate::model::{
-    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder,
-    check_inertia_with, merge_fixed_inertia,
+    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia_with,
+    merge_fixed_inertia,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 

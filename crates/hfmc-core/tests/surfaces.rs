@@ -358,7 +358,10 @@ fn constrained_robot_on_cylinder_and_torus() {
                 let em = cd.e_q().unwrap() * &vv;
                 sys.update(&mut cd, &q, &v, false).unwrap();
                 let fd = (ep - em) / (2.0 * H);
-                assert!((&fd - cd.e_q_dot_qdot().unwrap()).amax() < FD_TOL * 10.0, "Ė_q q̇");
+                assert!(
+                    (&fd - cd.e_q_dot_qdot().unwrap()).amax() < FD_TOL * 10.0,
+                    "Ė_q q̇"
+                );
             }
         }
     }
