@@ -287,9 +287,10 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Ok(())
     }
 
-    /// [`Error::SingularConfiguration`] if `condition` (NaN counts as beyond) exceeds `limit`.
+    /// [`Error::SingularConfiguration`] if `condition` exceeds `limit`, or is `∞` (a
+    /// factorisation broke down: an error even with the check switched off) or NaN.
     fn check_condition(&self, what: &'static str, condition: f64, limit: f64) -> Result<()> {
-        if condition <= limit {
+        if condition <= limit && condition.is_finite() {
             Ok(())
         } else {
             Err(Error::SingularConfiguration {
