@@ -17,10 +17,13 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 use rand::Rng;
 
 /// Identities that hold to round-off; scaled by the size of the quantities compared.
-const TOL: f64 = 1e-9;
-/// Finite differences (central, h = 1e-6).
+/// Measured: all pass at 1e-12, two fail at 1e-13 (those through M⁻¹ and M_λ on the UR5);
+/// the limit leaves a factor ≥ 10.
+const TOL: f64 = 1e-11;
+/// Finite differences (central, h = 1e-6: truncation ≈ 1e-12, round-off ≈ ε/h ≈ 2e-10;
+/// measured: all pass at 1e-8, Ṁ_u fails at 1e-9); the limit leaves a factor ≥ 10.
 const H: f64 = 1e-6;
-const FD_TOL: f64 = 1e-6;
+const FD_TOL: f64 = 1e-7;
 
 fn robots() -> Vec<(Model, &'static str)> {
     let mut v = vec![(hfmc_core::robots::paper_arm(), "ee")];

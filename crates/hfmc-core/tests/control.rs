@@ -11,8 +11,9 @@ use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::{Data, Error, Model, algorithms};
 use nalgebra::{DMatrix, DVector, Vector6};
 
-/// Closed-loop identities hold to round-off (relative to the torques' size).
-const TOL: f64 = 1e-8;
+/// Closed-loop identities hold to round-off (relative to the torques' size): measured, all
+/// pass at 1e-13; the limit leaves a factor ≥ 10.
+const TOL: f64 = 1e-12;
 
 struct Setup {
     sys: ConstrainedRobot<DiscOnSphere>,

@@ -13,12 +13,13 @@ use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 /// Finite-difference step: central differences have error O(h²) ≈ 1e-10 relative and
-/// round-off ≈ eps/h ≈ 1e-11 of the scale; 1e-6 is the tolerance that leaves margin for the
-/// conditioning of random trees.
+/// round-off ≈ eps/h ≈ 1e-11 of the scale. Measured: every check passes at 1e-8 and some
+/// fail at 1e-9 (the random trees' conditioning); the limit leaves a factor ≥ 10.
 const H: f64 = 1e-5;
-const FD_TOL: f64 = 1e-6;
-/// Identities between algorithms hold to round-off.
-const ID_TOL: f64 = 1e-10;
+const FD_TOL: f64 = 1e-7;
+/// Identities between algorithms hold to round-off: measured below 1e-12 relative (all
+/// pass at 1e-12); the limit leaves a factor ≥ 10.
+const ID_TOL: f64 = 1e-11;
 
 fn models() -> Vec<Model> {
     let mut v = vec![paper_arm()];
