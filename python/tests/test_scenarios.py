@@ -1,7 +1,7 @@
 """``hfmc.scenarios``: the paper's polishing run, its ``SimResult``, and batches.
 
-The names are those of ``specs/python-api.md`` ("Simulation"); the numbers are what
-``specs/polish-sphere.md`` §7 says must come out of the paper's run.
+The names are those of the Python API (``python/hfmc/_hfmc.pyi``); the numbers are what
+``docs/polish-sphere.md`` ("What comes out") says must come out of the paper's run.
 """
 
 from __future__ import annotations

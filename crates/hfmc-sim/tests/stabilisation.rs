@@ -37,7 +37,7 @@ use hfmc_sim::reference::PolishSphereReference;
 use hfmc_sim::simulation::{ClosedLoop, ConstantJointReference, JointReferenceSource};
 use nalgebra::{DVector, Vector3};
 
-/// Ψ of `specs` §2 (the scenario doc's residual) and `w = E_g J q̇` with `E_g` of (52),
+/// Ψ of `docs/polish-sphere.md` (the contact) and `w = E_g J q̇` with `E_g` of (52),
 /// computed from the kinematics alone.
 struct Residuals {
     model: Model,
