@@ -14,7 +14,10 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     };
     let configs = vec![cfg; 16];
-    for (threads, id) in [(1, "run_batch/16_runs_1_thread"), (2, "run_batch/16_runs_2_threads")] {
+    for (threads, id) in [
+        (1, "run_batch/16_runs_1_thread"),
+        (2, "run_batch/16_runs_2_threads"),
+    ] {
         let options = BatchOptions {
             threads: Some(threads),
         };

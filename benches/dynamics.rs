@@ -52,8 +52,7 @@ fn bench(c: &mut Criterion) {
         });
         // a sphere of radius 0.4 under the tool at q, the disc of radius 0.02 on it
         let pose = frame_pose(m, &mut d, &q, r.tool).unwrap();
-        let sphere =
-            DiscOnSphere::new(pose.trans - pose.rot.column(2) * 0.4, 0.4, 0.02).unwrap();
+        let sphere = DiscOnSphere::new(pose.trans - pose.rot.column(2) * 0.4, 0.4, 0.02).unwrap();
         let sys = ConstrainedRobot::new(m.clone(), sphere, r.tool).unwrap();
         let mut cd = ConstrainedData::new(&sys);
         c.bench_function(&format!("constrained_fd/{}", r.name), |b| {

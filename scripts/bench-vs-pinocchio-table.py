@@ -97,7 +97,7 @@ for call, pin_name in CALLS:
         if robot in ("ur5", "panda"):
             goal = f"≤ 0.7×: {verdict(statistics.median(ratios), 0.7)}"
         row = (
-            f"| `{key}` vs `{pin_name}` | {robot} | {fmt_time(statistics.median(h[key] for h in hf))} | "
+            f"| `{call}` vs `{pin_name}` | {robot} | {fmt_time(statistics.median(h[key] for h in hf))} | "
             f"{fmt_time(statistics.median(p[key] for p in pn))} | {fmt_ratio(ratios)} |"
         )
         if native:

@@ -7,14 +7,16 @@
 #   ($HFMC_VENV, default .venv) and builds the C++ harness benches/pinocchio/bench.cpp
 #   against the headers and libraries under <site-packages>/cmeel.prefix, with the compile
 #   definitions Pinocchio's installed CMake config gives its targets (read from it, not
-#   hard-coded) and -O3 for baseline x86-64 (no -march), as cargo builds hfmc;
+#   hard-coded) and -O3 for baseline x86-64 (no -march), as cargo builds hfmc; the timed
+#   algorithms themselves are the wheel's precompiled ones (libpinocchio_default);
 # - builds hfmc's criterion benchmarks (cargo bench --no-run);
 # - runs N rounds (default 3), each: Pinocchio harness, hfmc's benches, Pinocchio harness
 #   again, and takes per round the ratio hfmc / (faster of the two Pinocchio runs);
 # - writes the table (median ratio over rounds, min–max spread) to
 #   target/bench-vs-pinocchio.md and into README.md between the markers
 #   `<!-- bench-vs-pinocchio:begin -->` and `<!-- bench-vs-pinocchio:end -->`.
-# --native adds a second column with -march=native and -C target-cpu=native on both sides.
+# --native adds a second column: hfmc with -C target-cpu=native, the harness with
+# -march=native (Pinocchio's precompiled algorithms stay as the wheel built them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -46,9 +48,11 @@ export EXAMPLE_ROBOT_DATA_DIR="$PREFIX/share/example-robot-data/robots"
 PIN_VERSION=$("$VENV/bin/python" -c "import pinocchio; print(pinocchio.__version__)")
 
 # Pinocchio's own compile definitions, from its installed CMake targets: the headers target
-# (boost MPL / fusion limits) and the parsers target (PINOCCHIO_WITH_URDFDOM and the
-# urdfdom headers version). PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION is left out so that the
-# timed algorithms are compiled from the headers with the same flags as hfmc.
+# (boost MPL / fusion limits) and the parsers target (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION,
+# PINOCCHIO_WITH_URDFDOM and the urdfdom headers version). With the template instantiation
+# on, the double-precision algorithms come precompiled from the wheel's libpinocchio_default
+# (as a user of the wheel gets them); compiling them all from the headers instead takes
+# gigabytes and many minutes of g++ here.
 targets=$PREFIX/lib/cmake/pinocchio/pinocchioTargets.cmake
 defs=$("$VENV/bin/python" - "$targets" <<'PY'
 import re, sys
@@ -58,7 +62,7 @@ for target in ("pinocchio_headers", "pinocchio_parsers"):
     block = re.search(r"set_target_properties\(pinocchio::%s PROPERTIES(.*?)\n\)" % target, text, re.S)
     m = re.search(r'INTERFACE_COMPILE_DEFINITIONS "([^"]*)"', block.group(1))
     for d in m.group(1).split(";"):
-        if d and not d.startswith("$") and d != "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION" and d not in out:
+        if d and not d.startswith("$") and d not in out:
             out.append(d)
 print(" ".join("-D" + d for d in out))
 PY
@@ -86,17 +90,20 @@ if [ $NATIVE = 1 ]; then
     cargo bench --no-run "${BENCHES[@]/#/--bench=}" >&2
 fi
 
-CRIT_FLAGS=(--warm-up-time 0.3 --measurement-time 1 --noplot)
+# criterion with shortened times: 0.3 s warm-up, 1 s of samples (2 s and 10 samples for
+# the whole-run benchmarks)
 run_hfmc() { # $1 = variant, $2 = round, $3 = target dir
   local variant=$1 round=$2 tdir=$3 b
   for b in "${BENCHES[@]}"; do
-    local extra=()
-    [ "$b" = simulate ] && extra=(--sample-size 10 --measurement-time 2)
+    local flags=(--warm-up-time 0.3 --measurement-time 1 --noplot)
+    case "$b" in
+      simulate|batch) flags=(--warm-up-time 0.3 --measurement-time 2 --sample-size 10 --noplot) ;;
+    esac
     if [ "$variant" = native ]; then
       RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$tdir \
-        cargo bench --bench "$b" -- "${CRIT_FLAGS[@]}" "${extra[@]}" >&2
+        cargo bench --bench "$b" -- "${flags[@]}" >&2
     else
-      cargo bench --bench "$b" -- "${CRIT_FLAGS[@]}" "${extra[@]}" >&2
+      cargo bench --bench "$b" -- "${flags[@]}" >&2
     fi
   done
   # criterion's median of each benchmark, in ns
