@@ -487,88 +487,6 @@ impl std::ops::AddAssign for OriginInertia {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn origin_inertia_agrees_with_com_form() {
-        let (x, m, _, i) = sample();
-        let o = OriginInertia::from(&i);
-        assert!((o.apply(&m).to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
-        let ot = o.transformed(&x);
-        let it = OriginInertia::from(&i.transformed(&x));
-        assert!((ot.apply(&m).to_vector() - it.apply(&m).to_vector()).norm() < 1e-13);
-        assert!((ot.inertia - it.inertia).norm() < 1e-13);
-    }
-
-    use super::*;
-
-    fn sample() -> (Se3, Motion, Force, Inertia) {
-        let x = Se3::new(
-            axis_angle(&Vector3::new(1.0, 2.0, -0.5).normalize(), 0.7),
-            Vector3::new(0.3, -0.2, 0.9),
-        );
-        let m = Motion::new(Vector3::new(0.1, -1.0, 2.0), Vector3::new(0.5, 0.4, -0.3));
-        let f = Force {
-            lin: Vector3::new(3.0, 1.0, -2.0),
-            ang: Vector3::new(-0.2, 0.7, 0.1),
-        };
-        let i = Inertia::new(
-            2.5,
-            Vector3::new(0.1, 0.05, -0.2),
-            Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.2, -0.01, 0.02, -0.01, 0.25),
-        );
-        (x, m, f, i)
-    }
-
-    #[test]
-    fn action_matrix_matches_act_motion_and_inverse() {
-        let (x, m, _, _) = sample();
-        let a = x.action_matrix() * m.to_vector();
-        assert!((a - x.act_motion(&m).to_vector()).norm() < 1e-14);
-        let back = x.act_inv_motion(&x.act_motion(&m));
-        assert!((back.to_vector() - m.to_vector()).norm() < 1e-14);
-    }
-
-    #[test]
-    fn force_action_is_dual_of_motion_action() {
-        let (x, m, f, _) = sample();
-        // power is frame invariant: (X m)·(X* f) = m·f
-        let p1 = x.act_motion(&m).dot_force(&x.act_force(&f));
-        assert!((p1 - m.dot_force(&f)).abs() < 1e-13);
-        let back = x.act_inv_force(&x.act_force(&f));
-        assert!((back.to_vector() - f.to_vector()).norm() < 1e-14);
-    }
-
-    #[test]
-    fn inertia_matrix_and_transform_agree() {
-        let (x, m, _, i) = sample();
-        assert!((i.to_matrix() * m.to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
-        // I_b = X*ᵀ... check via momentum: I_b (X m) = X* (I_a m)
-        let ib = i.transformed(&x);
-        let lhs = ib.apply(&x.act_motion(&m));
-        let rhs = x.act_force(&i.apply(&m));
-        assert!((lhs.to_vector() - rhs.to_vector()).norm() < 1e-13);
-    }
-
-    #[test]
-    fn combined_inertia_adds_matrices() {
-        let (x, _, _, i) = sample();
-        let j = i.transformed(&x);
-        let c = i.combined(&j);
-        assert!((c.to_matrix() - i.to_matrix() - j.to_matrix()).norm() < 1e-13);
-    }
-
-    #[test]
-    fn cross_products_match_matrices() {
-        let (_, m, f, _) = sample();
-        let n = Motion::new(Vector3::new(-0.3, 0.2, 0.8), Vector3::new(1.0, -0.1, 0.4));
-        // duality: (m × n)·f = -n·(m ×* f)
-        let lhs = m.cross_motion(&n).dot_force(&f);
-        let rhs = -n.dot_force(&m.cross_force(&f));
-        assert!((lhs - rhs).abs() < 1e-13);
-    }
-}
-
 // ---------------------------------------------------------------------------------------
 // Exponential coordinates of SO(3) and SE(3)
 // ---------------------------------------------------------------------------------------
@@ -664,4 +582,86 @@ pub fn se3_exp(xi: &Motion) -> Se3 {
     };
     let v = Matrix3::identity() + wx * a + wx * wx * b;
     Se3::new(rot, v * xi.lin)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn origin_inertia_agrees_with_com_form() {
+        let (x, m, _, i) = sample();
+        let o = OriginInertia::from(&i);
+        assert!((o.apply(&m).to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
+        let ot = o.transformed(&x);
+        let it = OriginInertia::from(&i.transformed(&x));
+        assert!((ot.apply(&m).to_vector() - it.apply(&m).to_vector()).norm() < 1e-13);
+        assert!((ot.inertia - it.inertia).norm() < 1e-13);
+    }
+
+    use super::*;
+
+    fn sample() -> (Se3, Motion, Force, Inertia) {
+        let x = Se3::new(
+            axis_angle(&Vector3::new(1.0, 2.0, -0.5).normalize(), 0.7),
+            Vector3::new(0.3, -0.2, 0.9),
+        );
+        let m = Motion::new(Vector3::new(0.1, -1.0, 2.0), Vector3::new(0.5, 0.4, -0.3));
+        let f = Force {
+            lin: Vector3::new(3.0, 1.0, -2.0),
+            ang: Vector3::new(-0.2, 0.7, 0.1),
+        };
+        let i = Inertia::new(
+            2.5,
+            Vector3::new(0.1, 0.05, -0.2),
+            Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.2, -0.01, 0.02, -0.01, 0.25),
+        );
+        (x, m, f, i)
+    }
+
+    #[test]
+    fn action_matrix_matches_act_motion_and_inverse() {
+        let (x, m, _, _) = sample();
+        let a = x.action_matrix() * m.to_vector();
+        assert!((a - x.act_motion(&m).to_vector()).norm() < 1e-14);
+        let back = x.act_inv_motion(&x.act_motion(&m));
+        assert!((back.to_vector() - m.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn force_action_is_dual_of_motion_action() {
+        let (x, m, f, _) = sample();
+        // power is frame invariant: (X m)·(X* f) = m·f
+        let p1 = x.act_motion(&m).dot_force(&x.act_force(&f));
+        assert!((p1 - m.dot_force(&f)).abs() < 1e-13);
+        let back = x.act_inv_force(&x.act_force(&f));
+        assert!((back.to_vector() - f.to_vector()).norm() < 1e-14);
+    }
+
+    #[test]
+    fn inertia_matrix_and_transform_agree() {
+        let (x, m, _, i) = sample();
+        assert!((i.to_matrix() * m.to_vector() - i.apply(&m).to_vector()).norm() < 1e-13);
+        // I_b = X*ᵀ... check via momentum: I_b (X m) = X* (I_a m)
+        let ib = i.transformed(&x);
+        let lhs = ib.apply(&x.act_motion(&m));
+        let rhs = x.act_force(&i.apply(&m));
+        assert!((lhs.to_vector() - rhs.to_vector()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn combined_inertia_adds_matrices() {
+        let (x, _, _, i) = sample();
+        let j = i.transformed(&x);
+        let c = i.combined(&j);
+        assert!((c.to_matrix() - i.to_matrix() - j.to_matrix()).norm() < 1e-13);
+    }
+
+    #[test]
+    fn cross_products_match_matrices() {
+        let (_, m, f, _) = sample();
+        let n = Motion::new(Vector3::new(-0.3, 0.2, 0.8), Vector3::new(1.0, -0.1, 0.4));
+        // duality: (m × n)·f = -n·(m ×* f)
+        let lhs = m.cross_motion(&n).dot_force(&f);
+        let rhs = -n.dot_force(&m.cross_force(&f));
+        assert!((lhs - rhs).abs() < 1e-13);
+    }
 }

@@ -110,7 +110,7 @@ impl PySurfaceRef {
 
 impl ImplicitSurface for PySurfaceRef {
     fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
-        self.call("value", a, |x, n| finite_float(x, n))
+        self.call("value", a, finite_float)
     }
     fn gradient(&self, a: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
         self.call("gradient", a, vector3)
@@ -428,6 +428,7 @@ impl PyTask {
     /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
     /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
     #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report"))]
+    #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
         py: Python<'_>,

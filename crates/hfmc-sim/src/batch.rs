@@ -33,6 +33,8 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::result::SimResult;
 use crate::scenarios::PolishSphere;
+use crate::simulate::{RunFailure, SimOptions};
+use crate::task::Task;
 
 /// How a batch runs.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -143,6 +145,62 @@ fn run_isolated(config: &PolishSphere) -> Result<SimResult> {
             reason: format!("the run panicked: {message}"),
         })
     })
+}
+
+/// Runs every task with its options ([`crate::simulate`]) in parallel, as [`run_batch`]
+/// does for [`PolishSphere`]s: outcomes in input order, each exactly that of the task run
+/// alone (apart from `stats.wall_s`), a failing or panicking task yielding its own
+/// [`RunFailure`] (a panic as [`Error::Integration`] with an empty partial record).
+pub fn run_task_batch<P>(
+    tasks: &[(Task, SimOptions)],
+    options: &BatchOptions,
+    progress: P,
+) -> Vec<std::result::Result<SimResult, RunFailure>>
+where
+    P: Fn(usize, usize) + Sync,
+{
+    let total = tasks.len();
+    if total == 0 {
+        return Vec::new();
+    }
+    let done = Mutex::new(0usize);
+    let one = |(task, opts): &(Task, SimOptions)| {
+        let outcome = catch_unwind(AssertUnwindSafe(|| crate::simulate::simulate(task, opts)))
+            .unwrap_or_else(|payload| {
+                let message = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".to_string());
+                Err(RunFailure {
+                    error: Error::Integration {
+                        reason: format!("the run panicked: {message}"),
+                    },
+                    partial: Box::new(SimResult::new(
+                        task.model.clone(),
+                        task.constraint.dim().min(task.model.dof()),
+                    )),
+                })
+            });
+        let mut count = done.lock().unwrap_or_else(|e| e.into_inner());
+        *count += 1;
+        progress(*count, total);
+        outcome
+    };
+    let threads = options.thread_count(total);
+    let pool = if threads > 1 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("hfmc-batch-{i}"))
+            .build()
+            .ok()
+    } else {
+        None
+    };
+    match pool {
+        Some(pool) => pool.install(|| tasks.par_iter().with_max_len(1).map(one).collect()),
+        None => tasks.iter().map(one).collect(),
+    }
 }
 
 /// One variant of `base` per value, `set(&mut variant, value)` applied to a copy of `base`:

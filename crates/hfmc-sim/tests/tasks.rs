@@ -126,6 +126,18 @@ fn ur5_rasters_a_table_at_15_newtons() {
     for i in 0..r.len() {
         assert!((r.force.row(i)[2] - 15.0).abs() < 1e-8);
     }
+    // a batch of tasks gives each run's result bit for bit (wall time aside)
+    let short = SimOptions {
+        t_end: Some(0.5),
+        ..SimOptions::default()
+    };
+    let alone = simulate(&task, &short).unwrap();
+    let items = vec![(task.clone(), short.clone()), (task.clone(), opts.clone())];
+    let batch = hfmc_sim::batch::run_task_batch(&items, &Default::default(), |_, _| {});
+    let mut b0 = batch[0].clone().unwrap();
+    b0.stats.wall_s = alone.stats.wall_s;
+    assert_eq!(b0, alone);
+    assert_eq!(batch[1].as_ref().unwrap().q, r.q);
 }
 
 #[test]

@@ -181,8 +181,8 @@ fn rotate(k: &Vector3<f64>, u: &Vector3<f64>, sigma: Jet) -> Jet3 {
     let one_minus = Jet::new(1.0 - cs.v, -cs.d, -cs.dd);
     Jet3::constant(*u)
         .scale(cs)
-        .add(Jet3::constant(k.cross(u)).scale(sn))
-        .add(Jet3::constant(kk).scale(one_minus))
+        .plus(Jet3::constant(k.cross(u)).scale(sn))
+        .plus(Jet3::constant(kk).scale(one_minus))
 }
 
 impl PoseReference for GreatCircles {
@@ -220,9 +220,9 @@ impl PoseReference for GreatCircles {
         let z = rotate(&arc.axis, &cols[2], sigma);
         let phi = Jet::new(self.spin0 + self.spin_rate * t, self.spin_rate, 0.0);
         let (s, c) = phi.sin_cos();
-        let x = c0.scale(c).add(c1.scale(s));
-        let y = c1.scale(c).sub(c0.scale(s));
-        let a = Jet3::constant(self.center).add(z.scale(Jet::constant(self.radius)));
+        let x = c0.scale(c).plus(c1.scale(s));
+        let y = c1.scale(c).minus(c0.scale(s));
+        let a = Jet3::constant(self.center).plus(z.scale(Jet::constant(self.radius)));
         Ok(frame_from_axes(a, x, y, z))
     }
 

@@ -49,7 +49,7 @@ impl Jet {
     }
 
     /// `a · x`.
-    pub fn mul(self, o: Jet) -> Jet {
+    pub fn times(self, o: Jet) -> Jet {
         Jet::new(
             self.v * o.v,
             self.d * o.v + self.v * o.d,
@@ -81,12 +81,12 @@ impl Jet3 {
     }
 
     /// `x + y`.
-    pub fn add(self, o: Jet3) -> Jet3 {
+    pub fn plus(self, o: Jet3) -> Jet3 {
         Jet3::new(self.v + o.v, self.d + o.d, self.dd + o.dd)
     }
 
     /// `x − y`.
-    pub fn sub(self, o: Jet3) -> Jet3 {
+    pub fn minus(self, o: Jet3) -> Jet3 {
         Jet3::new(self.v - o.v, self.d - o.d, self.dd - o.dd)
     }
 
@@ -120,7 +120,7 @@ impl Jet3 {
     /// `x / |x|` (fails near `x = 0`: `what` names the vector in the error).
     pub fn normalize(self, what: &str) -> Result<Jet3> {
         let rho = self.dot(self);
-        if !(rho.v > 1e-24) || !rho.v.is_finite() {
+        if rho.v.is_nan() || rho.v <= 1e-24 || !rho.v.is_finite() {
             return Err(hfmc_core::Error::InvalidParameter {
                 what: what.to_string(),
                 reason: format!("has (near) zero length {}", rho.v.sqrt()),
@@ -151,11 +151,11 @@ pub fn frame_sample(
     let z = normal;
     let h = Jet3::constant(*heading);
     let x0 = h
-        .sub(z.scale(h.dot(z)))
+        .minus(z.scale(h.dot(z)))
         .normalize("heading projected on the tangent plane")?;
     let y0 = z.cross(x0);
     let (s, c) = spin.sin_cos();
-    let x = x0.scale(c).add(y0.scale(s));
+    let x = x0.scale(c).plus(y0.scale(s));
     let y = z.cross(x);
     Ok(frame_from_axes(position, x, y, z))
 }

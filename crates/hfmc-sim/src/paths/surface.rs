@@ -125,7 +125,7 @@ impl Surface {
                     }
                     let g = s.gradient(&a)?;
                     let g2 = g.norm_squared();
-                    if !(g2 > 1e-24) {
+                    if g2.is_nan() || g2 <= 1e-24 {
                         break;
                     }
                     a -= g * (v / g2);
@@ -145,7 +145,7 @@ impl Surface {
         match self {
             Self::Plane { normal, .. } => Ok(Jet3::constant(*normal)),
             Self::Sphere { center, .. } => {
-                a.sub(Jet3::constant(*center)).normalize("sphere normal")
+                a.minus(Jet3::constant(*center)).normalize("sphere normal")
             }
             Self::Implicit(s) => {
                 let h = s.hessian(&a.v)?;

@@ -67,7 +67,7 @@ mod tests {
             let (sm, dsm, _) = quintic(t - h);
             assert!(((sp - sm) / (2.0 * h) - ds).abs() < 1e-8);
             assert!(((dsp - dsm) / (2.0 * h) - dds).abs() < 1e-7);
-            assert!(ds <= QUINTIC_PEAK_RATE + 1e-15 && s >= 0.0 && s <= 1.0);
+            assert!(ds <= QUINTIC_PEAK_RATE + 1e-15 && (0.0..=1.0).contains(&s));
         }
         assert_eq!(quintic(0.0), (0.0, 0.0, 0.0));
         assert_eq!(quintic(1.0).0, 1.0);

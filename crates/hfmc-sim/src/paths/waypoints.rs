@@ -262,7 +262,7 @@ impl Waypoints {
 
     fn position(&self, seg: &Segment, s: Jet) -> Result<Jet3> {
         Ok(match seg.geometry {
-            Geometry::Line { p0, p1 } => Jet3::constant(p0).add(Jet3::constant(p1 - p0).scale(s)),
+            Geometry::Line { p0, p1 } => Jet3::constant(p0).plus(Jet3::constant(p1 - p0).scale(s)),
             Geometry::Arc {
                 center,
                 radius,
@@ -272,14 +272,14 @@ impl Waypoints {
             } => {
                 let sigma = Jet::new(angle * s.v, angle * s.d, angle * s.dd);
                 let (sn, cs) = sigma.sin_cos();
-                Jet3::constant(center).add(
+                Jet3::constant(center).plus(
                     Jet3::constant(n0 * radius)
                         .scale(cs)
-                        .add(Jet3::constant(m0 * radius).scale(sn)),
+                        .plus(Jet3::constant(m0 * radius).scale(sn)),
                 )
             }
             Geometry::Chord { p0, p1, d } => {
-                let c = Jet3::constant(p0).add(Jet3::constant(p1 - p0).scale(s));
+                let c = Jet3::constant(p0).plus(Jet3::constant(p1 - p0).scale(s));
                 // ψ(c + μ d) = 0 by Newton, from μ = 0
                 let mut mu = 0.0;
                 let mut ok = false;

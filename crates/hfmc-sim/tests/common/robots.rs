@@ -7,6 +7,7 @@ use hfmc_core::urdf::{UrdfOptions, from_urdf_str};
 
 /// A tool link `name` fixed to `parent` at `xyz`/`rpy`, with `mass`, its centre of mass
 /// `com` (tool frame) and diagonal inertia `inertia` about it, added to the URDF `xml`.
+#[allow(clippy::too_many_arguments)]
 pub fn with_tool(
     xml: &str,
     parent: &str,
