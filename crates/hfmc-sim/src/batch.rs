@@ -147,7 +147,7 @@ fn run_isolated(config: &PolishSphere) -> Result<SimResult> {
     })
 }
 
-/// Runs every task with its options ([`crate::simulate`]) in parallel, as [`run_batch`]
+/// Runs every task with its options ([`crate::simulate()`]) in parallel, as [`run_batch`]
 /// does for [`PolishSphere`]s: outcomes in input order, each exactly that of the task run
 /// alone (apart from `stats.wall_s`), a failing or panicking task yielding its own
 /// [`RunFailure`] (a panic as [`Error::Integration`] with an empty partial record).

@@ -210,7 +210,7 @@ impl PolishSphere {
     }
 
     /// The task this configuration runs ([`crate::paper::polish_sphere_task`]) and the
-    /// options of [`crate::simulate`].
+    /// options of [`crate::simulate()`].
     pub fn task(&self) -> Result<(Task, SimOptions)> {
         let task = crate::paper::polish_sphere_task(self.normal_force, self.ik_grid_step)?;
         let options = SimOptions {

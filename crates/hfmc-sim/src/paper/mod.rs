@@ -2,7 +2,7 @@
 //! [`DiscOnSphere::paper`], the great-circle reference, 20 N — and everything specific to
 //! the paper arm: its closed-form inverse kinematics ([`closed_form`]), its branch and seed
 //! grid ([`branch`]). [`crate::scenarios::PolishSphere`] runs [`polish_sphere_task`]
-//! through the generic [`crate::simulate`].
+//! through the generic [`crate::simulate()`].
 
 pub mod branch;
 pub mod closed_form;

@@ -1,15 +1,15 @@
 //! Paths: the contact's pose over time, `g_d(t)` with body twist `V_d` and `V̇_d`
 //! (`specs/tasks.md`, "Paths"), each a [`PoseReference`] with a duration.
 //!
-//! - [`waypoints`]: through points on the surface with a quintic time law and a rest at
+//! - [`waypoints()`]: through points on the surface with a quintic time law and a rest at
 //!   each waypoint; geodesic segments on planes and spheres, the chord projected on the
 //!   surface otherwise;
-//! - [`raster`]: a back-and-forth pattern on a plane (waypoints at its corners);
-//! - [`great_circles`]: great-circle arcs on a sphere with the orientation transported
+//! - [`raster()`]: a back-and-forth pattern on a plane (waypoints at its corners);
+//! - [`great_circles()`]: great-circle arcs on a sphere with the orientation transported
 //!   along them and a spin (the paper's reference is [`GreatCircles::paper`]);
-//! - [`custom`]: a user function.
+//! - [`custom()`]: a user function.
 //!
-//! Orientation of [`waypoints`] and [`raster`]: the tool's `z` axis along the surface
+//! Orientation of [`waypoints()`] and [`raster()`]: the tool's `z` axis along the surface
 //! normal (what `Ψ = 0` asks of a disc), its `x` axis the `heading` projected on the
 //! tangent plane and turned about the normal by `φ(t) = φ0 + spin_rate·t`. Poses, twists
 //! and their derivatives come from second-order jets ([`jet`]): `V_d` and `V̇_d` are exact.

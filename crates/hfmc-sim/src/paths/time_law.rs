@@ -16,7 +16,7 @@ pub fn quintic(tau: f64) -> (f64, f64, f64) {
 /// Peak of `ds/dτ` of [`quintic`].
 pub const QUINTIC_PEAK_RATE: f64 = 15.0 / 8.0;
 
-/// The time law of [`super::waypoints`].
+/// The time law of [`super::waypoints()`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum TimeLaw {
     /// [`quintic`] on every segment (the default).
