@@ -11,6 +11,7 @@ a visible share of its pixels is not background.
 
 from __future__ import annotations
 
+import math
 import struct
 import subprocess
 import sys
@@ -222,3 +223,67 @@ def test_read_metadata_of_a_cut_log(tmp_path: Path) -> None:
     assert hlog.load_mcap(cut).run == full
     cut.write_bytes(data[:10])
     assert hlog.read_metadata(cut) == hlog.RunMetadata()
+
+
+def test_task_figures_of_a_ur5_task_with_tool_and_cylinder(tmp_path: Path) -> None:
+    """A task that is not the paper's, built from the pieces of issue 8: the UR5 with a point
+    tool mounted by ``Robot.with_tool``, on ``PointOnSurface.cylinder``, following waypoints
+    (n = 6, m = 1). Its figures come from the result and from its log; and the run equals
+    the one with the tool written into the URDF and the cylinder as a Python surface (the
+    same model and ψ by other routes: the same numbers up to the integrator's round-off)."""
+    from conftest import example_robot
+
+    urdf = example_robot("ur_description/urdf/ur5_robot.urdf")
+    if not hasattr(hfmc, "simulate"):
+        pytest.skip("hfmc has no simulate yet")
+    flip = np.diag([1.0, -1.0, -1.0, 1.0])  # rpy (π, 0, 0)
+    flip[:3, 3] = (0, 0, 0.08)
+    robot = hfmc.Robot.from_urdf(urdf).with_tool("tool0", "tip", flip, 0.2, (0, 0, 0.04),
+                                                 np.diag([1e-4, 1e-4, 2e-5]))
+    cyl = hfmc.PointOnSurface.cylinder((0.45, 0.0, 0.0), (0, 1, 0), 0.1)
+    pts = [(0.42, -0.05, 0.1), (0.49, 0.0, 0.1), (0.44, 0.06, 0.1)]
+    seed = [0.0, -1.9, 1.9, -1.57, -1.57, 0.0]
+
+    def run(robot: "hfmc.Robot", surface: "hfmc.PointOnSurface") -> object:
+        path = hfmc.paths.waypoints(surface, pts)
+        task = hfmc.Task(robot, surface, path, frame="tip", wrench=(0, 0, 5, 0, 0, 0), q_seed=seed)
+        return hfmc.simulate(task, rtol=1e-9, atol=1e-9, t_end=0.6)
+
+    res = run(robot, cyl)
+    d = hplot._normalise(res)
+    assert d.q.shape[1] == 6 and d.lam.shape[1] == 1
+    assert np.max(np.abs(d.gap)) < 1e-6
+    assert np.max(np.linalg.norm(d.position - d.position_ref, axis=1)) < 1e-5
+    check_task_pngs(hplot.task_figures(res, tmp_path / "res"), tmp_path / "res")
+    log = tmp_path / "ur5.mcap"
+    res.save_mcap(log)  # type: ignore[attr-defined]
+    check_task_pngs(hplot.task_figures(log, tmp_path / "log"), tmp_path / "log")
+    meta = hlog.read_metadata(log)
+    assert meta.constraint is not None and meta.constraint.parameters.get("surface") == "cylinder"
+    assert meta.sphere() is None
+
+    class PyCylinder:
+        c, r = np.array([0.45, 0.0, 0.0]), 0.1
+
+        def value(self, a):
+            dd = np.asarray(a) - self.c
+            return (dd[0] ** 2 + dd[2] ** 2 - self.r**2) / (2 * self.r)
+
+        def gradient(self, a):
+            dd = np.asarray(a) - self.c
+            return np.array([dd[0], 0.0, dd[2]]) / self.r
+
+        def hessian(self, a):
+            return np.diag([1.0, 0.0, 1.0]) / self.r
+
+    xml = urdf.read_text()
+    tool = ('<link name="tip"><inertial><origin xyz="0 0 0.04"/><mass value="0.2"/>'
+            '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="2e-5"/></inertial></link>'
+            '<joint name="tip_joint" type="fixed"><parent link="tool0"/><child link="tip"/>'
+            f'<origin xyz="0 0 0.08" rpy="{math.pi!r} 0 0"/></joint></robot>')
+    other = hfmc.Robot.from_urdf_string(xml[: xml.rindex("</robot>")] + tool)
+    twin = run(other, hfmc.PointOnSurface(PyCylinder()))
+    # same dynamics to ~1e-16 (rpy (π, 0, 0) vs the exact flip differ by sin π ≈ 1.2e-16),
+    # integrated at rtol = atol = 1e-9: the runs agree far inside 1e-7
+    np.testing.assert_allclose(twin.q, res.q, atol=1e-7)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(twin.lam, res.lam, atol=1e-6)  # type: ignore[attr-defined]

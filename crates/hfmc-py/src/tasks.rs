@@ -19,7 +19,7 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::constraints::{PyConstrainedRobot, PyConstraint};
+use crate::constraints::{PyConstrainedRobot, PyConstraint, PyPointOnSurface};
 use crate::control::PyHybridController;
 use crate::conversions::{
     finite_float, matrix, matrix_out, pose, twist, vector, vector_out, vector3,
@@ -149,12 +149,19 @@ fn task_constraint(c: &Bound<'_, PyConstraint>) -> PyResult<TaskConstraint> {
                 Surface::Implicit(Arc::new(PySurfaceRef { object: s.unbind() })),
                 ContactKind::Point,
             ),
-            _ => {
-                return Err(input_error(format!(
-                    "constraint '{name}' has no surface paths can run on (needs a \
-                     DiscOnSphere, a DiscOnPlane or a PointOnSurface with a surface object)"
-                )));
-            }
+            _ => match any.cast::<PyPointOnSurface>() {
+                // a ready-made surface (sphere, cylinder, torus), evaluated in Rust
+                Ok(p) => (
+                    Surface::Implicit(p.get().implicit_surface()),
+                    ContactKind::Point,
+                ),
+                Err(_) => {
+                    return Err(input_error(format!(
+                        "constraint '{name}' has no surface paths can run on (needs a \
+                         DiscOnSphere, a DiscOnPlane or a PointOnSurface)"
+                    )));
+                }
+            },
         },
     };
     Ok(TaskConstraint::with_surface(shared, surface, kind))

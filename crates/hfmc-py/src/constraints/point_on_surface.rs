@@ -121,11 +121,18 @@ pub fn type_name(x: &Bound<'_, PyAny>) -> String {
 #[pyclass(name = "PointOnSurface", module = "hfmc", extends = PyConstraint, frozen)]
 pub struct PyPointOnSurface {
     surface: Option<Py<PyAny>>,
+    /// The surface the constraint evaluates (the Rust one, or the Python object's adapter).
+    implicit: Arc<dyn ImplicitSurface>,
     /// `PointOnSurface.<kind>(name=value, ...)` for a ready-made surface.
     repr: String,
 }
 
 impl PyPointOnSurface {
+    /// The implicit surface the constraint evaluates (for paths over it).
+    pub fn implicit_surface(&self) -> Arc<dyn ImplicitSurface> {
+        Arc::clone(&self.implicit)
+    }
+
     /// A ready-made (Rust) surface, or its construction error.
     fn ready_made(py: Python<'_>, c: hfmc_core::Result<PointOnSurface>) -> PyResult<Py<Self>> {
         let inner = c.map_err(core_err)?;
@@ -140,6 +147,7 @@ impl PyPointOnSurface {
             .map(|(k, v)| format!("{k}={v}"))
             .collect();
         let repr = format!("PointOnSurface.{kind}({})", args.join(", "));
+        let implicit = Arc::clone(inner.surface());
         Py::new(
             py,
             PyClassInitializer::from(PyConstraint {
@@ -147,6 +155,7 @@ impl PyPointOnSurface {
             })
             .add_subclass(Self {
                 surface: None,
+                implicit,
                 repr,
             }),
         )
@@ -157,12 +166,14 @@ impl PyPointOnSurface {
 impl PyPointOnSurface {
     #[new]
     fn new(surface: &Bound<'_, PyAny>) -> PyResult<PyClassInitializer<Self>> {
-        let inner = PointOnSurface::new(Arc::new(PySurface::new(surface)?));
+        let implicit: Arc<dyn ImplicitSurface> = Arc::new(PySurface::new(surface)?);
+        let inner = PointOnSurface::new(Arc::clone(&implicit));
         Ok(PyClassInitializer::from(PyConstraint {
             inner: Arc::new(inner),
         })
         .add_subclass(Self {
             surface: Some(surface.clone().unbind()),
+            implicit,
             repr: String::new(),
         }))
     }
