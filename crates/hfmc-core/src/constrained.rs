@@ -595,6 +595,99 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Ok(w)
     }
 
+    /// The contact parameters `λ` (m) whose wrench `E_gᵀ λ` is nearest to `wrench` (6, in the
+    /// tool frame), at the last position update: the least-squares inverse of
+    /// [`contact_wrench`](Self::contact_wrench),
+    ///
+    /// `λ = (E_g E_gᵀ)⁻¹ E_g D`, the minimiser of `‖E_gᵀ λ − D‖₂`.
+    ///
+    /// A wrench in the contact's wrench space (`D = E_gᵀ λ`) gives back that `λ` exactly (to
+    /// round-off); any other wrench (a measured one, with friction and noise in directions
+    /// the contact cannot transmit) gives the `λ` of its orthogonal projection onto that
+    /// space. The norm is the plain Euclidean one on `(ρ, l)` (N and N·m), the same metric in
+    /// which `E_g` is written. Writes `out` (m); allocates nothing (the m×m normal matrix,
+    /// m ≤ 6, lives on the stack).
+    ///
+    /// # Errors
+    /// [`Error::StaleData`] without a position update; [`Error::NonFiniteInput`] for a NaN or
+    /// infinity in `wrench`; [`Error::DimensionMismatch`] unless `out` has m entries;
+    /// [`Error::NotPositiveDefinite`] if `E_g` has lost rank (`E_g E_gᵀ` singular).
+    pub fn lambda_from_wrench(
+        &self,
+        cd: &ConstrainedData,
+        wrench: &Vector6<f64>,
+        out: &mut DVector<f64>,
+    ) -> Result<()> {
+        Self::need_position(cd)?;
+        check_vector("wrench", wrench.as_slice(), 6)?;
+        let m = self.dim();
+        if out.len() != m {
+            return Err(Error::DimensionMismatch {
+                what: "lambda_from_wrench out",
+                expected: m,
+                got: out.len(),
+            });
+        }
+        // 1 ≤ m ≤ 6 is checked by ConstrainedRobot::new, so G fits the 6×6 stack buffer
+        let e = &cd.e_g;
+        // G = E_g E_gᵀ (m×m) and b = E_g D, column-major in stack buffers
+        let mut g = [0.0f64; 36];
+        for i in 0..m {
+            out[i] = (0..6).map(|k| e[(i, k)] * wrench[k]).sum();
+            for j in 0..=i {
+                let s: f64 = (0..6).map(|k| e[(i, k)] * e[(j, k)]).sum();
+                g[i + j * m] = s;
+                g[j + i * m] = s;
+            }
+        }
+        // Cholesky G = L Lᵀ in the lower triangle
+        for j in 0..m {
+            let mut d = g[j + j * m];
+            for k in 0..j {
+                d -= g[j + k * m] * g[j + k * m];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(Error::NotPositiveDefinite {
+                    what: "E_g E_gᵀ",
+                    pivot: j,
+                    value: d,
+                });
+            }
+            let d = d.sqrt();
+            g[j + j * m] = d;
+            for i in j + 1..m {
+                let mut s = g[i + j * m];
+                for k in 0..j {
+                    s -= g[i + k * m] * g[j + k * m];
+                }
+                g[i + j * m] = s / d;
+            }
+        }
+        // L y = b, then Lᵀ λ = y
+        for i in 0..m {
+            let mut s = out[i];
+            for k in 0..i {
+                s -= g[i + k * m] * out[k];
+            }
+            out[i] = s / g[i + i * m];
+        }
+        for i in (0..m).rev() {
+            let mut s = out[i];
+            for k in i + 1..m {
+                s -= g[k + i * m] * out[k];
+            }
+            out[i] = s / g[i + i * m];
+        }
+        let inputs = [("wrench", wrench.as_slice(), 1), ("q", cd.q.as_slice(), 1)];
+        check_output(
+            "ConstrainedRobot::lambda_from_wrench",
+            "lambda",
+            out.as_slice(),
+            &inputs,
+        )?;
+        Ok(())
+    }
+
     /// The contact torques `D_q = E_qᵀ λ` (n, eq. (16)) for `lambda` (m), into `out` (n).
     pub fn contact_torques(
         &self,

@@ -7,7 +7,7 @@
 //! which decouples the loops into `M_u ü + C_u u̇ + N_u = τ_u` (35) and
 //! `−λ + C_λ q̇ + N_λ = τ_λ` (36). Shipped laws: [`ComputedTorque`] (37),
 //! [`AugmentedPd`] (42), [`PickAndPlace`] (45) for the motion loop and
-//! [`ForceComputedTorque`] (38) for the force loop; implement [`MotionLaw`] or [`ForceLaw`]
+//! [`ForceComputedTorque`] (38) and [`ForcePi`] (38 around a measured force) for the force loop; implement [`MotionLaw`] or [`ForceLaw`]
 //! for your own. The reference wrench is a field on the manifold ([`WrenchField`]) turned
 //! into `λ_d` by (50); it can be projected into the contact's wrench cone before use.
 
@@ -62,11 +62,22 @@ pub trait MotionLaw: Send {
     fn compute(&mut self, ctx: &MotionContext<'_>, tau_u: &mut DVector<f64>) -> Result<()>;
 }
 
-/// What a force law sees at one step (size m).
+/// What a force law sees at one step (size m, except `q`, `q_dot`: n).
 #[derive(Debug)]
 pub struct ForceContext<'a> {
     /// Time.
     pub t: f64,
+    /// Joint positions `q` (n) the step was evaluated at.
+    pub q: &'a [f64],
+    /// Joint velocities `q̇` (n).
+    pub q_dot: &'a [f64],
+    /// The wrench the force/torque sensor reported (6, tool frame, `(ρ, l)` as
+    /// [`ConstrainedRobot::contact_wrench`]); `None` without a sensor (or before its first
+    /// sample). Set with [`HybridController::set_measured_wrench`].
+    pub measured_wrench: Option<&'a Vector6<f64>>,
+    /// The contact parameters the measured wrench maps to,
+    /// [`ConstrainedRobot::lambda_from_wrench`] (m); `Some` exactly when `measured_wrench` is.
+    pub lambda_measured: Option<&'a DVector<f64>>,
     /// `λ_d`, after the projection into the wrench cone if that is enabled.
     pub lambda_ref: &'a DVector<f64>,
     /// `M_λ` (m×m).
@@ -263,6 +274,179 @@ impl ForceLaw for ForceComputedTorque {
     }
 }
 
+/// A proportional-integral force loop around the feedforward (38):
+///
+/// `τ_λ = −λ_cmd + C_λ q̇ + N_λ`, `λ_cmd = λ_d + K_F e + K_I z`, `e = λ_d − λ_meas`,
+/// `z = ∫ e dt`,
+///
+/// with `λ_meas` = [`ForceContext::lambda_measured`], the force sensor's reading mapped to
+/// the contact parameters. Against the exact model (38) already gives `λ = λ_d` (40); the PI
+/// terms remove what the model gets wrong (a heavier tool, friction, an unmodelled
+/// torque): against a plant whose `λ` is the commanded one offset by a constant `Δ` the
+/// integral converges to `K_I z = −Δ` and the force error to zero, where (38) keeps the
+/// error `Δ` for ever.
+///
+/// - **Without a measurement** (`lambda_measured` is `None`) the law is (38) exactly and
+///   the integral is held (the time without a measurement is not integrated).
+/// - **Sampled control.** The integral is advanced in the law itself, by the time since
+///   the previous call (backward rectangle: `z_k = z_{k−1} + e_k (t_k − t_{k−1})`; the
+///   first call after construction or [`reset`](Self::reset) only records its time). It is therefore meant to be
+///   called once per controller sample (zero-order hold between samples). Under a
+///   continuous-time integrator, which evaluates the law at trial times and steps back
+///   after a rejected step, the integral would have to be a state of the integrator
+///   instead; a call at an earlier time than the previous one is refused
+///   ([`Error::Law`]) rather than integrated backwards. [`reset`](Self::reset) restarts it.
+/// - **Anti-windup**: after each update every component of the integral state is clamped,
+///   `|z_i| ≤ z_max,i` (N·s for a force row, N·m·s for a moment row), so that after a
+///   saturation or a loss of contact the integral cannot have wound up beyond
+///   `K_I z_max`. `z_max,i = ∞` disables the clamp of that row.
+///
+/// Allocates nothing in [`compute`](ForceLaw::compute).
+#[derive(Clone, Debug)]
+pub struct ForcePi {
+    kf: DMatrix<f64>,
+    ki: DMatrix<f64>,
+    z_max: DVector<f64>,
+    z: DVector<f64>,
+    last_t: Option<f64>,
+    e: DVector<f64>,
+    cmd: DVector<f64>,
+}
+
+impl ForcePi {
+    /// Gains `K_F`, `K_I` (m×m, finite) and the clamp of the integral state `z_max` (m,
+    /// each `> 0`, `∞` allowed).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a gain of the wrong shape or with a non-finite entry,
+    /// or a `z_max` of the wrong size or with an entry that is not `> 0` (NaN included).
+    pub fn new(kf: DMatrix<f64>, ki: DMatrix<f64>, z_max: DVector<f64>) -> Result<Self> {
+        let m = kf.nrows();
+        for (what, g) in [("K_F", &kf), ("K_I", &ki)] {
+            if g.shape() != (m, m) || m == 0 {
+                return Err(Error::InvalidParameter {
+                    what: what.into(),
+                    reason: format!("is {}×{}, needs {m}×{m} with m ≥ 1", g.nrows(), g.ncols()),
+                });
+            }
+            if g.iter().any(|v| !v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    what: what.into(),
+                    reason: "has a non-finite entry".into(),
+                });
+            }
+        }
+        if z_max.len() != m {
+            return Err(Error::InvalidParameter {
+                what: "integral limit z_max".into(),
+                reason: format!("has {} entries, needs {m}", z_max.len()),
+            });
+        }
+        if let Some(i) = z_max.iter().position(|v| v.is_nan() || *v <= 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "integral limit z_max".into(),
+                reason: format!("entry {i} is {}, needs > 0 (∞ for no clamp)", z_max[i]),
+            });
+        }
+        Ok(Self {
+            kf,
+            ki,
+            z_max,
+            z: DVector::zeros(m),
+            last_t: None,
+            e: DVector::zeros(m),
+            cmd: DVector::zeros(m),
+        })
+    }
+
+    /// `K_F = kf·I`, `K_I = ki·I` (m×m) and the same clamp `z_max` on every row.
+    ///
+    /// # Errors
+    /// As [`new`](Self::new).
+    pub fn diagonal(m: usize, kf: f64, ki: f64, z_max: f64) -> Result<Self> {
+        Self::new(
+            DMatrix::identity(m, m) * kf,
+            DMatrix::identity(m, m) * ki,
+            DVector::from_element(m, z_max),
+        )
+    }
+
+    /// `K_F`.
+    pub fn kf(&self) -> &DMatrix<f64> {
+        &self.kf
+    }
+
+    /// `K_I`.
+    pub fn ki(&self) -> &DMatrix<f64> {
+        &self.ki
+    }
+
+    /// The integral state `z = ∫ (λ_d − λ_meas) dt` (m), after the clamp.
+    pub fn integral(&self) -> &DVector<f64> {
+        &self.z
+    }
+
+    /// The last commanded `λ_cmd` (m) (`λ_d` itself when the last call had no measurement).
+    pub fn lambda_command(&self) -> &DVector<f64> {
+        &self.cmd
+    }
+
+    /// Clears the integral and forgets the time of the last call.
+    pub fn reset(&mut self) {
+        self.z.fill(0.0);
+        self.last_t = None;
+    }
+}
+
+impl ForceLaw for ForcePi {
+    fn name(&self) -> &str {
+        "pi"
+    }
+
+    fn compute(&mut self, ctx: &ForceContext<'_>, tau_lambda: &mut DVector<f64>) -> Result<()> {
+        let m = self.z.len();
+        if ctx.lambda_ref.len() != m {
+            return Err(Error::Law {
+                law: self.name().into(),
+                reason: format!(
+                    "gains are {m}×{m}, but the force loop has m = {}",
+                    ctx.lambda_ref.len()
+                ),
+            });
+        }
+        let dt = match self.last_t {
+            Some(t0) if ctx.t < t0 => {
+                return Err(Error::Law {
+                    law: self.name().into(),
+                    reason: format!(
+                        "called at t = {} after t = {t0}: the integral is advanced between \
+                         controller samples and cannot run backwards (sampled control only; \
+                         reset() to restart)",
+                        ctx.t
+                    ),
+                });
+            }
+            Some(t0) => ctx.t - t0,
+            None => 0.0,
+        };
+        self.last_t = Some(ctx.t);
+        self.cmd.copy_from(ctx.lambda_ref);
+        if let Some(lambda_meas) = ctx.lambda_measured {
+            self.e.copy_from(ctx.lambda_ref);
+            self.e -= lambda_meas;
+            self.z.axpy(dt, &self.e, 1.0);
+            for (z, lim) in self.z.iter_mut().zip(self.z_max.iter()) {
+                *z = z.clamp(-*lim, *lim);
+            }
+            self.cmd.gemv(1.0, &self.kf, &self.e, 1.0);
+            self.cmd.gemv(1.0, &self.ki, &self.z, 1.0);
+        }
+        tau_lambda.copy_from(ctx.c_lambda_q_dot_plus_n_lambda);
+        *tau_lambda -= &self.cmd;
+        Ok(())
+    }
+}
+
 fn check_law_size(law: &str, gains: usize, f: usize) -> Result<()> {
     if gains != f {
         return Err(Error::Law {
@@ -442,6 +626,8 @@ pub struct HybridController<ML: MotionLaw, FL: ForceLaw> {
     tmp_n: DVector<f64>,
     tmp_f: DVector<f64>,
     tmp_lambda: Vec<f64>,
+    measured_wrench: Option<Vector6<f64>>,
+    lambda_measured: DVector<f64>,
 }
 
 impl<ML: MotionLaw, FL: ForceLaw> std::fmt::Debug for HybridController<ML, FL> {
@@ -498,6 +684,8 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             tmp_n: DVector::zeros(n),
             tmp_f: DVector::zeros(f),
             tmp_lambda: vec![0.0; m],
+            measured_wrench: None,
+            lambda_measured: DVector::zeros(m),
         })
     }
 
@@ -537,6 +725,21 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
     /// The last output.
     pub fn output(&self) -> &ControlOutput {
         &self.out
+    }
+
+    /// The force/torque sensor's latest reading (6, tool frame), handed to the force law as
+    /// [`ForceContext::measured_wrench`] together with the `λ` it maps to
+    /// ([`ConstrainedRobot::lambda_from_wrench`], computed in [`step`](Self::step) at the
+    /// step's configuration). It stays in force for every following step until replaced;
+    /// `None` (the default) means no sensor. Checked for NaN and infinity by the next step
+    /// ([`Error::NonFiniteInput`], what `"wrench"`).
+    pub fn set_measured_wrench(&mut self, wrench: Option<Vector6<f64>>) {
+        self.measured_wrench = wrench;
+    }
+
+    /// The reading set by [`set_measured_wrench`](Self::set_measured_wrench).
+    pub fn measured_wrench(&self) -> Option<&Vector6<f64>> {
+        self.measured_wrench.as_ref()
     }
 
     /// One evaluation of the control law `c(t, q, q̇) = τ` (21) against the joint
@@ -620,8 +823,15 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         }
         // force law
         sys.c_lambda_qdot_plus_n_lambda(&mut self.cd, &mut out.c_lambda_q_dot_plus_n_lambda)?;
+        if let Some(w) = &self.measured_wrench {
+            sys.lambda_from_wrench(&self.cd, w, &mut self.lambda_measured)?;
+        }
         let fctx = ForceContext {
             t,
+            q,
+            q_dot: qd,
+            measured_wrench: self.measured_wrench.as_ref(),
+            lambda_measured: self.measured_wrench.as_ref().map(|_| &self.lambda_measured),
             lambda_ref: &out.lambda_ref,
             m_lambda: self.cd.m_lambda()?,
             c_lambda_q_dot_plus_n_lambda: &out.c_lambda_q_dot_plus_n_lambda,

@@ -140,4 +140,34 @@ fn controller_step_does_not_allocate() {
     )
     .unwrap();
     check(&sys, &mut inside, &q);
+    // the PI force loop with a measured wrench (lambda_from_wrench in the step, the
+    // integral advanced by the law) and without one
+    let pi = || {
+        HybridController::new(
+            &sys,
+            ComputedTorque::new(Gains::paper(3)),
+            ForcePi::diagonal(3, 0.5, 40.0, 1.0).unwrap(),
+            PartitionSchedule::constant(schedule_entry(&sys, &q)),
+            field(),
+            ConePolicy::Report,
+        )
+        .unwrap()
+    };
+    let mut pi_unmeasured = pi();
+    check(&sys, &mut pi_unmeasured, &q);
+    let mut pi = pi();
+    pi.set_measured_wrench(Some(Vector6::new(0.4, -0.2, 19.0, 0.01, 0.0, 0.02)));
+    check(&sys, &mut pi, &q);
+    assert!(
+        pi.force_law().integral().norm() > 0.0,
+        "the integral was exercised"
+    );
+}
+
+fn schedule_entry(
+    sys: &ConstrainedRobot<DiscOnSphere>,
+    q: &[f64],
+) -> hfmc_core::partition::Partition {
+    let mut cd = ConstrainedData::new(sys);
+    Partition::at(sys, &mut cd, q).unwrap()
 }
