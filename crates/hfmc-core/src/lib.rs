@@ -11,6 +11,7 @@ pub mod error;
 pub mod linalg;
 pub mod model;
 pub mod partition;
+pub mod perturb;
 pub mod robots;
 pub mod spatial;
 pub mod urdf;

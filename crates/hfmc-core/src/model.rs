@@ -247,6 +247,11 @@ impl Model {
         &self.warnings
     }
 
+    /// The joints, mutable, for [`crate::perturb`] (which keeps every inertia physical).
+    pub(crate) fn joints_mut(&mut self) -> &mut [Joint] {
+        &mut self.joints
+    }
+
     /// Total mass of the moving bodies.
     pub fn total_mass(&self) -> f64 {
         self.joints.iter().map(|j| j.inertia.mass).sum()
