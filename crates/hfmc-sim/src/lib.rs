@@ -10,6 +10,7 @@ pub mod log;
 pub mod paper;
 pub mod paper_arm_ik;
 pub mod paths;
+pub mod plant;
 pub mod reference;
 pub mod result;
 pub mod scenarios;
