@@ -284,6 +284,10 @@ class _MotionContext(TypedDict):
 
 class _ForceContext(TypedDict):
     t: float
+    q: _Vector
+    q_dot: _Vector
+    measured_wrench: Optional[_Vector]
+    lambda_measured: Optional[_Vector]
     lambda_ref: _Vector
     m_lambda: _Matrix
     c_lambda_q_dot_plus_n_lambda: _Vector

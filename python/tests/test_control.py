@@ -236,8 +236,21 @@ def test_python_force_law(robot) -> None:
         ours = hfmc.HybridController(st.sys, force=force_law).step(*st.args())
         ref = hfmc.HybridController(st.sys).step(*st.args())
         assert rel_err(ours["tau"], ref["tau"]) < 1e-12
-        assert set(seen) == {"t", "lambda_ref", "m_lambda", "c_lambda_q_dot_plus_n_lambda"}
+        assert set(seen) == {
+            "t",
+            "q",
+            "q_dot",
+            "measured_wrench",
+            "lambda_measured",
+            "lambda_ref",
+            "m_lambda",
+            "c_lambda_q_dot_plus_n_lambda",
+        }
         assert seen["m_lambda"].shape == (3, 3)
+        np.testing.assert_array_equal(seen["q"], st.q)
+        np.testing.assert_array_equal(seen["q_dot"], st.v)
+        # no sensor on a bare controller step
+        assert seen["measured_wrench"] is None and seen["lambda_measured"] is None
 
         # (36) for any force law: −λ + C_λ q̇ + N_λ = τ_λ
         def weak(ctx):

@@ -7,9 +7,10 @@
 //! which decouples the loops into `M_u ü + C_u u̇ + N_u = τ_u` (35) and
 //! `−λ + C_λ q̇ + N_λ = τ_λ` (36). Shipped laws: [`ComputedTorque`] (37),
 //! [`AugmentedPd`] (42), [`PickAndPlace`] (45) for the motion loop and
-//! [`ForceComputedTorque`] (38) and [`ForcePi`] (38 around a measured force) for the force loop; implement [`MotionLaw`] or [`ForceLaw`]
-//! for your own. The reference wrench is a field on the manifold ([`WrenchField`]) turned
-//! into `λ_d` by (50); it can be projected into the contact's wrench cone before use.
+//! [`ForceComputedTorque`] (38) and [`ForcePi`] ((38) with a PI loop on the measured force)
+//! for the force loop; implement [`MotionLaw`] or [`ForceLaw`] for your own. The reference
+//! wrench is a field on the manifold ([`WrenchField`]) turned into `λ_d` by (50); it can be
+//! projected into the contact's wrench cone before use.
 
 use nalgebra::{DMatrix, DVector, Vector6};
 
@@ -286,12 +287,20 @@ impl ForceLaw for ForceComputedTorque {
 /// integral converges to `K_I z = −Δ` and the force error to zero, where (38) keeps the
 /// error `Δ` for ever.
 ///
+/// **Sampled stability.** On a rigid contact `λ` follows `τ` without lag (26), so with the
+/// sensor read once per sample (the reading of sample `k` is the `λ` of sample `k − 1`) the
+/// loop is `e_{k+1} = −K_F e_k − K_I z_k − Δ`, `z_k = z_{k−1} + h e_k`. For diagonal gains
+/// it is stable exactly when `|K_F| < 1` and `0 < K_I h < 2 (1 − K_F)` (Jury's conditions
+/// on `μ² − (1 − K_F − K_I h) μ − K_F`); a sensor low-pass or a longer delay adds lag and
+/// needs smaller gains.
+///
 /// - **Without a measurement** (`lambda_measured` is `None`) the law is (38) exactly and
 ///   the integral is held (the time without a measurement is not integrated).
 /// - **Sampled control.** The integral is advanced in the law itself, by the time since
 ///   the previous call (backward rectangle: `z_k = z_{k−1} + e_k (t_k − t_{k−1})`; the
-///   first call after construction or [`reset`](Self::reset) only records its time). It is therefore meant to be
-///   called once per controller sample (zero-order hold between samples). Under a
+///   first call after construction or [`reset`](Self::reset) only records its time). It
+///   is therefore meant to be called once per controller sample (zero-order hold between
+///   samples). Under a
 ///   continuous-time integrator, which evaluates the law at trial times and steps back
 ///   after a rejected step, the integral would have to be a state of the integrator
 ///   instead; a call at an earlier time than the previous one is refused

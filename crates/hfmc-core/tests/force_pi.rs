@@ -321,3 +321,22 @@ fn pi_parameters_are_checked() {
         Err(Error::Law { .. })
     ));
 }
+
+#[test]
+fn pi_sampled_stability_bound_is_as_documented() {
+    // |K_F| < 1 and 0 < K_I h < 2 (1 − K_F): with K_F = 0.2, h = 1 ms the bound is K_I = 1600
+    let sys = paper_system();
+    let h = 1e-3;
+    let delta = DVector::from_column_slice(&[5.0, 0.0, 0.0]);
+    let run = |ki: f64| {
+        let mut pi = controller(&sys, ForcePi::diagonal(3, 0.2, ki, f64::INFINITY).unwrap());
+        sampled_loop(&sys, &mut pi, &delta, h, 200)
+            .last()
+            .unwrap()
+            .norm()
+    };
+    // inside: slowest mode |μ| = 0.918, 0.918^200 · 5 N ≈ 2e-7 N
+    assert!(run(1500.0) < 1e-6);
+    // outside: a mode at μ ≈ −1.084 grows ≈ 1e7 times in 200 samples
+    assert!(run(1700.0) > 1e3);
+}

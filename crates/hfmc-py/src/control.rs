@@ -127,6 +127,16 @@ impl ForceLaw for PyForceLaw {
         Python::attach(|py| -> PyResult<()> {
             let d = PyDict::new(py);
             d.set_item("t", ctx.t)?;
+            d.set_item("q", vector_out(py, ctx.q))?;
+            d.set_item("q_dot", vector_out(py, ctx.q_dot))?;
+            match ctx.measured_wrench {
+                Some(w) => d.set_item("measured_wrench", vector_out(py, w.as_slice()))?,
+                None => d.set_item("measured_wrench", py.None())?,
+            }
+            match ctx.lambda_measured {
+                Some(l) => d.set_item("lambda_measured", vector_out(py, l.as_slice()))?,
+                None => d.set_item("lambda_measured", py.None())?,
+            }
             d.set_item("lambda_ref", vector_out(py, ctx.lambda_ref.as_slice()))?;
             d.set_item("m_lambda", matrix_out(py, ctx.m_lambda))?;
             d.set_item(
