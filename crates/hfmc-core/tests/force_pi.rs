@@ -112,7 +112,9 @@ fn lambda_from_wrench_errors() {
 
 #[test]
 fn context_carries_state_and_measurement() {
-    struct Spy(Vec<(Vec<f64>, Vec<f64>, Option<Vector6<f64>>, Option<Vec<f64>>)>);
+    /// What the law saw: q, q̇, the measured wrench, the measured λ.
+    type Seen = (Vec<f64>, Vec<f64>, Option<Vector6<f64>>, Option<Vec<f64>>);
+    struct Spy(Vec<Seen>);
     impl ForceLaw for Spy {
         fn name(&self) -> &str {
             "spy"
