@@ -1,0 +1,64 @@
+//! A task's closed-loop right-hand side allocates nothing: the IK joint reference along a
+//! path (quintic Hermite of its knots), a time-dependent wrench (a ramp), the controller
+//! and the plant. The paper arm on the paper's sphere with waypoints and the generic IK
+//! (no closed form): counting global allocator.
+
+use std::sync::Arc;
+
+use hfmc_core::constraints::DiscOnSphere;
+use hfmc_sim::paths::{TaskConstraint, WaypointOptions, waypoints};
+use hfmc_sim::simulate::{SimOptions, prepare};
+use hfmc_sim::task::{Task, TaskWrench};
+use nalgebra::{Vector3, Vector6};
+
+#[path = "../../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
+
+use counting_alloc::allocations;
+
+#[test]
+fn a_task_right_hand_side_does_not_allocate() {
+    let c = TaskConstraint::disc_on_sphere(DiscOnSphere::paper());
+    let a0 = Vector3::new(1.0, 0.0, 0.2);
+    let pts = [
+        a0 + Vector3::new(0.0, 0.0, 0.4),
+        a0 + Vector3::new(-0.15, 0.1, 0.35),
+        a0 + Vector3::new(-0.2, -0.1, 0.3),
+    ];
+    let path = waypoints(
+        &c,
+        &pts,
+        &WaypointOptions {
+            speed: 0.2,
+            spin_rate: 5.0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut task = Task::new(
+        hfmc_core::robots::paper_arm(),
+        c,
+        Arc::new(path),
+        "ee",
+        TaskWrench::ramp(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), 0.0, 0.3).unwrap(),
+    );
+    task.q_seed = Some(
+        hfmc_sim::ik::paper_arm_initial_guess()
+            .unwrap()
+            .as_slice()
+            .to_vec(),
+    );
+    let duration = task.path.duration();
+    let mut run = prepare(&task, &SimOptions::default(), None).unwrap();
+    let z = run.initial_state().to_vec();
+    let mut dz = vec![0.0; z.len()];
+    run.rhs(0.0, &z, &mut dz).unwrap(); // warm-up
+    let n = allocations(|| {
+        for k in 0..200 {
+            let t = duration * k as f64 / 199.0; // across segments and partition switches
+            run.rhs(t, &z, &mut dz).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 200 right-hand-side evaluations");
+    assert!(dz.iter().all(|v| v.is_finite()));
+}
