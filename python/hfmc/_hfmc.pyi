@@ -36,6 +36,7 @@ __all__ = [
     "InputError",
     "JointReference",
     "ModelError",
+    "ModelWarning",
     "Path",
     "PointOnSurface",
     "PolishSphere",
@@ -60,6 +61,9 @@ __version__: str
 _Vector = npt.NDArray[np.float64]
 _Matrix = npt.NDArray[np.float64]
 
+class ModelWarning(UserWarning):
+    """A robot description loaded although part of it is suspect (names the link and why)."""
+
 @final
 class Robot:
     """A robot manipulator: its kinematic tree and the workspace of the dynamics."""
@@ -70,6 +74,7 @@ class Robot:
         gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
         mimic: str = "independent",
         lock_joints: Optional[Mapping[str, float]] = None,
+        inertia: str = "warn",
     ) -> Robot: ...
     @staticmethod
     def from_urdf_string(
@@ -77,9 +82,19 @@ class Robot:
         gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
         mimic: str = "independent",
         lock_joints: Optional[Mapping[str, float]] = None,
+        inertia: str = "warn",
     ) -> Robot: ...
     @staticmethod
     def paper_arm() -> Robot: ...
+    def with_tool(
+        self,
+        parent: str,
+        name: str,
+        offset: npt.ArrayLike,
+        mass: float,
+        com: npt.ArrayLike,
+        inertia: npt.ArrayLike,
+    ) -> Robot: ...
     @property
     def name(self) -> str: ...
     @property
@@ -92,6 +107,8 @@ class Robot:
     def gravity_vector(self) -> _Vector: ...
     @property
     def ignored_mimics(self) -> list[dict[str, Any]]: ...
+    @property
+    def model_warnings(self) -> list[str]: ...
     def rnea(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike) -> _Vector: ...
     def mass_matrix(self, q: npt.ArrayLike) -> _Matrix: ...
     def coriolis_matrix(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Matrix: ...
@@ -190,6 +207,12 @@ class PointOnSurface(Constraint):
     def __new__(cls, surface: _ImplicitSurface) -> PointOnSurface: ...
     @staticmethod
     def sphere(center: npt.ArrayLike, radius: float) -> PointOnSurface: ...
+    @staticmethod
+    def cylinder(point: npt.ArrayLike, axis: npt.ArrayLike, radius: float) -> PointOnSurface: ...
+    @staticmethod
+    def torus(
+        center: npt.ArrayLike, axis: npt.ArrayLike, major: float, minor: float
+    ) -> PointOnSurface: ...
     @property
     def surface(self) -> Optional[_ImplicitSurface]: ...
 
@@ -197,7 +220,16 @@ class PointOnSurface(Constraint):
 class ConstrainedRobot:
     """A robot whose frame `frame` is held on a contact `constraint`."""
 
-    def __new__(cls, robot: Robot, constraint: Constraint, frame: str = "ee") -> ConstrainedRobot: ...
+    def __new__(
+        cls,
+        robot: Robot,
+        constraint: Constraint,
+        frame: str = "ee",
+        *,
+        rank_condition_limit: float = ...,
+        mass_condition_limit: float = ...,
+        constraint_condition_limit: float = ...,
+    ) -> ConstrainedRobot: ...
     @property
     def robot(self) -> Robot: ...
     @property

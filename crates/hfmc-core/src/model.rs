@@ -6,6 +6,8 @@
 //! as named [`Frame`]s. Build one with [`ModelBuilder`], from a URDF with
 //! [`crate::urdf`], or take the paper's arm from [`crate::robots::paper_arm`].
 
+use std::collections::HashSet;
+
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
@@ -96,6 +98,23 @@ impl Joint {
     }
 }
 
+/// How inertias that are positive semidefinite but break the triangle inequality of their
+/// principal moments (`I₁ ≤ I₂ + I₃`, which every real body obeys) are treated.
+///
+/// CAD exports and vendor URDFs often carry such inertias (rounded or hand-written values);
+/// Pinocchio loads them. An inertia that is not finite, not symmetric, has a negative mass
+/// or is not positive semidefinite is refused in every mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InertiaCheck {
+    /// Accept the inertia as written and report it: the URDF loader names each such link in
+    /// [`Model::warnings`]. [`ModelBuilder::add_joint`] in this mode accepts such a body
+    /// inertia without a word; its caller reports it (with [`ModelBuilder::add_warning`]).
+    /// The URDF loader's default.
+    Warn,
+    /// Refuse it ([`Error::InvalidInertia`]). [`ModelBuilder`]'s default.
+    Strict,
+}
+
 /// Identifies a frame of a [`Model`] (see [`Model::frame_id`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct FrameId(pub usize);
@@ -121,6 +140,7 @@ pub struct Model {
     supports: Vec<Vec<usize>>,
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
+    warnings: Vec<String>,
 }
 
 impl Model {
@@ -220,10 +240,134 @@ impl Model {
         &self.mimics
     }
 
+    /// What the model was accepted with although it is suspect, one sentence each naming the
+    /// link and why (e.g. an inertia that breaks the triangle inequality, loaded with
+    /// [`InertiaCheck::Warn`]). Empty for a clean description.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The joints, mutable, for [`crate::perturb`] (which keeps every inertia physical).
+    pub(crate) fn joints_mut(&mut self) -> &mut [Joint] {
+        &mut self.joints
+    }
+
     /// Total mass of the moving bodies.
     pub fn total_mass(&self) -> f64 {
         self.joints.iter().map(|j| j.inertia.mass).sum()
     }
+
+    /// A copy with a rigid tool mounted on the frame `parent` (the flange, say): the body
+    /// carrying `parent` gains the tool's inertia and the frame list gains `name`, placed at
+    /// `parent_from_tool` in `parent`, appended last.
+    ///
+    /// `tool` is the tool's inertia in the tool frame: its mass, its centre of mass `com` in
+    /// tool-frame coordinates and its rotational inertia about `com` in tool-frame axes. It
+    /// is merged exactly as the URDF loader merges a link hanging on a `fixed` joint
+    /// ([`merge_fixed_inertia`]): the model equals the one loaded from the URDF with the tool
+    /// written as a fixed-joint child link of `parent` (`<origin>` = `parent_from_tool`,
+    /// `<inertial>` at `com` without rotation).
+    ///
+    /// A tool on a frame that no joint moves (a frame on the fixed base) adds the frame
+    /// and leaves the dynamics unchanged: the base carries its weight, as the loader drops
+    /// the inertia of links fixed to the root. That is exact, not an approximation: no joint
+    /// accelerates the tool or holds it against gravity.
+    ///
+    /// # Errors
+    /// - [`Error::UnknownFrame`]: `parent` is no frame of the model;
+    /// - [`Error::DuplicateName`] (kind `"frame"`): the model already has a frame `name`;
+    /// - [`Error::NonFiniteModel`]: a NaN or infinity in `parent_from_tool` (what
+    ///   `"offset"`) or in `tool` (what `"inertial"`);
+    /// - [`Error::InvalidParameter`]: the rotation of `parent_from_tool` is not a rotation
+    ///   (`‖RᵀR − I‖∞ > 1e-9` or `det R < 0`);
+    /// - [`Error::NegativeMass`], [`Error::InvalidInertia`]: the checks of
+    ///   [`check_inertia`], the same as the loader's, with the tool's name as the link.
+    ///
+    /// The tool's inertia is checked even on a base frame, where it is not used.
+    ///
+    /// ```
+    /// use hfmc_core::spatial::{Inertia, Se3};
+    /// use nalgebra::{Matrix3, Vector3};
+    /// let arm = hfmc_core::robots::paper_arm();
+    /// // a 1.5 kg disc 5 cm out along the flange's z axis
+    /// let disc = Inertia::new(
+    ///     1.5,
+    ///     Vector3::new(0.0, 0.0, 0.01),
+    ///     Matrix3::from_diagonal(&Vector3::new(1e-3, 1e-3, 1.9e-3)),
+    /// );
+    /// let offset = Se3::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.05));
+    /// let tooled = arm.with_tool("ee", "disc", &offset, &disc).unwrap();
+    /// assert_eq!(tooled.frame_names().last().map(String::as_str), Some("disc"));
+    /// assert!((tooled.total_mass() - arm.total_mass() - 1.5).abs() < 1e-12);
+    /// ```
+    pub fn with_tool(
+        &self,
+        parent: &str,
+        name: &str,
+        parent_from_tool: &Se3,
+        tool: &Inertia,
+    ) -> Result<Model> {
+        let element = format!("tool '{name}'");
+        let at = self.frame(self.frame_id(parent)?).clone();
+        if self.frames.iter().any(|f| f.name == name) {
+            return Err(Error::DuplicateName {
+                kind: "frame",
+                name: name.to_string(),
+            });
+        }
+        check_placement(parent_from_tool, &element).map_err(|_| Error::NonFiniteModel {
+            what: "offset".into(),
+            element: element.clone(),
+        })?;
+        check_rotation(&parent_from_tool.rot, &format!("offset of {element}"))?;
+        check_inertia(tool, name)?;
+        let body_from_tool = at.body_from_frame.compose(parent_from_tool);
+        let mut model = self.clone();
+        if let Some(b) = at.body {
+            let body = &mut model.joints[b].inertia;
+            *body = merge_fixed_inertia(body, tool, &body_from_tool);
+        }
+        model.frames.push(Frame {
+            name: name.to_string(),
+            body: at.body,
+            body_from_frame: body_from_tool,
+        });
+        Ok(model)
+    }
+}
+
+/// How a rigidly attached body is merged into the body carrying it (the URDF loader's
+/// `fixed` joints and [`Model::with_tool`]): `child` is given in its own frame, placed at
+/// `body_from_child` in the carrying body's frame; the result is both together in the
+/// carrying body's frame. A child without mass or inertia leaves `body` as it is (bit for
+/// bit).
+pub fn merge_fixed_inertia(body: &Inertia, child: &Inertia, body_from_child: &Se3) -> Inertia {
+    let massless = child.mass == 0.0 && child.inertia.iter().all(|v| *v == 0.0);
+    if massless {
+        return *body;
+    }
+    body.combined(&child.transformed(body_from_child))
+}
+
+/// Largest `‖RᵀR − I‖∞` a placement's rotation may have: rotations built in float64 (from
+/// rpy, axis–angle or a product of a few of them) are orthonormal to ~1e-15; a matrix off by
+/// more than 1e-9 (typed with few digits, or float32) would shear the tool's inertia and pose.
+pub const ROTATION_TOL: f64 = 1e-9;
+
+/// Checks that `rot` is a rotation to [`ROTATION_TOL`] (orthonormal, right-handed).
+fn check_rotation(rot: &nalgebra::Matrix3<f64>, what: &str) -> Result<()> {
+    let deviation = (rot.transpose() * rot - nalgebra::Matrix3::identity()).amax();
+    let det = rot.determinant();
+    if deviation > ROTATION_TOL || det < 0.0 {
+        return Err(Error::InvalidParameter {
+            what: what.to_string(),
+            reason: format!(
+                "not a rigid transform: its rotation has |RᵀR − I| = {deviation:.3e} \
+                 (at most {ROTATION_TOL:e}) and det R = {det:.6} (must be +1)"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Builds a [`Model`] body by body; [`ModelBuilder::build`] validates it.
@@ -234,10 +378,16 @@ pub struct ModelBuilder {
     frames: Vec<Frame>,
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
+    warnings: Vec<String>,
+    inertia_check: InertiaCheck,
+    // the names so far, so that the duplicate checks stay O(1) for models with 10⁵ frames
+    joint_names: HashSet<String>,
+    frame_names: HashSet<String>,
 }
 
 impl ModelBuilder {
-    /// An empty model with gravity `(0, 0, −9.81)`.
+    /// An empty model with gravity `(0, 0, −9.81)`; inertias are checked strictly
+    /// ([`InertiaCheck::Strict`]).
     pub fn new(name: impl Into<String>) -> Self {
         Self {
             name: name.into(),
@@ -245,7 +395,23 @@ impl ModelBuilder {
             frames: Vec::new(),
             gravity: Vector3::new(0.0, 0.0, -9.81),
             mimics: Vec::new(),
+            warnings: Vec::new(),
+            inertia_check: InertiaCheck::Strict,
+            joint_names: HashSet::new(),
+            frame_names: HashSet::new(),
         }
+    }
+
+    /// Sets how [`ModelBuilder::add_joint`] treats inertias that break the triangle
+    /// inequality (see [`InertiaCheck`]). Default [`InertiaCheck::Strict`].
+    pub fn inertia_check(mut self, check: InertiaCheck) -> Self {
+        self.inertia_check = check;
+        self
+    }
+
+    /// Records a warning, returned by [`Model::warnings`].
+    pub fn add_warning(&mut self, warning: impl Into<String>) {
+        self.warnings.push(warning.into());
     }
 
     /// Sets gravity (world frame).
@@ -266,7 +432,7 @@ impl ModelBuilder {
                 link: format!("#{p}"),
             });
         }
-        if self.joints.iter().any(|j| j.name == joint.name) {
+        if self.joint_names.contains(&joint.name) {
             return Err(Error::DuplicateName {
                 kind: "joint",
                 name: joint.name,
@@ -283,9 +449,10 @@ impl ModelBuilder {
             return Err(Error::ZeroAxis { joint: joint.name });
         }
         check_placement(&joint.parent_from_joint, &format!("joint '{}'", joint.name))?;
-        check_inertia(&joint.inertia, &joint.body_name)?;
+        check_inertia_with(&joint.inertia, &joint.body_name, self.inertia_check)?;
         let mut joint = joint;
         joint.axis /= n;
+        self.joint_names.insert(joint.name.clone());
         self.joints.push(joint);
         Ok(self.joints.len() - 1)
     }
@@ -307,13 +474,14 @@ impl ModelBuilder {
                 link: format!("#{b}"),
             });
         }
-        if self.frames.iter().any(|f| f.name == name) {
+        if self.frame_names.contains(&name) {
             return Err(Error::DuplicateName {
                 kind: "frame",
                 name,
             });
         }
         check_placement(&body_from_frame, &format!("frame '{name}'"))?;
+        self.frame_names.insert(name.clone());
         self.frames.push(Frame {
             name,
             body,
@@ -393,6 +561,7 @@ impl ModelBuilder {
             supports,
             gravity: self.gravity,
             mimics: self.mimics,
+            warnings: self.warnings,
         })
     }
 }
@@ -408,8 +577,22 @@ fn check_placement(x: &Se3, element: &str) -> Result<()> {
 }
 
 /// Checks that an inertia is physical: finite, mass ≥ 0, rotational inertia symmetric positive
-/// semidefinite and obeying the triangle inequality of its principal moments.
+/// semidefinite and obeying the triangle inequality of its principal moments. Same as
+/// [`check_inertia_with`] in [`InertiaCheck::Strict`] mode.
 pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
+    check_inertia_with(i, link, InertiaCheck::Strict).map(|_| ())
+}
+
+/// Checks that an inertia is physical, as [`check_inertia`] does, except that with
+/// [`InertiaCheck::Warn`] an inertia that is positive semidefinite but breaks the triangle
+/// inequality is accepted: the reason is returned (`Ok(Some(reason))`) instead of an
+/// [`Error::InvalidInertia`]. `Ok(None)`: nothing to say.
+///
+/// Tolerances, relative to the largest entry `s` of the rotational inertia: symmetric to
+/// `1e-12 s`, the smallest principal moment `≥ −1e-9 s`, the largest `≤` the sum of the
+/// others `+ 1e-9 s` (room for the round-off of a rotated or combined inertia, not for a
+/// wrong one).
+pub fn check_inertia_with(i: &Inertia, link: &str, check: InertiaCheck) -> Result<Option<String>> {
     let finite = i.mass.is_finite()
         && i.com.iter().all(|v| v.is_finite())
         && i.inertia.iter().all(|v| v.is_finite());
@@ -435,7 +618,7 @@ pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
         });
     }
     if scale == 0.0 {
-        return Ok(());
+        return Ok(None);
     }
     let eig = nalgebra::SymmetricEigen::new(*m).eigenvalues;
     let (mut a, mut b, mut c) = (eig[0], eig[1], eig[2]);
@@ -453,12 +636,15 @@ pub fn check_inertia(i: &Inertia, link: &str) -> Result<()> {
     v.sort_by(|x, y| y.total_cmp(x));
     [a, b, c] = v;
     if a > b + c + tol {
-        return Err(Error::InvalidInertia {
-            link: link.to_string(),
-            reason: format!(
-                "principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality"
-            ),
-        });
+        let reason =
+            format!("principal moments {a:.6e}, {b:.6e}, {c:.6e} break the triangle inequality");
+        return match check {
+            InertiaCheck::Strict => Err(Error::InvalidInertia {
+                link: link.to_string(),
+                reason,
+            }),
+            InertiaCheck::Warn => Ok(Some(reason)),
+        };
     }
-    Ok(())
+    Ok(None)
 }

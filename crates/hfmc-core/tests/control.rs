@@ -11,8 +11,9 @@ use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::{Data, Error, Model, algorithms};
 use nalgebra::{DMatrix, DVector, Vector6};
 
-/// Closed-loop identities hold to round-off (relative to the torques' size).
-const TOL: f64 = 1e-8;
+/// Closed-loop identities hold to round-off (relative to the torques' size): measured, all
+/// pass at 1e-13; the limit leaves a factor ≥ 10.
+const TOL: f64 = 1e-12;
 
 struct Setup {
     sys: ConstrainedRobot<DiscOnSphere>,
@@ -42,7 +43,7 @@ fn setups(seed: u64) -> Vec<Setup> {
             let sys = ConstrainedRobot::with_frame_name(model.clone(), sphere, frame).unwrap();
             let mut cd = ConstrainedData::new(&sys);
             sys.update_position(&mut cd, &q).unwrap();
-            let v = in_null_space(&cd.e_q, &random_vec(&mut r, model.dof(), 1.0));
+            let v = in_null_space(cd.e_q().unwrap(), &random_vec(&mut r, model.dof(), 1.0));
             // the partition from a nearby configuration, as the paper's schedule does
             let q_near: Vec<f64> = q.iter().map(|x| x + 0.01).collect();
             let p = Partition::at(&sys, &mut cd, &q_near).unwrap();
@@ -117,11 +118,22 @@ fn computed_torque_closes_39_and_40_exactly() {
             out.lambda_ref
         );
         assert!((&out.lambda_ref - DVector::from_vec(vec![20.0, 0.0, 0.0])).amax() < TOL * 20.0);
-        // (31)–(33): the split, and each part in its subspace
-        assert!(
-            (&out.tau - &out.tau_motion - &out.tau_force).amax() <= 1e-14 * out.tau.amax().max(1.0)
-        );
+        // (31)–(33): each part in its subspace, from E_q and M (τ is built as their sum, so
+        // the sum itself proves nothing): τ_force ∈ σ° = range(E_qᵀ), and τ_motion
+        // M⁻¹-orthogonal to every σ° vector E_qᵀμ, i.e. E_q M⁻¹ τ_motion = 0
         let mut cd = ConstrainedData::new(&s.sys);
+        s.sys.update_position(&mut cd, &s.q).unwrap();
+        let e = cd.e_q().unwrap().clone();
+        let minv = algorithms::mass_matrix(s.sys.model(), &mut Data::new(s.sys.model()), &s.q)
+            .unwrap()
+            .clone()
+            .try_inverse()
+            .unwrap();
+        let proj = e.transpose() * (&e * e.transpose()).try_inverse().unwrap() * &e;
+        let scale = out.tau.amax().max(1.0);
+        assert!((&proj * &out.tau_force - &out.tau_force).amax() < TOL * scale);
+        assert!((&e * &minv * &out.tau_motion).amax() < TOL * e.amax() * minv.amax() * scale);
+        // … and the projection (25) of the total gives the same parts
         let (tm, tf) = s
             .sys
             .split_torque(&mut cd, &s.q, out.tau.as_slice())
