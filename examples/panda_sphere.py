@@ -4,19 +4,16 @@ elbow) is drawn to a rest posture; the force ramps up to 10 N over 0.5 s.
     python examples/panda_sphere.py
 """
 
-import math
 
 import numpy as np
 
 import hfmc
-from tasks_common import report, robots_dir, with_tool
+from tasks_common import disc_inertia, flip_x, report, robots_dir
 
-xml = (robots_dir() / "panda_description/urdf/panda.urdf").read_text()
-m, r = 0.5, 0.04
-xml = with_tool(xml, "panda_hand", "disc", (0, 0, 0.12), (math.pi, 0, 0), m, (0, 0, 0.01),
-                (m * r * r / 4, m * r * r / 4, m * r * r / 2))
-robot = hfmc.Robot.from_urdf_string(xml, lock_joints={"panda_finger_joint1": 0.02,
-                                                      "panda_finger_joint2": 0.02})
+panda = hfmc.Robot.from_urdf(robots_dir() / "panda_description/urdf/panda.urdf",
+                             lock_joints={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
+robot = panda.with_tool(parent="panda_hand", name="disc", offset=flip_x(0.12), mass=0.5,
+                        com=(0, 0, 0.01), inertia=disc_inertia(0.5, 0.04))
 sphere = hfmc.DiscOnSphere(center=(0.5, 0, 0.1), radius=0.2, rim_radius=0.01)
 a0 = np.array([0.5, 0, 0.1])
 path = hfmc.paths.waypoints(sphere, [a0 + (0, 0, 0.2), a0 + (0.08, 0.05, 0.17), a0 + (-0.05, 0.1, 0.16)])

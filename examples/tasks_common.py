@@ -1,5 +1,5 @@
-"""Shared pieces of the task examples: the example-robot-data folder and a tool link added
-to a URDF text (until hfmc.Robot.with_tool lands)."""
+"""Shared pieces of the task examples: the example-robot-data folder and the tools mounted
+with hfmc.Robot.with_tool."""
 
 from __future__ import annotations
 
@@ -22,15 +22,17 @@ def robots_dir() -> pathlib.Path:
     return p
 
 
-def with_tool(xml: str, parent: str, name: str, xyz, rpy, mass, com, inertia) -> str:
-    link = (
-        f'<link name="{name}"><inertial><origin xyz="{com[0]} {com[1]} {com[2]}" rpy="0 0 0"/>'
-        f'<mass value="{mass}"/><inertia ixx="{inertia[0]}" ixy="0" ixz="0" iyy="{inertia[1]}" '
-        f'iyz="0" izz="{inertia[2]}"/></inertial></link>'
-        f'<joint name="{name}_joint" type="fixed"><parent link="{parent}"/><child link="{name}"/>'
-        f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="{rpy[0]} {rpy[1]} {rpy[2]}"/></joint></robot>'
-    )
-    return xml[: xml.rfind("</robot>")] + link
+def flip_x(z: float) -> np.ndarray:
+    """The 4×4 parent ← tool transform of a tool turned half a turn about x, its origin
+    `z` along the parent's z axis (the tool's z axis then points back at the flange)."""
+    t = np.diag([1.0, -1.0, -1.0, 1.0])
+    t[2, 3] = z
+    return t
+
+
+def disc_inertia(m: float, r: float) -> np.ndarray:
+    """A thin disc of mass m and radius r about its centre, axis z."""
+    return np.diag([m * r * r / 4, m * r * r / 4, m * r * r / 2])
 
 
 def report(name: str, res) -> None:

@@ -3,17 +3,14 @@
     python examples/ur5_raster.py [out.mcap]
 """
 
-import math
 import sys
 
 import hfmc
-from tasks_common import report, robots_dir, with_tool
+from tasks_common import disc_inertia, flip_x, report, robots_dir
 
-xml = (robots_dir() / "ur_description/urdf/ur5_robot.urdf").read_text()
-m, r = 1.0, 0.05
-xml = with_tool(xml, "tool0", "disc", (0, 0, 0.02), (math.pi, 0, 0), m, (0, 0, 0.01),
-                (m * r * r / 4, m * r * r / 4, m * r * r / 2))
-robot = hfmc.Robot.from_urdf_string(xml)
+ur5 = hfmc.Robot.from_urdf(robots_dir() / "ur_description/urdf/ur5_robot.urdf")
+robot = ur5.with_tool(parent="tool0", name="disc", offset=flip_x(0.02), mass=1.0,
+                      com=(0, 0, 0.01), inertia=disc_inertia(1.0, 0.05))
 table = hfmc.DiscOnPlane(point=(0, 0, 0.1), normal=(0, 0, 1), rim_radius=0.05)
 path = hfmc.paths.raster(table, corner=(0.35, -0.05, 0.1), along=(1, 0, 0), across=(0, 1, 0),
                          length=0.15, width=0.1, spacing=0.05, speed=0.1)
