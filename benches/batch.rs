@@ -1,4 +1,4 @@
-//! `run_batch/16_runs_<k>_thread(s)`: 16 paper polishing runs (`specs/polish-sphere.md`,
+//! `run_batch/16_runs_<k>_thread(s)`: 16 paper polishing runs (`docs/polish-sphere.md`,
 //! states recorded) through `run_batch` on 1 and on 2 worker threads; the ratio of the two
 //! is the batch's parallel speed-up.
 

@@ -1,4 +1,4 @@
-//! `simulate/polish_sphere`: the whole 3 s polishing run of `specs/polish-sphere.md`
+//! `simulate/polish_sphere`: the whole 3 s polishing run of `docs/polish-sphere.md`
 //! (reference and IK set-up, partitions, Adams at 1e-6, states on the 1 ms grid; no
 //! logging, no re-evaluation of the outputs). `simulate/polish_sphere_full`: the same run
 //! with full recording (controller and contact re-evaluated at every output sample), as

@@ -1,4 +1,4 @@
-//! The paper's polishing experiment (§11, `specs/polish-sphere.md`): runs it, writes the
+//! The paper's polishing experiment (§11, `docs/polish-sphere.md`): runs it, writes the
 //! MCAP log and prints a summary.
 //!
 //! ```text

@@ -1,7 +1,8 @@
 """hfmc: hybrid force/motion control of robot manipulators.
 
 The dynamics run in Rust (``hfmc._hfmc``); every function takes array-likes and returns
-new float64 numpy arrays. See ``specs/python-api.md`` for the surface.
+new float64 numpy arrays. The surface is in the README, in
+``docs/tasks.md`` and in the typed stubs (``_hfmc.pyi``).
 """
 
 from __future__ import annotations

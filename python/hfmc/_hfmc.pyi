@@ -385,7 +385,7 @@ class _RunStats(TypedDict):
 
 @final
 class SimResult:
-    """The record of a run: every quantity of specs/polish-sphere.md §6 at every sample."""
+    """The record of a run: every quantity of docs/polish-sphere.md §6 at every sample."""
 
     @property
     def t(self) -> _Vector: ...
@@ -454,7 +454,7 @@ class SimResult:
 
 @final
 class PolishSphere:
-    """The paper's polishing run (§10–11, specs/polish-sphere.md) as a configuration."""
+    """The paper's polishing run (§10–11, docs/polish-sphere.md) as a configuration."""
 
     __hash__: ClassVar[None]  # type: ignore[assignment]
     def __new__(
@@ -558,7 +558,7 @@ def solve_ivp(
     max_steps: int | None = None,
 ) -> dict[str, Any]: ...
 
-# --- tasks (specs/tasks.md) ---------------------------------------------------------------
+# --- tasks (docs/tasks.md) ---------------------------------------------------------------
 
 class _PathSample(TypedDict):
     pose: _Matrix

@@ -1,4 +1,4 @@
-"""Reading a run's MCAP log (``specs/mcap-log.md``) and its ``hfmc.run`` metadata.
+"""Reading a run's MCAP log (``docs/mcap-log.md``) and its ``hfmc.run`` metadata.
 
 - :func:`load_mcap` reads every channel of a log into numpy arrays named as the attributes
   of ``hfmc.SimResult``, so that the plots take a log or a result alike;
@@ -330,7 +330,7 @@ def _world_poses(transforms: Sequence[Dict[str, Any]]) -> Dict[str, _Array]:
 
 
 def load_mcap(path: PathLike) -> SimpleNamespace:
-    """Read a run's MCAP log (``specs/mcap-log.md``) into numpy arrays.
+    """Read a run's MCAP log (``docs/mcap-log.md``) into numpy arrays.
 
     Returns a ``SimpleNamespace`` with the attributes of ``hfmc.SimResult`` — ``t`` (k,);
     ``q``, ``qd``, ``q_ref``, ``qd_ref``, ``qdd_ref``, ``tau``, ``tau_motion``, ``tau_force``

@@ -1,4 +1,4 @@
-"""Paths of the tool frame (``specs/tasks.md``): the contact's pose over time.
+"""Paths of the tool frame (``docs/tasks.md``): the contact's pose over time.
 
 Each function returns an :class:`hfmc.Path` (``duration``, ``breakpoints``, ``eval(t)`` ->
 ``{"pose": (4, 4), "twist": (6,), "twist_dot": (6,)}``, body frame) whose pose stays on the

@@ -83,7 +83,7 @@ TASK_FIGURE_FILES: Tuple[str, ...] = (
     "task_drift.png",
 )
 
-# The scenario of specs/polish-sphere.md, used where the data do not say otherwise.
+# The scenario of docs/polish-sphere.md, used where the data do not say otherwise.
 _SPHERE_CENTER = (1.0, 0.0, 0.2)
 _SPHERE_RADIUS = 0.4
 _DISC_INNER = 0.02

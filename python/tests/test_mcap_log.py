@@ -1,4 +1,4 @@
-"""The MCAP log of a run (``specs/mcap-log.md``) as the Python ``mcap`` package reads it.
+"""The MCAP log of a run (``docs/mcap-log.md``) as the Python ``mcap`` package reads it.
 
 Two logs are checked the same way:
 

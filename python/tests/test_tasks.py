@@ -1,4 +1,4 @@
-"""Tasks from Python (specs/tasks.md): paths, Task, its joint reference and controller,
+"""Tasks from Python (docs/tasks.md): paths, Task, its joint reference and controller,
 hfmc.simulate, checked against Pinocchio along the recorded runs."""
 
 from __future__ import annotations

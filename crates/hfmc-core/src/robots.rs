@@ -9,7 +9,7 @@ use crate::spatial::{Inertia, Se3};
 /// Link lengths `L1, L2, L3` of the paper arm (m).
 pub const PAPER_ARM_LENGTHS: [f64; 3] = [0.2, 0.4726, 0.7638];
 
-/// The wrist rotation `W` of the paper arm (`specs/polish-sphere.md` §1): its columns, in
+/// The wrist rotation `W` of the paper arm (`docs/polish-sphere.md` §1): its columns, in
 /// link-3 coordinates, are `a4 = (−1, 2, 2)/3`, `a5 = (2, −1, 2)/3`, `a6 = (2, 2, −1)/3`.
 pub fn paper_arm_wrist_rotation() -> Matrix3<f64> {
     Matrix3::new(-1.0, 2.0, 2.0, 2.0, -1.0, 2.0, 2.0, 2.0, -1.0) / 3.0
@@ -28,7 +28,7 @@ fn hollow_cylinder(ri: f64, ra: f64, l: f64, rho: f64, axis: usize) -> Inertia {
     Inertia::new(m, com, Matrix3::from_diagonal(&d))
 }
 
-/// The six-joint arm of the paper's Figure 1 as pinned down by `specs/polish-sphere.md` §1:
+/// The six-joint arm of the paper's Figure 1 as pinned down by `docs/polish-sphere.md` §1:
 /// three hollow steel cylinders (`L = 0.2, 0.4726, 0.7638` m), a massless wrist whose axes
 /// form the triad `W`, and a 2 kg annular disc (radii 0.02 / 0.05 m) spinning about the
 /// last axis. Frames: `base_link`, `link1` … `link6`, and the end-effector `ee` (identity on
@@ -130,7 +130,7 @@ mod tests {
     fn paper_arm_masses_match_spec() {
         let arm = paper_arm();
         let m: Vec<f64> = arm.joints().iter().map(|j| j.inertia.mass).collect();
-        // specs/polish-sphere.md §1 quotes these to 6 digits
+        // docs/polish-sphere.md §1 quotes these to 6 digits
         assert!((m[0] - 0.329867).abs() < 5e-7);
         assert!((m[1] - 0.779476).abs() < 5e-7);
         assert!((m[2] - 1.259763).abs() < 5e-7);

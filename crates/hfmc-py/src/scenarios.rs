@@ -65,7 +65,7 @@ fn py_float(py: Python<'_>, x: f64) -> String {
         .unwrap_or_else(|_| format!("{x:?}"))
 }
 
-/// The paper's polishing experiment (§10–11, `specs/polish-sphere.md`) as a configuration:
+/// The paper's polishing experiment (§10–11, `docs/polish-sphere.md`) as a configuration:
 /// every option of `hfmc.scenarios.polish_sphere` as a read-only attribute. `run()`
 /// integrates it and returns an `hfmc.SimResult`; `replace(**changes)` gives a copy with
 /// some options changed (for batches, `hfmc.scenarios.run_batch`).
@@ -397,7 +397,7 @@ pub fn polish_sphere(
 // SimResult
 // ---------------------------------------------------------------------------------------
 
-/// The record of a run: every quantity of `specs/polish-sphere.md` §6 at every output
+/// The record of a run: every quantity of `docs/polish-sphere.md` §6 at every output
 /// sample, as new float64 arrays (a fresh copy at each attribute access). With
 /// `recording="states"` only `t`, `q`, `qd`, `solver`, `stats` and `metadata` are filled;
 /// the other arrays have 0 rows (and such a record cannot be written by `save_mcap`).
@@ -660,7 +660,7 @@ impl PySimResult {
         self.inner.dim()
     }
 
-    /// Writes the MCAP log of `specs/mcap-log.md` (the GIL is released meanwhile). A file
+    /// Writes the MCAP log of `docs/mcap-log.md` (the GIL is released meanwhile). A file
     /// that cannot be created or written raises `hfmc.HfmcError`; a `recording="states"`
     /// record raises `hfmc.InputError`.
     fn save_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {

@@ -1,4 +1,4 @@
-//! Tasks in Python (`specs/tasks.md`): `hfmc.paths.*` (the `Path` class), `hfmc.Task`,
+//! Tasks in Python (`docs/tasks.md`): `hfmc.paths.*` (the `Path` class), `hfmc.Task`,
 //! its `JointReference`, `task.controller()` (an `hfmc.HybridController`) and
 //! `hfmc.simulate`. Every default lives in Rust (`hfmc_sim`): a keyword left at `None`
 //! takes the Rust default, which the docstrings name and `task_defaults()` returns.

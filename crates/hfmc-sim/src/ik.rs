@@ -11,7 +11,7 @@
 //!   `t` by Newton iterations seeded from the Hermite interpolation of the grid (so the
 //!   result is the IK solution to the solver's tolerance, not an interpolation), with
 //!   `q̇_d`, `q̈_d` from the Jacobian. Allocation-free per evaluation.
-//! * The paper arm's branch (`specs/polish-sphere.md` §3) lives in [`crate::paper`]
+//! * The paper arm's branch (`docs/polish-sphere.md` §3) lives in [`crate::paper`]
 //!   (re-exported here: [`paper_arm_branch`], [`paper_arm_initial_guess`],
 //!   [`paper_polish_trajectory`]).
 

@@ -1,4 +1,4 @@
-//! The simulation log: one [MCAP](https://mcap.dev) file per run (`specs/mcap-log.md`).
+//! The simulation log: one [MCAP](https://mcap.dev) file per run (`docs/mcap-log.md`).
 //!
 //! [`McapLogger`] writes, per output sample, one JSON message (`message_encoding = "json"`)
 //! on each of seven channels, every channel with a JSON Schema (`schema encoding =
@@ -355,7 +355,7 @@ impl<K: Into<String>, V: Into<String>> FromIterator<(K, V)> for RunMetadata {
 // One sample
 // ---------------------------------------------------------------------------------------------
 
-/// Everything recorded at one output sample (`specs/polish-sphere.md` §6). Borrows the
+/// Everything recorded at one output sample (`docs/polish-sphere.md` §6). Borrows the
 /// caller's arrays, so logging allocates nothing on the caller's side.
 ///
 /// `n` joints, `m` constraint rows, `f = n − m`. The first logged sample fixes `n` (from

@@ -2,7 +2,7 @@
 //! `V_d` and the time derivative `V̇_d` of that twist.
 //!
 //! [`PolishSphereReference`] is the paper's polishing path (§10.2, eqs. (53)–(55)) as
-//! pinned down by `specs/polish-sphere.md` §3: three great-circle arcs on the sphere, the
+//! pinned down by `docs/polish-sphere.md` §3: three great-circle arcs on the sphere, the
 //! disc axis `z_E` along the outward normal, the disc spinning at `ω_{3,d}` about it.
 //!
 //! # Conventions
@@ -132,7 +132,7 @@ impl ArcSegment {
     }
 }
 
-/// The polishing reference of the paper (§10.2; `specs/polish-sphere.md` §3).
+/// The polishing reference of the paper (§10.2; `docs/polish-sphere.md` §3).
 ///
 /// **Position** (eq. (53)): `a_d(t) = a0 + r n(t)` with the outward unit normal `n(t)`
 /// running along three great-circle arcs of one second each — top `a0 + r e_z` →

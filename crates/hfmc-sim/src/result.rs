@@ -1,5 +1,5 @@
-//! The record of a simulated run: every quantity of `specs/polish-sphere.md` §6 at every
-//! output sample, and its MCAP log (`specs/mcap-log.md`).
+//! The record of a simulated run: every quantity of `docs/polish-sphere.md` §6 at every
+//! output sample, and its MCAP log (`docs/mcap-log.md`).
 
 use std::path::Path;
 
@@ -147,7 +147,7 @@ impl SimResult {
         self.lam.width
     }
 
-    /// Writes the MCAP log of `specs/mcap-log.md` (every channel at every sample, `/tf`
+    /// Writes the MCAP log of `docs/mcap-log.md` (every channel at every sample, `/tf`
     /// with every link's pose, the `hfmc.run` metadata).
     pub fn save_mcap(&self, path: impl AsRef<Path>) -> Result<()> {
         if self.tau.rows() != self.len() || self.solver.len() != self.len() {

@@ -1,5 +1,5 @@
 //! Ready-made runs. [`PolishSphere`] is the paper's §11 experiment exactly as
-//! `specs/polish-sphere.md` pins it down: the paper arm pressing its disc on the sphere with
+//! `docs/polish-sphere.md` pins it down: the paper arm pressing its disc on the sphere with
 //! 20 N while its contact point follows three great-circle arcs and the disc spins up to
 //! 10 rev/s, computed torque on both loops, Adams at `rtol = atol = 1e-6`, `γ = 5`, a 1 ms
 //! output grid.
@@ -52,7 +52,7 @@ fn invalid(what: &str, value: &str, allowed: &str) -> Error {
 
 pub use crate::simulate::{IntegratorKind, Recording};
 
-/// The polishing experiment (paper §10–11, `specs/polish-sphere.md`). Every field has the
+/// The polishing experiment (paper §10–11, `docs/polish-sphere.md`). Every field has the
 /// spec's value by default; change any and [`run`](Self::run).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolishSphere {

@@ -69,7 +69,7 @@ pub enum Recording {
     States,
 }
 
-/// Options of [`simulate`]; the defaults are those of `specs/tasks.md` (and the Python
+/// Options of [`simulate`]; the defaults are those of `docs/tasks.md` (and the Python
 /// signature's).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimOptions {

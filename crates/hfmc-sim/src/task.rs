@@ -1,4 +1,4 @@
-//! A task: *this* robot, tool frame, contact, path and force (`specs/tasks.md`), its joint
+//! A task: *this* robot, tool frame, contact, path and force (`docs/tasks.md`), its joint
 //! reference and the very controller [`crate::simulate::simulate`] uses.
 //!
 //! ```no_run
@@ -223,7 +223,7 @@ impl MotionKind {
     }
 }
 
-/// Options of [`Task::controller`]; the defaults are those of `specs/tasks.md` (and the
+/// Options of [`Task::controller`]; the defaults are those of `docs/tasks.md` (and the
 /// Python signature's).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerOptions {
@@ -325,7 +325,7 @@ impl TaskController {
 }
 
 impl Task {
-    /// A task with the defaults of `specs/tasks.md` (`q_seed`, `rest_posture`: `None`).
+    /// A task with the defaults of `docs/tasks.md` (`q_seed`, `rest_posture`: `None`).
     pub fn new(
         model: Model,
         constraint: TaskConstraint,

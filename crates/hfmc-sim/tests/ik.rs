@@ -1,5 +1,5 @@
 //! Tests of the inverse kinematics and of the joint reference of the polishing scenario
-//! (`specs/polish-sphere.md` §3).
+//! (`docs/polish-sphere.md` §3).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

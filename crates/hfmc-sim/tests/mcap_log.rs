@@ -1,4 +1,4 @@
-//! The MCAP log (`hfmc_sim::log`, specs/mcap-log.md): written, read back with the `mcap`
+//! The MCAP log (`hfmc_sim::log`, docs/mcap-log.md): written, read back with the `mcap`
 //! crate, truncated, dropped unfinished, refused on NaN, compared with a golden file.
 //!
 //! `HFMC_BLESS=1 cargo test -p hfmc-sim --test mcap_log` rewrites the golden files in

@@ -1,4 +1,4 @@
-//! Tests of the polishing reference (`specs/polish-sphere.md` §3, paper eqs. (53)–(55)).
+//! Tests of the polishing reference (`docs/polish-sphere.md` §3, paper eqs. (53)–(55)).
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

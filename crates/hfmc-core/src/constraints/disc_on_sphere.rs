@@ -5,7 +5,7 @@ use crate::cone::WrenchCone;
 use crate::error::{Error, Result};
 use crate::spatial::{Motion, Se3};
 
-/// An annular disc pressed on a sphere (paper §10.1, `specs/polish-sphere.md` §2): the
+/// An annular disc pressed on a sphere (paper §10.1, `docs/polish-sphere.md` §2): the
 /// origin of `K_E` on the sphere, the disc axis `z_E` along the outward normal.
 ///
 /// `Ψ(g) = ( (|a−a0|² − r²)/(2r), (a−a0)ᵀ R e1, (a−a0)ᵀ R e2 )` (eq. (51), scaled so that

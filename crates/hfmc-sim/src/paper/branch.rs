@@ -1,4 +1,4 @@
-//! The paper arm's branch of `specs/polish-sphere.md` §3, its seed grid and the polishing
+//! The paper arm's branch of `docs/polish-sphere.md` §3, its seed grid and the polishing
 //! run's joint reference by the general damped-Newton IK ([`crate::ik`]).
 
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -18,7 +18,7 @@ use crate::reference::{PolishSphereReference, PoseReference};
 // The paper arm's branch
 // ---------------------------------------------------------------------------------------
 
-/// The branch conditions of `specs/polish-sphere.md` §3 evaluated at one configuration of
+/// The branch conditions of `docs/polish-sphere.md` §3 evaluated at one configuration of
 /// the paper arm ([`paper_arm_branch`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PaperArmBranch {

@@ -1,4 +1,4 @@
-//! Closed-form inverse kinematics of the paper arm (`specs/polish-sphere.md` §1) on the
+//! Closed-form inverse kinematics of the paper arm (`docs/polish-sphere.md` §1) on the
 //! spec's branch, and the polishing run's joint reference built on it.
 //!
 //! The arm's wrist centre is its tool point (`L4 = L5 = L6 = 0`), so the position fixes

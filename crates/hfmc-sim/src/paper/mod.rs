@@ -37,7 +37,7 @@ pub fn paper_joint_reference(
     )
 }
 
-/// The polishing task of `specs/polish-sphere.md`: the paper arm's `ee` on
+/// The polishing task of `docs/polish-sphere.md`: the paper arm's `ee` on
 /// [`DiscOnSphere::paper`] along [`PolishSphereReference::paper`] (the great circles of
 /// [`crate::paths::GreatCircles::paper`]) pressing with `normal_force` (the paper: 20 N),
 /// its joint reference the closed-form IK ([`paper_joint_reference`]).

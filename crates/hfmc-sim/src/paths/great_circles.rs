@@ -153,7 +153,7 @@ impl GreatCircles {
         })
     }
 
-    /// The paper's reference (`specs/polish-sphere.md` §3): sphere `(1, 0, 0.2)`, `r = 0.4`,
+    /// The paper's reference (`docs/polish-sphere.md` §3): sphere `(1, 0, 0.2)`, `r = 0.4`,
     /// top → `a0 − r e_x` → `a0 − r e_y` → top, one second per arc, `R_d(0) = I`, spin
     /// `2π·10` rad/s. Equal to [`crate::reference::PolishSphereReference::paper`] to round-off (tested).
     pub fn paper() -> Self {

@@ -1,5 +1,5 @@
 //! Paths: the contact's pose over time, `g_d(t)` with body twist `V_d` and `V̇_d`
-//! (`specs/tasks.md`, "Paths"), each a [`PoseReference`] with a duration.
+//! (`docs/tasks.md`, "Paths"), each a [`PoseReference`] with a duration.
 //!
 //! - [`waypoints()`]: through points on the surface with a quintic time law and a rest at
 //!   each waypoint; geodesic segments on planes and spheres, the chord projected on the

@@ -9,7 +9,7 @@ use super::{Path, check_positive};
 use crate::error::{Error, Result};
 use crate::reference::{PoseReference, PoseSample};
 
-/// Options of [`waypoints`] (and [`super::raster()`]); the defaults are those of `specs/tasks.md`.
+/// Options of [`waypoints`] (and [`super::raster()`]); the defaults are those of `docs/tasks.md`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaypointOptions {
     /// Peak speed of the contact point on each segment (m/s, default 0.05).
