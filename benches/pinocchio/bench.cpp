@@ -20,6 +20,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -52,6 +53,25 @@ static void state(int n, uint64_t seed, Eigen::VectorXd & q, Eigen::VectorXd & v
     v[i] = 2.0 * next();
   for (int i = 0; i < n; ++i)
     a[i] = 2.0 * next();
+}
+
+// hfmc's coordinates are joint angles; Pinocchio's configuration of a continuous (unbounded
+// revolute) joint, as the paper arm's, is (cos q, sin q): nq = 2, nv = 1.
+static Eigen::VectorXd pin_configuration(const pin::Model & model, const Eigen::VectorXd & angles)
+{
+  Eigen::VectorXd q(model.nq);
+  for (pin::JointIndex j = 1; j < (pin::JointIndex)model.njoints; ++j)
+  {
+    const int iq = model.idx_qs[j], iv = model.idx_vs[j];
+    if (model.nqs[j] == 2 && model.nvs[j] == 1)
+    {
+      q[iq] = std::cos(angles[iv]);
+      q[iq + 1] = std::sin(angles[iv]);
+    }
+    else
+      q[iq] = angles[iv];
+  }
+  return q;
 }
 
 static double g_measure = 1.0;
@@ -97,8 +117,9 @@ static void bench_robot(const std::string & name, const std::string & urdf, cons
   pin::urdf::buildModel(urdf, model);
   pin::Data data(model);
   const int n = model.nv;
-  Eigen::VectorXd q, v, a;
-  state(n, 42, q, v, a);
+  Eigen::VectorXd angles, v, a;
+  state(n, 42, angles, v, a);
+  const Eigen::VectorXd q = pin_configuration(model, angles);
   const pin::FrameIndex fid = model.getFrameId(tool);
   if (fid >= (pin::FrameIndex)model.nframes)
   {
