@@ -5,7 +5,6 @@
 
 use std::sync::Arc;
 
-use hfmc_core::constraints::ImplicitSurface;
 use hfmc_core::control::ConePolicy;
 use hfmc_core::spatial::Motion;
 use hfmc_sim::paths::{
@@ -14,16 +13,14 @@ use hfmc_sim::paths::{
 };
 use hfmc_sim::simulate::{IntegratorKind, SimOptions};
 use hfmc_sim::task::{ControllerOptions, MotionKind, Task, TaskReference, TaskWrench};
-use nalgebra::{Matrix3, Vector3, Vector6};
+use nalgebra::{Vector3, Vector6};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::constraints::{PyConstrainedRobot, PyConstraint, PyPointOnSurface};
 use crate::control::PyHybridController;
-use crate::conversions::{
-    finite_float, matrix, matrix_out, pose, twist, vector, vector_out, vector3,
-};
+use crate::conversions::{finite_float, matrix_out, pose, twist, vector, vector_out, vector3};
 use crate::errors::{callback_failure, input_error, sim_err, with_note};
 use crate::robot::PyRobot;
 use crate::scenarios::PySimResult;
@@ -81,50 +78,9 @@ impl PyPath {
     }
 }
 
-/// A Python implicit surface (`value`, `gradient`, `hessian` methods) for paths.
-struct PySurfaceRef {
-    object: Py<PyAny>,
-}
-
-impl PySurfaceRef {
-    fn call<T>(
-        &self,
-        method: &str,
-        a: &Vector3<f64>,
-        convert: impl FnOnce(&Bound<'_, PyAny>, &str) -> PyResult<T>,
-    ) -> hfmc_core::Result<T> {
-        let callback = format!("surface.{method}(a)");
-        Python::attach(|py| {
-            let out = self
-                .object
-                .bind(py)
-                .call_method1(method, (vector_out(py, a.as_slice()),))?;
-            convert(&out, &format!("the return value of {callback}"))
-        })
-        .map_err(|err| hfmc_core::Error::Constraint {
-            constraint: "point_on_surface".into(),
-            reason: callback_failure(&callback, err),
-        })
-    }
-}
-
-impl ImplicitSurface for PySurfaceRef {
-    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
-        self.call("value", a, finite_float)
-    }
-    fn gradient(&self, a: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
-        self.call("gradient", a, vector3)
-    }
-    fn hessian(&self, a: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
-        self.call("hessian", a, |x, name| {
-            let m = matrix(x, name, 3, 3)?;
-            Ok(Matrix3::from_fn(|i, j| m[(i, j)]))
-        })
-    }
-}
-
 /// The task contact of a Python constraint: the constraint and its surface (read from the
-/// object's `center`/`radius`, `point`/`normal` or `surface` attributes).
+/// object's `center`/`radius` or `point`/`normal` attributes, or the surface a
+/// `PointOnSurface` evaluates).
 fn task_constraint(c: &Bound<'_, PyConstraint>) -> PyResult<TaskConstraint> {
     let shared = c.get().shared();
     let name = shared.name().to_string();
@@ -144,24 +100,18 @@ fn task_constraint(c: &Bound<'_, PyConstraint>) -> PyResult<TaskConstraint> {
             },
             ContactKind::Disc,
         ),
-        _ => match any.getattr_opt("surface")? {
-            Some(s) if !s.is_none() => (
-                Surface::Implicit(Arc::new(PySurfaceRef { object: s.unbind() })),
+        _ => match any.cast::<PyPointOnSurface>() {
+            // the surface the constraint evaluates: ready-made (in Rust) or a Python object
+            Ok(p) => (
+                Surface::Implicit(p.get().implicit_surface()),
                 ContactKind::Point,
             ),
-            _ => match any.cast::<PyPointOnSurface>() {
-                // a ready-made surface (sphere, cylinder, torus), evaluated in Rust
-                Ok(p) => (
-                    Surface::Implicit(p.get().implicit_surface()),
-                    ContactKind::Point,
-                ),
-                Err(_) => {
-                    return Err(input_error(format!(
-                        "constraint '{name}' has no surface paths can run on (needs a \
-                         DiscOnSphere, a DiscOnPlane or a PointOnSurface)"
-                    )));
-                }
-            },
+            Err(_) => {
+                return Err(input_error(format!(
+                    "constraint '{name}' has no surface paths can run on (needs a \
+                     DiscOnSphere, a DiscOnPlane or a PointOnSurface)"
+                )));
+            }
         },
     };
     Ok(TaskConstraint::with_surface(shared, surface, kind))
