@@ -116,7 +116,16 @@ where
         }
         Some(outcome)
     };
-    let threads = options.thread_count(total);
+    map_on_pool(configs, options.thread_count(total), one)
+}
+
+/// `items.map(one)` in input order on a pool of `threads` threads (in the caller's thread
+/// when `threads ≤ 1` or the pool cannot be built).
+fn map_on_pool<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    one: impl Fn(&T) -> R + Sync + Send,
+) -> Vec<R> {
     let pool = if threads > 1 {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -127,20 +136,25 @@ where
         None
     };
     match pool {
-        // with_max_len(1): every variant can be stolen on its own (runs differ in length)
-        Some(pool) => pool.install(|| configs.par_iter().with_max_len(1).map(one).collect()),
-        None => configs.iter().map(one).collect(),
+        // with_max_len(1): every item can be stolen on its own (runs differ in length)
+        Some(pool) => pool.install(|| items.par_iter().with_max_len(1).map(one).collect()),
+        None => items.iter().map(one).collect(),
     }
+}
+
+/// The message of a caught panic.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string())
 }
 
 /// [`PolishSphere::run`], with a panic turned into an error.
 fn run_isolated(config: &PolishSphere) -> Result<SimResult> {
     catch_unwind(AssertUnwindSafe(|| config.run())).unwrap_or_else(|payload| {
-        let message = payload
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| payload.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown panic".to_string());
+        let message = panic_message(payload.as_ref());
         Err(Error::Integration {
             reason: format!("the run panicked: {message}"),
         })
@@ -167,11 +181,7 @@ where
     let one = |(task, opts): &(Task, SimOptions)| {
         let outcome = catch_unwind(AssertUnwindSafe(|| crate::simulate::simulate(task, opts)))
             .unwrap_or_else(|payload| {
-                let message = payload
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| payload.downcast_ref::<String>().cloned())
-                    .unwrap_or_else(|| "unknown panic".to_string());
+                let message = panic_message(payload.as_ref());
                 Err(RunFailure {
                     error: Error::Integration {
                         reason: format!("the run panicked: {message}"),
@@ -187,20 +197,7 @@ where
         progress(*count, total);
         outcome
     };
-    let threads = options.thread_count(total);
-    let pool = if threads > 1 {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("hfmc-batch-{i}"))
-            .build()
-            .ok()
-    } else {
-        None
-    };
-    match pool {
-        Some(pool) => pool.install(|| tasks.par_iter().with_max_len(1).map(one).collect()),
-        None => tasks.iter().map(one).collect(),
-    }
+    map_on_pool(tasks, options.thread_count(total), one)
 }
 
 /// One variant of `base` per value, `set(&mut variant, value)` applied to a copy of `base`:
