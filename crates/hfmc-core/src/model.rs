@@ -37,6 +37,19 @@ pub struct JointLimits {
     pub velocity: f64,
 }
 
+/// Friction in a joint, as the URDF's `<dynamics damping friction>` gives it (both `≥ 0`,
+/// 0 when absent): the joint's friction torque (force for a prismatic joint) is
+/// `−damping · q̇ − friction · sign(q̇)` (N·m·s/rad or N·s/m, and N·m or N). The model's own
+/// algorithms ignore it (the paper's arm is frictionless); a plant that models joint
+/// friction reads it from [`Model::joint_dynamics`].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct JointDynamics {
+    /// Viscous coefficient.
+    pub damping: f64,
+    /// Coulomb (dry) friction magnitude.
+    pub friction: f64,
+}
+
 /// A mimic coupling `q[joint] = multiplier · q[mimicked] + offset` that the model does **not**
 /// enforce: each joint keeps its own coordinate (as Pinocchio does).
 #[derive(Clone, Debug, PartialEq)]
@@ -141,9 +154,44 @@ pub struct Model {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    dynamics: Vec<JointDynamics>,
 }
 
 impl Model {
+    /// The joints' friction coefficients in coordinate order (URDF `<dynamics>`; zero for a
+    /// joint without it and for models built with [`ModelBuilder`]).
+    pub fn joint_dynamics(&self) -> &[JointDynamics] {
+        &self.dynamics
+    }
+
+    /// The same model with these joint friction coefficients (n entries, each finite and
+    /// `≥ 0`).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong count, [`Error::InvalidParameter`] naming
+    /// the joint for a negative or non-finite coefficient.
+    pub fn with_joint_dynamics(mut self, dynamics: Vec<JointDynamics>) -> Result<Self> {
+        if dynamics.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                what: "joint dynamics",
+                expected: self.dof(),
+                got: dynamics.len(),
+            });
+        }
+        for (j, d) in self.joints.iter().zip(&dynamics) {
+            for (what, v) in [("damping", d.damping), ("friction", d.friction)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::InvalidParameter {
+                        what: format!("joint '{}' dynamics {what}", j.name),
+                        reason: format!("is {v}, must be finite and ≥ 0"),
+                    });
+                }
+            }
+        }
+        self.dynamics = dynamics;
+        Ok(self)
+    }
+
     /// Robot name.
     pub fn name(&self) -> &str {
         &self.name
@@ -505,6 +553,11 @@ impl ModelBuilder {
         self.joints.is_empty()
     }
 
+    /// The names of the joints added so far, in coordinate order.
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
+    }
+
     /// Validates and freezes the model: at least one joint, finite gravity, and every joint
     /// moving some mass or inertia (`Sᵢᵀ I_subtree Sᵢ > 0`, else M is singular).
     pub fn build(self) -> Result<Model> {
@@ -562,6 +615,7 @@ impl ModelBuilder {
             gravity: self.gravity,
             mimics: self.mimics,
             warnings: self.warnings,
+            dynamics: vec![JointDynamics::default(); n],
         })
     }
 }

@@ -35,6 +35,10 @@
 //! - Bodies are numbered depth-first from the root, a link's children in the order their
 //!   joints appear in the file. Every link becomes a [`crate::model::Frame`] named after it,
 //!   in the same depth-first order (the root first, on the base at the identity).
+//! - Joint friction: `<dynamics damping friction>` becomes the joint's
+//!   [`JointDynamics`] ([`Model::joint_dynamics`]; absent attributes and joints without the
+//!   element: 0). Both are checked as the other numbers, and a negative value is
+//!   [`Error::InvalidParameter`] naming the joint.
 //! - Limits: a `revolute` or `prismatic` joint with a `<limit>` element gets
 //!   [`JointLimits`] (for URDF ≥ 1.2 an omitted bound is ±∞, as urdf-rs reads it); one
 //!   without, and every `continuous` joint, has `limits: None`.
@@ -119,8 +123,8 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 pub use crate::model::InertiaCheck;
 use crate::model::{
-    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia_with,
-    merge_fixed_inertia,
+    Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder,
+    check_inertia_with, merge_fixed_inertia,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 
@@ -457,6 +461,8 @@ fn write_attributes(out: &mut String, node: roxmltree::Node<'_, '_>) {
 struct RawFacts {
     /// Joints that have a `<limit>` element.
     limited: HashSet<String>,
+    /// `<dynamics damping friction>` of the joints that have one (absent attributes: 0).
+    dynamics: HashMap<String, JointDynamics>,
 }
 
 /// Parses the raw XML (roxmltree: no recursion), checks it, and returns what it learnt with
@@ -490,6 +496,7 @@ fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
     let mut links = HashSet::new();
     let mut joints = HashSet::new();
     let mut limited = HashSet::new();
+    let mut dynamics = HashMap::new();
     let mut n_links = 0usize;
     for node in robot.children().filter(|n| n.is_element()) {
         match node.tag_name().name() {
@@ -557,11 +564,32 @@ fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
                         check_numbers(&mimic, a, 1, &element, &format!("mimic {a}"))?;
                     }
                 }
+                for dyn_node in children(&node, "dynamics") {
+                    let mut d = JointDynamics::default();
+                    for (a, slot) in [("damping", &mut d.damping), ("friction", &mut d.friction)] {
+                        let what = format!("dynamics {a}");
+                        check_numbers(&dyn_node, a, 1, &element, &what)?;
+                        if let Some(text) = dyn_node.attribute(a) {
+                            // checked above: exactly one finite number
+                            let v: f64 = text.trim().parse().map_err(|_| Error::UrdfParse {
+                                reason: format!("{what} of {element}"),
+                            })?;
+                            if v < 0.0 {
+                                return Err(Error::InvalidParameter {
+                                    what: format!("{what} of {element}"),
+                                    reason: format!("is {v}, must be ≥ 0"),
+                                });
+                            }
+                            *slot = v;
+                        }
+                    }
+                    dynamics.insert(name.to_string(), d);
+                }
             }
             _ => {}
         }
     }
-    Ok((RawFacts { limited }, shallow_copy(robot)))
+    Ok((RawFacts { limited, dynamics }, shallow_copy(robot)))
 }
 
 fn children<'a, 'input>(
@@ -967,7 +995,11 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
     for (_, m) in mimics {
         b.add_ignored_mimic(m);
     }
-    b.build()
+    let joint_dynamics: Vec<JointDynamics> = b
+        .joint_names()
+        .map(|name| raw.dynamics.get(name).copied().unwrap_or_default())
+        .collect();
+    b.build()?.with_joint_dynamics(joint_dynamics)
 }
 
 /// The [`Error::ClosedLoop`] for the cycle that `start` (a link the walk from the root did
