@@ -84,6 +84,21 @@ pub struct SimResult {
     pub solver: Vec<SolverSample>,
     /// Index of the partition in force at each sample.
     pub partition_index: Vec<usize>,
+    /// 1 in contact, 0 in flight (k; always 1 with bilateral contact).
+    pub contact_state: Vec<u8>,
+    /// What the F/T sensor reported (k×6, tool frame; the last reading before the sample
+    /// under sampled control; the true contact wrench for the ideal plant).
+    pub measured_wrench: Table,
+    /// The motor torques acting on the plant (k×n): the controller's, delayed and held
+    /// under sampled control, saturated with torque limits.
+    pub tau_applied: Table,
+    /// The tangential (friction) force of the contact on the tool (k×3, tool frame).
+    pub friction_force: Table,
+    /// Lift-offs and touch-downs, in time order.
+    pub events: Vec<crate::plant::PlantEvent>,
+    /// The wrench-cone check at the control samples (runs with a plant and sampled
+    /// control; default otherwise).
+    pub cone_check: crate::plant::ConeCheck,
     /// Totals.
     pub stats: RunStats,
     /// The run's parameters, as strings (written into the log's `hfmc.run` record).
@@ -122,6 +137,12 @@ impl SimResult {
             ref_twist: Table::new(6),
             solver: Vec::new(),
             partition_index: Vec::new(),
+            contact_state: Vec::new(),
+            measured_wrench: Table::new(6),
+            tau_applied: Table::new(n),
+            friction_force: Table::new(3),
+            events: Vec::new(),
+            cone_check: crate::plant::ConeCheck::default(),
             stats: RunStats::default(),
             metadata: Vec::new(),
         }

@@ -234,6 +234,9 @@ impl PolishSphere {
             q0: None,
             // q̇(0) = 0: everything on the reference but the disc's spin
             qd0: Some(vec![0.0; 6]),
+            plant: None,
+            control_rate: None,
+            delay: 0,
         };
         Ok((task, options))
     }

@@ -22,6 +22,8 @@ use crate::integrators::{
     Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, SolveReport, Stats,
 };
 use crate::paths::{Path, TaskConstraint};
+use crate::plant::Plant;
+use crate::plant::run::{OutputSample, PlantLoop, Recorder};
 use crate::result::{RunStats, SimResult};
 use crate::simulation::{ClosedLoop, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
@@ -93,6 +95,13 @@ pub struct SimOptions {
     pub q0: Option<Vec<f64>>,
     /// `q̇(0)` (`None`: `q̇_d(0)`).
     pub qd0: Option<Vec<f64>>,
+    /// The plant (`None`: the exact model, bilateral, frictionless: the paper's).
+    pub plant: Option<Plant>,
+    /// The controller's rate (Hz; `None`: continuous, the paper's): zero-order hold, each
+    /// sample a declared discontinuity.
+    pub control_rate: Option<f64>,
+    /// Delay of the applied torque in whole control samples (needs `control_rate`).
+    pub delay: usize,
 }
 
 /// Default `rtol` of [`SimOptions`].
@@ -117,6 +126,9 @@ impl Default for SimOptions {
             recording: Recording::Full,
             q0: None,
             qd0: None,
+            plant: None,
+            control_rate: None,
+            delay: 0,
         }
     }
 }
@@ -152,10 +164,22 @@ impl std::error::Error for RunFailure {
 pub type TaskClosedLoop =
     ClosedLoop<Arc<dyn Constraint>, Box<dyn MotionLaw>, Box<dyn ForceLaw>, TaskReference>;
 
+/// What a prepared run integrates.
+enum Engine {
+    /// The paper's ideal plant under continuous control.
+    Ideal(TaskClosedLoop),
+    /// A [`Plant`] or sampled control ([`crate::plant::run`]).
+    Plant(Box<PlantLoop>),
+}
+
 /// A run's set-up (reference, partitions, controller, initial state), reusable for
 /// several integrations.
 pub struct PreparedSimulation {
-    closed_loop: TaskClosedLoop,
+    engine: Engine,
+    /// The model of the recorded robot (the plant's).
+    plant_model: Model,
+    /// Constraint rows m.
+    m: usize,
     path: Arc<dyn Path>,
     constraint: TaskConstraint,
     options: SimOptions,
@@ -250,7 +274,47 @@ pub fn prepare(
             Some(sys),
         ),
     };
-    let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
+    let plant_model_used = plant.model().clone();
+    let m = plant.dim();
+    let engine = if options.plant.is_some() || options.control_rate.is_some() {
+        let p = options.plant.clone().unwrap_or_default();
+        p.validate(&task.model, &task.frame)?;
+        let (plant_robot, model_sys) = match (&p.robot, model_sys) {
+            (Some(r), ms) => (
+                ConstrainedRobot::with_frame_name(
+                    r.clone(),
+                    task.constraint.constraint().clone(),
+                    &task.frame,
+                )?,
+                ms.unwrap_or(plant),
+            ),
+            (None, Some(ms)) => (plant, ms),
+            (None, None) => (plant.clone(), plant),
+        };
+        let plant_model_used = plant_robot.model().clone();
+        let lp = PlantLoop::new(
+            model_sys,
+            controller,
+            reference,
+            plant_robot,
+            &p,
+            options.gamma,
+            options.control_rate,
+            options.delay,
+        )?;
+        (Engine::Plant(Box::new(lp)), plant_model_used)
+    } else {
+        if options.delay > 0 {
+            return Err(hfmc_core::Error::InvalidParameter {
+                what: "delay".into(),
+                reason: format!("is {} samples, but there is no control_rate", options.delay),
+            }
+            .into());
+        }
+        let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
+        (Engine::Ideal(closed_loop), plant_model_used)
+    };
+    let (engine, plant_model_used) = engine;
     let steps = (t_end / options.output_dt).round() as usize;
     let mut outputs: Vec<f64> = (0..=steps).map(|i| i as f64 * options.output_dt).collect();
     if let Some(last) = outputs.last_mut() {
@@ -261,7 +325,9 @@ pub fn prepare(
     }
     let metadata = task_metadata(task, options, t_end);
     Ok(PreparedSimulation {
-        closed_loop,
+        engine,
+        plant_model: plant_model_used,
+        m,
         path: task.path.clone(),
         constraint: task.constraint.clone(),
         options: options.clone(),
@@ -335,7 +401,10 @@ impl PreparedSimulation {
 
     /// One evaluation of the closed loop's right-hand side `ż = f(t, z)`.
     pub fn rhs(&mut self, t: f64, z: &[f64], dz: &mut [f64]) -> Result<()> {
-        self.closed_loop.evaluate(t, z, Some(dz))
+        match &mut self.engine {
+            Engine::Ideal(cl) => cl.evaluate(t, z, Some(dz)),
+            Engine::Plant(lp) => lp.evaluate(t, z, Some(dz)),
+        }
     }
 
     /// Declared discontinuities (partition switches, path breakpoints).
@@ -348,9 +417,21 @@ impl PreparedSimulation {
         &self.outputs
     }
 
-    /// The closed loop (plant, controller, reference).
-    pub fn closed_loop_mut(&mut self) -> &mut TaskClosedLoop {
-        &mut self.closed_loop
+    /// The closed loop (plant, controller, reference) of a run without a [`Plant`] and
+    /// with continuous control (`None` otherwise: see [`Self::plant_loop_mut`]).
+    pub fn closed_loop_mut(&mut self) -> Option<&mut TaskClosedLoop> {
+        match &mut self.engine {
+            Engine::Ideal(cl) => Some(cl),
+            Engine::Plant(_) => None,
+        }
+    }
+
+    /// The plant loop of a run with a [`Plant`] or sampled control.
+    pub fn plant_loop_mut(&mut self) -> Option<&mut PlantLoop> {
+        match &mut self.engine {
+            Engine::Ideal(_) => None,
+            Engine::Plant(lp) => Some(lp),
+        }
     }
 
     /// Replaces the run's metadata (a named instance such as the paper's keeps its own).
@@ -360,12 +441,21 @@ impl PreparedSimulation {
 
     /// Integrates and records.
     pub fn run(&mut self) -> std::result::Result<SimResult, RunFailure> {
-        let n = self.closed_loop.dof();
-        let m = self.closed_loop.plant().dim();
-        let empty = |s: &Self, error: Error| RunFailure {
+        if matches!(self.engine, Engine::Plant(_)) {
+            return self.run_plant();
+        }
+        let m = self.m;
+        let plant_model = &self.plant_model;
+        let empty = |error: Error| RunFailure {
             error,
-            partial: Box::new(SimResult::new(s.closed_loop.plant().model().clone(), m)),
+            partial: Box::new(SimResult::new(plant_model.clone(), m)),
         };
+        let Engine::Ideal(closed_loop) = &mut self.engine else {
+            return Err(empty(Error::Integration {
+                reason: "internal: no closed loop".into(),
+            }));
+        };
+        let n = closed_loop.dof();
         let opts = Options::new(self.options.rtol, self.options.atol);
         let mut times: Vec<f64> = Vec::with_capacity(self.outputs.len());
         let mut states: Vec<f64> = Vec::with_capacity(self.outputs.len() * 2 * n);
@@ -386,11 +476,11 @@ impl PreparedSimulation {
             IntegratorKind::Adams => {
                 let mut a = match Adams::new(2 * n, opts) {
                     Ok(a) => a,
-                    Err(e) => return Err(empty(self, integration_error(e))),
+                    Err(e) => return Err(empty(integration_error(e))),
                 };
                 integrate(
                     &mut a,
-                    &mut self.closed_loop,
+                    closed_loop,
                     &self.z0,
                     &self.outputs,
                     &self.discontinuities,
@@ -400,11 +490,11 @@ impl PreparedSimulation {
             IntegratorKind::Rk45 => {
                 let mut a = match Dopri5::new(2 * n, opts) {
                     Ok(a) => a,
-                    Err(e) => return Err(empty(self, integration_error(e))),
+                    Err(e) => return Err(empty(integration_error(e))),
                 };
                 integrate(
                     &mut a,
-                    &mut self.closed_loop,
+                    closed_loop,
                     &self.z0,
                     &self.outputs,
                     &self.discontinuities,
@@ -413,7 +503,7 @@ impl PreparedSimulation {
             }
         };
         let wall_s = start.elapsed().as_secs_f64();
-        let mut result = SimResult::new(self.closed_loop.plant().model().clone(), m);
+        let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
         result.stats = RunStats {
             steps: stats.steps,
@@ -442,6 +532,86 @@ impl PreparedSimulation {
         }
     }
 
+    /// [`Self::run`] with a [`Plant`] or sampled control ([`crate::plant::run`]).
+    fn run_plant(&mut self) -> std::result::Result<SimResult, RunFailure> {
+        let mut result = SimResult::new(self.plant_model.clone(), self.m);
+        result.metadata = self.metadata.clone();
+        let Engine::Plant(lp) = &mut self.engine else {
+            return Err(RunFailure {
+                error: Error::Integration {
+                    reason: "internal: no plant loop".into(),
+                },
+                partial: Box::new(result),
+            });
+        };
+        let lp: &mut PlantLoop = lp;
+        let n2 = self.z0.len();
+        let opts = Options::new(self.options.rtol, self.options.atol);
+        let mut rec = PlantRecorder {
+            result: &mut result,
+            full: self.options.recording == Recording::Full,
+            path: self.path.as_ref(),
+            constraint: &self.constraint,
+        };
+        let mut events = Vec::new();
+        let start = Instant::now();
+        let outcome = match self.options.integrator {
+            IntegratorKind::Adams => match Adams::new(n2, opts) {
+                Ok(mut a) => {
+                    let r = crate::plant::run::drive(
+                        lp,
+                        &mut a,
+                        &self.z0,
+                        &self.outputs,
+                        &self.discontinuities,
+                        &mut events,
+                        &mut rec,
+                    );
+                    (r, *a.stats())
+                }
+                Err(e) => (Err(integration_error(e)), Stats::default()),
+            },
+            IntegratorKind::Rk45 => match Dopri5::new(n2, opts) {
+                Ok(mut a) => {
+                    let r = crate::plant::run::drive(
+                        lp,
+                        &mut a,
+                        &self.z0,
+                        &self.outputs,
+                        &self.discontinuities,
+                        &mut events,
+                        &mut rec,
+                    );
+                    (r, *a.stats())
+                }
+                Err(e) => (Err(integration_error(e)), Stats::default()),
+            },
+        };
+        let wall_s = start.elapsed().as_secs_f64();
+        let (outcome, stats) = outcome;
+        result.events = events;
+        result.cone_check = lp.cone_check();
+        result.stats = RunStats {
+            steps: stats.steps,
+            rejected: stats.rejected,
+            rhs_evals: stats.rhs_evals,
+            restarts: stats.restarts,
+            wall_s,
+        };
+        match outcome {
+            Ok(()) => Ok(result),
+            Err(e) => {
+                let t = result.t.last().copied().unwrap_or(0.0);
+                Err(RunFailure {
+                    error: Error::Integration {
+                        reason: format!("the run aborted at t = {t}: {e}"),
+                    },
+                    partial: Box::new(result),
+                })
+            }
+        }
+    }
+
     fn record(
         &mut self,
         r: &mut SimResult,
@@ -449,7 +619,10 @@ impl PreparedSimulation {
         states: &[f64],
         solver: &[SolverSample],
     ) -> Result<()> {
-        let n = self.closed_loop.dof();
+        let Engine::Ideal(closed_loop) = &mut self.engine else {
+            return Ok(());
+        };
+        let n = closed_loop.dof();
         let full = self.options.recording == Recording::Full;
         for (i, &t) in times.iter().enumerate() {
             let z = &states[i * 2 * n..(i + 1) * 2 * n];
@@ -460,12 +633,12 @@ impl PreparedSimulation {
             if !full {
                 continue;
             }
-            self.closed_loop.evaluate(t, z, None)?;
-            let (q_ref, qd_ref, qdd_ref) = self.closed_loop.joint_reference();
+            closed_loop.evaluate(t, z, None)?;
+            let (q_ref, qd_ref, qdd_ref) = closed_loop.joint_reference();
             r.q_ref.push(q_ref);
             r.qd_ref.push(qd_ref);
             r.qdd_ref.push(qdd_ref);
-            let out = self.closed_loop.control_output();
+            let out = closed_loop.control_output();
             r.tau.push(out.tau.as_slice());
             r.tau_motion.push(out.tau_motion.as_slice());
             r.tau_force.push(out.tau_force.as_slice());
@@ -473,16 +646,16 @@ impl PreparedSimulation {
             r.e_u.push(out.e_u.as_slice());
             r.ed_u.push(out.e_u_dot.as_slice());
             r.partition_index.push(out.partition_index);
-            let cd = self.closed_loop.plant_data();
+            let cd = closed_loop.plant_data();
             r.lam.push(cd.lambda()?.as_slice());
-            let w = self.closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
+            let w = closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
             r.force.push(&[w[0], w[1], w[2]]);
             r.torque.push(&[w[3], w[4], w[5]]);
             let (gap, tilt) = self.constraint.drift(cd.pose()?)?;
             r.gap.push(gap);
             r.axis_angle.push(tilt);
             r.cone_margin.push(cone_margin(
-                self.closed_loop.plant().constraint().cone(),
+                closed_loop.plant().constraint().cone(),
                 cd.lambda()?.as_slice(),
             )?);
             r.omega.push(cd.twist()?.ang.as_slice());
@@ -492,6 +665,11 @@ impl PreparedSimulation {
             // row-major R_d: the column-major storage of its transpose
             r.ref_rotation.push(g.pose.rot.transpose().as_slice());
             r.ref_twist.push(g.twist.to_vector().as_slice());
+            // the ideal plant: always in contact, a perfect sensor, τ applied as commanded
+            r.contact_state.push(1);
+            r.measured_wrench.push(w.as_slice());
+            r.tau_applied.push(out.tau.as_slice());
+            r.friction_force.push(&[0.0; 3]);
         }
         Ok(())
     }
@@ -508,4 +686,72 @@ pub fn simulate(task: &Task, options: &SimOptions) -> std::result::Result<SimRes
         )),
     })?;
     p.run()
+}
+
+/// Records the outputs of a plant run ([`crate::plant::run::drive`]).
+struct PlantRecorder<'a> {
+    result: &'a mut SimResult,
+    full: bool,
+    path: &'a dyn Path,
+    constraint: &'a TaskConstraint,
+}
+
+impl Recorder for PlantRecorder<'_> {
+    fn record(&mut self, lp: &mut PlantLoop, s: OutputSample<'_>) -> Result<()> {
+        let r = &mut *self.result;
+        let n = s.z.len() / 2;
+        let (t, z) = (s.t, s.z);
+        r.t.push(t);
+        r.q.push(&z[..n]);
+        r.qd.push(&z[n..]);
+        r.solver.push(s.solver);
+        let contact = lp.plant().phase() == crate::plant::Phase::Contact;
+        r.contact_state.push(u8::from(contact));
+        if !self.full {
+            return Ok(());
+        }
+        lp.evaluate(t, z, None)?;
+        let (q_ref, qd_ref, qdd_ref) = lp.joint_reference_at(t)?;
+        r.q_ref.push(q_ref);
+        r.qd_ref.push(qd_ref);
+        r.qdd_ref.push(qdd_ref);
+        let out = lp.controller().output();
+        r.tau.push(out.tau.as_slice());
+        r.tau_motion.push(out.tau_motion.as_slice());
+        r.tau_force.push(out.tau_force.as_slice());
+        r.lam_ref.push(out.lambda_ref.as_slice());
+        r.e_u.push(out.e_u.as_slice());
+        r.ed_u.push(out.e_u_dot.as_slice());
+        r.partition_index.push(out.partition_index);
+        let plant = lp.plant();
+        let cd = plant.data();
+        let m = r.lam.width;
+        if contact {
+            r.lam.push(cd.lambda()?.as_slice());
+            r.cone_margin.push(cone_margin(
+                plant.robot().constraint().cone(),
+                cd.lambda()?.as_slice(),
+            )?);
+        } else {
+            r.lam.push(&vec![0.0; m]);
+            r.cone_margin.push(f64::NAN);
+        }
+        let w = *plant.contact_wrench();
+        r.force.push(&[w[0], w[1], w[2]]);
+        r.torque.push(&[w[3], w[4], w[5]]);
+        r.friction_force.push(plant.friction_force().as_slice());
+        r.tau_applied.push(plant.tau_motor().as_slice());
+        let (gap, tilt) = self.constraint.drift(cd.pose()?)?;
+        r.gap.push(gap);
+        r.axis_angle.push(tilt);
+        r.omega.push(cd.twist()?.ang.as_slice());
+        r.position.push(cd.pose()?.trans.as_slice());
+        let measured = lp.reading_at(t, &w)?;
+        r.measured_wrench.push(measured.as_slice());
+        let g = self.path.eval(t)?;
+        r.ref_position.push(g.pose.trans.as_slice());
+        r.ref_rotation.push(g.pose.rot.transpose().as_slice());
+        r.ref_twist.push(g.twist.to_vector().as_slice());
+        Ok(())
+    }
 }

@@ -108,6 +108,78 @@ macro_rules! impl_integrator {
                     .drive(&mut self.st, sys, output_times, discontinuities, callback)
             }
 
+            /// Stepwise use, for a driver of its own (a hybrid simulation that locates
+            /// events on the dense output): a fresh start at `(t0, y0)` of a segment that
+            /// ends at the declared discontinuity `t_stop > t0` (the right-hand side is
+            /// evaluated only strictly inside `(t0, t_stop)`). Take the steps with
+            /// [`step_segment`](Self::step_segment). The statistics keep counting (a
+            /// `solve` resets them); each call counts as a restart. Does not allocate.
+            pub fn begin_segment(
+                &mut self,
+                t0: f64,
+                y0: &[f64],
+                t_stop: f64,
+            ) -> Result<(), $crate::integrators::IntegrationError> {
+                if y0.len() != self.drv.opts.dim {
+                    return Err($crate::integrators::IntegrationError::DimensionMismatch {
+                        what: "y0",
+                        expected: self.drv.opts.dim,
+                        found: y0.len(),
+                    });
+                }
+                if !(t0.is_finite() && t_stop.is_finite() && t_stop > t0)
+                    || y0.iter().any(|v| !v.is_finite())
+                {
+                    return Err($crate::integrators::IntegrationError::InvalidOptions {
+                        name: "begin_segment",
+                        reason: "needs finite t0 < t_stop and a finite y0",
+                    });
+                }
+                $crate::integrators::Stepper::set_state(&mut self.st, t0, y0);
+                self.drv.seg_lo = t0;
+                self.drv.seg_lo_disc = true;
+                self.drv.seg_hi = t_stop;
+                self.drv.needs_start = true;
+                self.drv.active = false;
+                self.drv.stats.restarts += 1;
+                Ok(())
+            }
+
+            /// One accepted step of the segment begun by
+            /// [`begin_segment`](Self::begin_segment), never beyond its end (landing on it
+            /// exactly when shortened); returns the time reached. The solution inside the
+            /// step is [`dense_output`](Self::dense_output). Does not allocate.
+            pub fn step_segment<S>(
+                &mut self,
+                sys: &mut S,
+            ) -> Result<f64, $crate::integrators::IntegrationError>
+            where
+                S: $crate::integrators::OdeSystem + ?Sized,
+            {
+                let seg = $crate::integrators::Segment {
+                    lo: self.drv.seg_lo,
+                    lo_disc: true,
+                    hi: self.drv.seg_hi,
+                    hi_disc: true,
+                };
+                if self.drv.needs_start {
+                    $crate::integrators::Stepper::start(
+                        &mut self.st,
+                        sys,
+                        &seg,
+                        &mut self.drv.stats,
+                    )?;
+                    self.drv.needs_start = false;
+                }
+                $crate::integrators::Stepper::step(&mut self.st, sys, &seg, &mut self.drv.stats)?;
+                Ok($crate::integrators::Stepper::t(&self.st))
+            }
+
+            /// The solution at `t` inside the last step (its dense output) into `out`.
+            pub fn dense_output(&self, t: f64, out: &mut [f64]) {
+                $crate::integrators::Stepper::interpolate(&self.st, t, out);
+            }
+
             /// Statistics of the integration since the last `solve`.
             pub fn stats(&self) -> &$crate::integrators::Stats {
                 &self.drv.stats
@@ -712,6 +784,8 @@ pub(crate) struct Driver {
     pub seg_lo: f64,
     /// Whether `seg_lo` is a discontinuity.
     pub seg_lo_disc: bool,
+    /// Right end of a stepwise segment ([`Dopri5::begin_segment`]).
+    pub seg_hi: f64,
 }
 
 impl Driver {
@@ -727,6 +801,7 @@ impl Driver {
             needs_start: false,
             seg_lo: 0.0,
             seg_lo_disc: false,
+            seg_hi: 0.0,
         }
     }
 

@@ -1,0 +1,193 @@
+//! Target 1 of issue 9 (the analytic lift-off): a Cartesian robot (prismatic x, y, z) with
+//! its tool point on the plane z = 0, gravity on, commanded 20 N, then −5 N for 0.2 s,
+//! then 20 N again, under 1 kHz sampled control and a unilateral contact. The feedforward
+//! force law gives τ_z = m_z g − λ_d on this robot (M diagonal, E_q = e_z), so in flight
+//! z̈ = −λ_d / m_z exactly: the tool rises with 5/m_z from the sample where −5 N starts,
+//! falls with 20/m_z from the sample where 20 N is back, and touches down at the root of
+//! a quadratic. Lift-off time, touch-down time and velocity are compared with that closed
+//! form, and the contact's own invariants (λ_n ≥ 0 in contact, no penetration) are checked.
+
+use std::sync::Arc;
+
+use hfmc_core::constraints::ImplicitSurface;
+use hfmc_core::urdf::{UrdfOptions, from_urdf_str};
+use hfmc_sim::paths::{TaskConstraint, WaypointOptions, waypoints};
+use hfmc_sim::plant::{ContactModel, EventKind, Plant};
+use hfmc_sim::simulate::{SimOptions, simulate};
+use hfmc_sim::task::{Task, TaskWrench};
+use nalgebra::{Matrix3, Vector3, Vector6};
+
+const URDF: &str = r#"<robot name="cartesian">
+  <link name="base"/>
+  <link name="carriage_x"><inertial><mass value="3"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="carriage_y"><inertial><mass value="2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="tool"><inertial><mass value="1.5"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage_x"/>
+    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
+  <joint name="y" type="prismatic"><parent link="carriage_x"/><child link="carriage_y"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
+  <joint name="z" type="prismatic"><parent link="carriage_y"/><child link="tool"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
+</robot>"#;
+
+/// The plane z = 0, ψ = z (outside: above).
+struct Floor;
+
+impl ImplicitSurface for Floor {
+    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
+        Ok(a.z)
+    }
+    fn gradient(&self, _: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
+        Ok(Vector3::z())
+    }
+    fn hessian(&self, _: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
+        Ok(Matrix3::zeros())
+    }
+}
+
+const T_PULL: f64 = 0.3;
+const T_PUSH: f64 = 0.5;
+const RATE: f64 = 1000.0;
+
+fn task() -> Task {
+    let model = from_urdf_str(URDF, &UrdfOptions::default()).unwrap();
+    let floor = TaskConstraint::point_on_surface(Arc::new(Floor));
+    let pts = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.04, 0.02, 0.0)];
+    let path = waypoints(&floor, &pts, &WaypointOptions::default()).unwrap();
+    let wrench = TaskWrench::Function(Arc::new(|t| {
+        let f = if (T_PULL..T_PUSH).contains(&t) {
+            -5.0
+        } else {
+            20.0
+        };
+        Ok(Vector6::new(0.0, 0.0, f, 0.0, 0.0, 0.0))
+    }));
+    Task::new(model, floor, Arc::new(path), "tool", wrench)
+}
+
+#[test]
+fn lift_off_flight_and_touch_down_match_the_closed_form() {
+    let task = task();
+    let m_z = 1.5;
+    let g = 9.81;
+    assert!((task.model.gravity().z + g).abs() < 1e-12);
+    let plant = Plant {
+        contact: ContactModel::Unilateral,
+        ..Plant::default()
+    };
+    let options = SimOptions {
+        plant: Some(plant),
+        control_rate: Some(RATE),
+        // tight tolerances: the closed form is compared to 1e-6 (s, m/s); the flight is a
+        // polynomial the integrators follow to round-off, what remains is the tolerance
+        // of the constrained phase and of the event location (1e-10 s)
+        rtol: 1e-10,
+        atol: 1e-12,
+        t_end: Some(1.0),
+        ..SimOptions::default()
+    };
+    let r = simulate(&task, &options).unwrap();
+    // the samples where the commanded force switches (k·h, as the loop computes them)
+    let h = 1.0 / RATE;
+    let sample_at = |t: f64| (0..).map(|k| k as f64 * h).find(|&tk| tk >= t).unwrap();
+    let t1 = sample_at(T_PULL);
+    let t2 = sample_at(T_PUSH);
+    // closed form
+    let a1 = 5.0 / m_z;
+    let a2 = 20.0 / m_z;
+    let dt = t2 - t1;
+    let (z2, v2) = (0.5 * a1 * dt * dt, a1 * dt);
+    let s = (v2 + (v2 * v2 + 2.0 * a2 * z2).sqrt()) / a2;
+    let t_td = t2 + s;
+    let v_td = v2 - a2 * s;
+    println!("events: {:?}", r.events);
+    assert_eq!(r.events.len(), 2, "{:?}", r.events);
+    let (lo, td) = (r.events[0], r.events[1]);
+    assert_eq!(lo.kind, EventKind::LiftOff);
+    assert_eq!(td.kind, EventKind::TouchDown);
+    println!(
+        "lift-off  t = {:.12} s (closed form {t1:.12}, error {:.2e})",
+        lo.t,
+        (lo.t - t1).abs()
+    );
+    println!(
+        "touch-down t = {:.12} s (closed form {t_td:.12}, error {:.2e})",
+        td.t,
+        (td.t - t_td).abs()
+    );
+    println!(
+        "touch-down velocity {:.12} m/s (closed form {v_td:.12}, error {:.2e})",
+        td.normal_rate_before,
+        (td.normal_rate_before - v_td).abs()
+    );
+    println!(
+        "flight {:.9} s, apex {:.9} m",
+        td.t - lo.t,
+        z2 + v2 * v2 / (2.0 * a2)
+    );
+    assert!((lo.t - t1).abs() < 1e-6);
+    assert!((td.t - t_td).abs() < 1e-6);
+    assert!((td.normal_rate_before - v_td).abs() < 1e-6);
+    // plastic impact: the normal velocity vanishes
+    assert!(td.normal_rate_after.abs() < 1e-9);
+    // the flight itself: z on the output grid against the closed form
+    let mut worst_z = 0.0f64;
+    let mut worst_lambda = f64::INFINITY;
+    let mut worst_gap = f64::INFINITY;
+    for i in 0..r.len() {
+        let t = r.t[i];
+        let z = r.q.row(i)[2];
+        let expected = if t <= t1 {
+            0.0
+        } else if t <= t2 {
+            0.5 * a1 * (t - t1).powi(2)
+        } else if t <= t_td {
+            z2 + v2 * (t - t2) - 0.5 * a2 * (t - t2).powi(2)
+        } else {
+            0.0
+        };
+        worst_z = worst_z.max((z - expected).abs());
+        let in_contact = r.contact_state[i] == 1;
+        assert_eq!(
+            in_contact,
+            t <= lo.t || t >= td.t,
+            "contact state at t = {t}"
+        );
+        if in_contact {
+            worst_lambda = worst_lambda.min(r.force.row(i)[2]);
+        }
+        worst_gap = worst_gap.min(r.gap[i]);
+    }
+    println!("worst |z − z_closed form| {worst_z:.2e} m");
+    println!("smallest λ_n in contact {worst_lambda:.6} N, smallest gap {worst_gap:.2e} m");
+    assert!(worst_z < 1e-6);
+    assert!(worst_lambda >= -1e-9);
+    assert!(worst_gap >= -1e-9);
+    // back on the surface the commanded 20 N holds again
+    let last = r.len() - 1;
+    assert!((r.force.row(last)[2] - 20.0).abs() < 1e-6);
+}
+
+#[test]
+fn bilateral_contact_pulls_the_tool_with_the_surface() {
+    // the same run with the paper's bilateral contact: no event, λ_n = −5 N held
+    let task = task();
+    let options = SimOptions {
+        plant: Some(Plant::default()),
+        control_rate: Some(RATE),
+        t_end: Some(0.4),
+        ..SimOptions::default()
+    };
+    let r = simulate(&task, &options).unwrap();
+    assert!(r.events.is_empty());
+    assert!(r.contact_state.iter().all(|&c| c == 1));
+    let i = r.t.iter().position(|&t| t > 0.35).unwrap();
+    assert!(
+        (r.force.row(i)[2] + 5.0).abs() < 1e-6,
+        "{}",
+        r.force.row(i)[2]
+    );
+}
