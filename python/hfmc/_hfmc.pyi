@@ -383,6 +383,48 @@ class _RunStats(TypedDict):
     restarts: int
     wall_s: float
 
+class _PlantEvent(TypedDict):
+    t: float
+    kind: Literal["lift_off", "touch_down"]
+    normal_rate_before: float
+    normal_rate_after: float
+
+class _ConeCheck(TypedDict):
+    samples: int
+    outside: int
+    worst_margin: float
+    worst_t: float
+
+@final
+class Plant:
+    """A plant that differs from the controller's ideal (docs/tasks.md, "Plant")."""
+
+    def __new__(
+        cls,
+        robot: Optional[Robot] = None,
+        contact: Literal["bilateral", "unilateral"] = "bilateral",
+        restitution: float = 0.0,
+        friction: float = 0.0,
+        viscous_friction: float = 0.0,
+        joint_friction: bool = False,
+        torque_limits: bool = False,
+        ft_noise: Optional[Union[float, npt.ArrayLike]] = None,
+        ft_bias: Optional[npt.ArrayLike] = None,
+        ft_cutoff_hz: Optional[float] = None,
+        seed: int = 0,
+        disturbance: Optional[Callable[[float], npt.ArrayLike]] = None,
+    ) -> Plant: ...
+    @property
+    def contact(self) -> str: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def viscous_friction(self) -> float: ...
+    @property
+    def sliding_velocity_scale(self) -> float: ...
+
 @final
 class SimResult:
     """The record of a run: every quantity of docs/polish-sphere.md §6 at every sample."""
@@ -437,6 +479,18 @@ class SimResult:
     def solver(self) -> _SolverTrace: ...
     @property
     def partition_index(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def contact_state(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def events(self) -> list[_PlantEvent]: ...
+    @property
+    def measured_wrench(self) -> _Matrix: ...
+    @property
+    def tau_applied(self) -> _Matrix: ...
+    @property
+    def friction_force(self) -> _Matrix: ...
+    @property
+    def cone_check(self) -> _ConeCheck: ...
     @property
     def stats(self) -> _RunStats: ...
     @property
@@ -647,13 +701,15 @@ class Task:
 
 def simulate(
     task: Task,
-    controller: Optional[Mapping[str, Any]] = None,
+    controller: Optional[Union[HybridController, Mapping[str, Any]]] = None,
     integrator: Optional[str] = None,
     rtol: Optional[float] = None,
     atol: Optional[float] = None,
     gamma: Optional[float] = None,
     t_end: Optional[float] = None,
     output_dt: Optional[float] = None,
-    plant: None = None,
+    plant: Optional[Plant] = None,
+    control_rate: Optional[float] = None,
+    delay: int = 0,
 ) -> SimResult: ...
 def task_defaults() -> dict[str, Any]: ...

@@ -396,6 +396,9 @@ pub struct PyHybridController {
     cone: String,
     kp: DMatrix<f64>,
     kd: DMatrix<f64>,
+    /// The options of `task.controller()` for a task's controller (`hfmc.simulate` builds
+    /// the same controller from them); `None` for one made by the constructor.
+    pub(crate) task_options: Option<hfmc_sim::task::ControllerOptions>,
 }
 
 #[pymethods]
@@ -537,6 +540,7 @@ impl PyHybridController {
             cone: cone.to_string(),
             kp,
             kd,
+            task_options: None,
         })
     }
 
@@ -734,6 +738,7 @@ impl PyHybridController {
             cone: cone.to_string(),
             kp: DMatrix::identity(f, f) * options.kp,
             kd: DMatrix::identity(f, f) * options.kd(),
+            task_options: Some(options.clone()),
         })
     }
 

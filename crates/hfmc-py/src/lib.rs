@@ -6,6 +6,7 @@ mod control;
 mod conversions;
 mod errors;
 mod integrators;
+mod plant;
 mod robot;
 mod scenarios;
 mod tasks;
@@ -38,5 +39,6 @@ fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tasks::custom, m)?)?;
     m.add_function(wrap_pyfunction!(tasks::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(tasks::task_defaults, m)?)?;
+    m.add_class::<plant::PyPlant>()?;
     Ok(())
 }

@@ -600,6 +600,65 @@ impl PySimResult {
         Ok(d)
     }
 
+    /// 1 in contact, 0 in flight, an int64 array (k,) (always 1 with bilateral contact).
+    #[getter]
+    fn contact_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let v: Vec<i64> = self
+            .inner
+            .contact_state
+            .iter()
+            .map(|&c| i64::from(c))
+            .collect();
+        v.to_pyarray(py)
+    }
+
+    /// Lift-offs and touch-downs: a list of dicts `{"t", "kind": "lift_off" | "touch_down",
+    /// "normal_rate_before", "normal_rate_after"}` in time order.
+    #[getter]
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+        let list = pyo3::types::PyList::empty(py);
+        for e in &self.inner.events {
+            let d = PyDict::new(py);
+            d.set_item("t", e.t)?;
+            d.set_item("kind", e.kind.name())?;
+            d.set_item("normal_rate_before", e.normal_rate_before)?;
+            d.set_item("normal_rate_after", e.normal_rate_after)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// What the F/T sensor reported (k, 6), tool frame.
+    #[getter]
+    fn measured_wrench<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        table_out(py, &self.inner.measured_wrench)
+    }
+
+    /// The motor torques acting on the plant (k, n): delayed, held and saturated.
+    #[getter]
+    fn tau_applied<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        table_out(py, &self.inner.tau_applied)
+    }
+
+    /// The tangential (friction) force of the contact on the tool (k, 3), tool frame.
+    #[getter]
+    fn friction_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        table_out(py, &self.inner.friction_force)
+    }
+
+    /// The wrench-cone check at the control samples in contact: a dict `{"samples",
+    /// "outside", "worst_margin", "worst_t"}`.
+    #[getter]
+    fn cone_check<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = &self.inner.cone_check;
+        let d = PyDict::new(py);
+        d.set_item("samples", c.samples)?;
+        d.set_item("outside", c.outside)?;
+        d.set_item("worst_margin", c.worst_margin)?;
+        d.set_item("worst_t", c.worst_t)?;
+        Ok(d)
+    }
+
     /// Index of the partition A_k in force at each sample, an int64 array (k,).
     #[getter]
     fn partition_index<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {

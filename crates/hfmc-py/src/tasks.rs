@@ -22,6 +22,7 @@ use crate::constraints::{PyConstrainedRobot, PyConstraint, PyPointOnSurface};
 use crate::control::PyHybridController;
 use crate::conversions::{finite_float, matrix_out, pose, twist, vector, vector_out, vector3};
 use crate::errors::{callback_failure, input_error, sim_err, with_note};
+use crate::plant::PyPlant;
 use crate::robot::PyRobot;
 use crate::scenarios::PySimResult;
 
@@ -497,11 +498,16 @@ impl PyJointReference {
     }
 }
 
-/// Simulates the task with the exact model (`plant=None`): `controller=None` is
-/// `task.controller()` with its defaults; `None` keywords take Rust's defaults (integrator
-/// "adams", rtol = atol = 1e-6, gamma 5, t_end the path's duration, output_dt 1e-3).
+/// Simulates the task: `controller=None` is `task.controller()` with its defaults; a
+/// `HybridController` returned by `task.controller(...)` is rebuilt from the same options
+/// (the same controller, from its state at t = 0), a dict gives `task.controller()`'s
+/// keywords. `plant=None` is the exact model (the paper's); an `hfmc.Plant` changes the
+/// plant. `control_rate` (Hz; `None`: continuous, the paper's) samples the controller with
+/// zero-order hold, its torque applied `delay` samples later. `None` keywords take Rust's
+/// defaults (integrator "adams", rtol = atol = 1e-6, gamma 5, t_end the path's duration,
+/// output_dt 1e-3). An exception raised by the plant's disturbance propagates unchanged.
 #[pyfunction]
-#[pyo3(signature = (task, controller=None, integrator=None, rtol=None, atol=None, gamma=None, t_end=None, output_dt=None, plant=None))]
+#[pyo3(signature = (task, controller=None, integrator=None, rtol=None, atol=None, gamma=None, t_end=None, output_dt=None, plant=None, control_rate=None, delay=0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     py: Python<'_>,
@@ -514,13 +520,19 @@ pub fn simulate(
     t_end: Option<f64>,
     output_dt: Option<f64>,
     plant: Option<&Bound<'_, PyAny>>,
+    control_rate: Option<f64>,
+    delay: usize,
 ) -> PyResult<PySimResult> {
-    if plant.is_some_and(|p| !p.is_none()) {
-        return Err(input_error(
-            "plant: only plant=None (the exact model) is supported so far; hfmc.Plant comes \
-             with the plant issue",
-        ));
-    }
+    let (plant, plant_errors) = match plant {
+        Some(p) if !p.is_none() => match p.cast::<PyPlant>() {
+            Ok(p) => {
+                let p = p.get();
+                (Some(p.inner.clone()), Some(p.errors.clone()))
+            }
+            Err(_) => return Err(input_error("plant: pass None or an hfmc.Plant")),
+        },
+        _ => (None, None),
+    };
     let d = SimOptions::default();
     let controller = match controller {
         None => d.controller.clone(),
@@ -559,13 +571,25 @@ pub fn simulate(
                     &s("cone", "report")?,
                 )?
             }
-            Err(_) => {
-                return Err(input_error(
-                    "controller: pass None (task.controller() with its defaults) or a dict of \
-                     task.controller()'s keywords; a HybridController object cannot be handed \
-                     back to hfmc.simulate yet",
-                ));
-            }
+            Err(_) => match c.cast::<PyHybridController>() {
+                Ok(h) => match &h.borrow().task_options {
+                    Some(o) => o.clone(),
+                    None => {
+                        return Err(input_error(
+                            "controller: this HybridController was not made by \
+                             task.controller(); pass task.controller(...), a dict of its \
+                             keywords, or None",
+                        ));
+                    }
+                },
+                Err(_) => {
+                    return Err(input_error(
+                        "controller: pass None (task.controller() with its defaults), the \
+                         HybridController returned by task.controller(...), or a dict of \
+                         task.controller()'s keywords",
+                    ));
+                }
+            },
         },
     };
     let options = SimOptions {
@@ -579,13 +603,26 @@ pub fn simulate(
         gamma: gamma.unwrap_or(d.gamma),
         t_end,
         output_dt: output_dt.unwrap_or(d.output_dt),
+        plant,
+        control_rate,
+        delay,
         ..d
     };
     let task = &task.get().inner;
+    if let Some(slot) = &plant_errors
+        && let Ok(mut s) = slot.lock()
+    {
+        *s = None;
+    }
     let r = py.detach(|| hfmc_sim::simulate(task, &options));
     match r {
         Ok(r) => Ok(PySimResult::from(r)),
         Err(f) => {
+            if let Some(slot) = &plant_errors
+                && let Some(err) = slot.lock().ok().and_then(|mut s| s.take())
+            {
+                return Err(err);
+            }
             let partial = f.partial;
             let err = match f.error {
                 hfmc_sim::Error::Integration { reason } if !partial.is_empty() => {

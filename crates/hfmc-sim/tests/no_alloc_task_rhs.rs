@@ -61,4 +61,46 @@ fn a_task_right_hand_side_does_not_allocate() {
     });
     assert_eq!(n, 0, "{n} allocations in 200 right-hand-side evaluations");
     assert!(dz.iter().all(|v| v.is_finite()));
+    // the realistic plant (issue 9): unilateral contact, Coulomb and viscous friction,
+    // joint friction, torque limits; under continuous control (the controller in the
+    // right-hand side) and under sampled control (the held torque), in contact and in flight
+    for rate in [None, Some(1000.0)] {
+        let options = SimOptions {
+            plant: Some(hfmc_sim::plant::Plant {
+                contact: hfmc_sim::plant::ContactModel::Unilateral,
+                friction: 0.3,
+                viscous_friction: 2.0,
+                joint_friction: true,
+                torque_limits: true,
+                ..Default::default()
+            }),
+            control_rate: rate,
+            ..SimOptions::default()
+        };
+        let mut run = prepare(&task, &options, None).unwrap();
+        let z = run.initial_state().to_vec();
+        let mut z_moving = z.clone();
+        for v in &mut z_moving[6..] {
+            *v = 0.3; // the disc slides: the Coulomb branch is taken
+        }
+        run.rhs(0.0, &z_moving, &mut dz).unwrap(); // warm-up
+        let n = allocations(|| {
+            for phase in [
+                hfmc_sim::plant::Phase::Contact,
+                hfmc_sim::plant::Phase::Free,
+            ] {
+                for k in 0..100 {
+                    let t = duration * k as f64 / 99.0;
+                    let lp = run.plant_loop_mut().unwrap();
+                    lp.set_phase(phase);
+                    run.rhs(t, &z_moving, &mut dz).unwrap();
+                }
+            }
+        });
+        assert_eq!(
+            n, 0,
+            "{n} allocations in 200 plant right-hand sides ({rate:?})"
+        );
+        assert!(dz.iter().all(|v| v.is_finite()));
+    }
 }

@@ -191,3 +191,44 @@ fn bilateral_contact_pulls_the_tool_with_the_surface() {
         r.force.row(i)[2]
     );
 }
+
+#[test]
+fn the_paper_run_on_a_realistic_plant_keeps_contact_and_slides_with_coulomb_friction() {
+    // target 4's run (the criterion bench `simulate/polish_sphere_realistic`): unilateral
+    // contact, μ = 0.3, 1 kHz sampled control, the paper's gains
+    let cfg = hfmc_sim::scenarios::PolishSphere::default();
+    let (task, mut options) = cfg.task().unwrap();
+    options.plant = Some(Plant {
+        contact: ContactModel::Unilateral,
+        friction: 0.3,
+        ..Plant::default()
+    });
+    options.control_rate = Some(RATE);
+    let r = simulate(&task, &options).unwrap();
+    println!(
+        "realistic paper run: {} steps, {} rhs, {} restarts, events {:?}, cone {:?}",
+        r.stats.steps, r.stats.rhs_evals, r.stats.restarts, r.events, r.cone_check
+    );
+    assert!(r.events.is_empty(), "{:?}", r.events);
+    assert!(r.contact_state.iter().all(|&c| c == 1));
+    // one check per control sample (3000 of them, t = 0 included)
+    assert_eq!(r.cone_check.samples, 3000);
+    // while sliding well above v_s = 1e-4 m/s the friction force is μ λ_n (to the
+    // regularisation, v/√(v² + v_s²) ≥ 1 − 5e-7 at 0.1 m/s)
+    let mut checked = 0;
+    for i in 0..r.len() {
+        let f = r.friction_force.row(i);
+        let fnorm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+        let lam_n = r.force.row(i)[2];
+        let t = r.t[i];
+        if t > 0.2 && t < 0.8 {
+            assert!(
+                (fnorm - 0.3 * lam_n).abs() < 1e-3 * lam_n,
+                "t = {t}: |f_t| = {fnorm}, λ_n = {lam_n}"
+            );
+            assert!(f[2].abs() < 1e-9);
+            checked += 1;
+        }
+    }
+    assert!(checked > 500);
+}

@@ -205,18 +205,41 @@ impl Plant {
     /// Checks the options against the task's robot `model` and tool `frame`.
     ///
     /// # Errors
+    /// [`hfmc_core::Error::InvalidParameter`] naming the option: those of
+    /// [`Self::check_options`], a plant robot with another number of joints or without the
+    /// tool frame.
+    pub fn validate(&self, model: &Model, frame: &str) -> Result<()> {
+        self.check_options()?;
+        if let Some(r) = &self.robot {
+            if r.dof() != model.dof() {
+                return Err(bad(
+                    "robot",
+                    format!(
+                        "'{}' has {} joints, the task's robot '{}' {}",
+                        r.name(),
+                        r.dof(),
+                        model.name(),
+                        model.dof()
+                    ),
+                ));
+            }
+            if r.frame_id(frame).is_err() {
+                return Err(bad(
+                    "robot",
+                    format!("'{}' has no frame '{frame}' (the task's tool)", r.name()),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The checks that need no task.
+    ///
+    /// # Errors
     /// [`hfmc_core::Error::InvalidParameter`] naming the option: a restitution outside
     /// `[0, 1]`, a negative or non-finite friction coefficient, a velocity scale that is
-    /// not finite and `> 0`, a plant robot with another number of joints or without the
-    /// tool frame; the sensor's errors of [`FtSensor::new`].
-    pub fn validate(&self, model: &Model, frame: &str) -> Result<()> {
-        let bad = |what: &str, reason: String| -> crate::Error {
-            hfmc_core::Error::InvalidParameter {
-                what: format!("plant {what}"),
-                reason,
-            }
-            .into()
-        };
+    /// not finite and `> 0`; the sensor's errors of [`FtSensor::new`].
+    pub fn check_options(&self) -> Result<()> {
         if !(self.restitution.is_finite() && (0.0..=1.0).contains(&self.restitution)) {
             return Err(bad(
                 "restitution",
@@ -238,27 +261,15 @@ impl Plant {
                 format!("is {vs}, must be finite and > 0"),
             ));
         }
-        if let Some(r) = &self.robot {
-            if r.dof() != model.dof() {
-                return Err(bad(
-                    "robot",
-                    format!(
-                        "'{}' has {} joints, the task's robot '{}' {}",
-                        r.name(),
-                        r.dof(),
-                        model.name(),
-                        model.dof()
-                    ),
-                ));
-            }
-            if r.frame_id(frame).is_err() {
-                return Err(bad(
-                    "robot",
-                    format!("'{}' has no frame '{frame}' (the task's tool)", r.name()),
-                ));
-            }
-        }
         FtSensor::new(self.sensor.clone())?;
         Ok(())
     }
+}
+
+fn bad(what: &str, reason: String) -> crate::Error {
+    hfmc_core::Error::InvalidParameter {
+        what: format!("plant {what}"),
+        reason,
+    }
+    .into()
 }

@@ -238,6 +238,11 @@ impl PlantLoop {
         &self.plant
     }
 
+    /// Sets the plant's phase (for tests and for a driver of its own).
+    pub fn set_phase(&mut self, phase: Phase) {
+        self.plant.set_phase(phase);
+    }
+
     /// The controller.
     pub fn controller(&self) -> &BoxedController {
         &self.controller

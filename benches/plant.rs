@@ -1,0 +1,43 @@
+//! `simulate/polish_sphere_realistic` (issue 9, target 4): the paper's whole 3 s polishing
+//! run (`simulate/polish_sphere`'s set-up and recording: states on the 1 ms grid) with the
+//! realistic plant: unilateral contact, Coulomb friction μ = 0.3 at the disc, and the
+//! controller sampled at 1 kHz with zero-order hold (each sample a restart of Adams).
+//! Goal: under 50 ms.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hfmc_sim::plant::{ContactModel, Plant};
+use hfmc_sim::scenarios::{PolishSphere, Recording};
+
+fn bench(c: &mut Criterion) {
+    let cfg = PolishSphere {
+        recording: Recording::States,
+        ..Default::default()
+    };
+    let (task, mut options) = cfg.task().unwrap();
+    options.plant = Some(Plant {
+        contact: ContactModel::Unilateral,
+        friction: 0.3,
+        ..Plant::default()
+    });
+    options.control_rate = Some(1000.0);
+    let r = hfmc_sim::simulate(&task, &options).unwrap();
+    eprintln!(
+        "polish_sphere_realistic: {} steps, {} rhs evaluations, {} restarts, {} events",
+        r.stats.steps,
+        r.stats.rhs_evals,
+        r.stats.restarts,
+        r.events.len()
+    );
+    c.bench_function("simulate/polish_sphere_realistic", |b| {
+        b.iter(|| black_box(hfmc_sim::simulate(&task, &options).unwrap()))
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);
