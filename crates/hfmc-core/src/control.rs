@@ -81,6 +81,15 @@ pub struct ForceContext<'a> {
     pub lambda_measured: Option<&'a DVector<f64>>,
     /// `λ_d`, after the projection into the wrench cone if that is enabled.
     pub lambda_ref: &'a DVector<f64>,
+    /// The constraint's residual `Ψ(q)` (m): zero on the surface; its normal row
+    /// ([`normal_row`](Self::normal_row)) is the gap, `> 0` off the surface.
+    pub residual: &'a DVector<f64>,
+    /// Its rate `Ψ̇ = E_q q̇` (m).
+    pub residual_rate: &'a DVector<f64>,
+    /// The row of `λ` that carries the normal force: the first unilateral row of the
+    /// constraint's wrench cone (a non-negative row, or the axis of a second-order block);
+    /// `None` for a bilateral contact.
+    pub normal_row: Option<usize>,
     /// `M_λ` (m×m).
     pub m_lambda: &'a DMatrix<f64>,
     /// `C_λ q̇ + N_λ`.
@@ -93,6 +102,43 @@ pub trait ForceLaw: Send {
     fn name(&self) -> &str;
     /// Writes `τ_λ` (m) into `tau_lambda`; must not allocate.
     fn compute(&mut self, ctx: &ForceContext<'_>, tau_lambda: &mut DVector<f64>) -> Result<()>;
+    /// The mode the law was in at its last [`compute`](Self::compute) (recorded by the
+    /// controller in [`ControlOutput::force_mode`]). A law without modes is always
+    /// [`ForceMode::Contact`].
+    fn mode(&self) -> ForceMode {
+        ForceMode::Contact
+    }
+}
+
+/// The mode of a force law: the hybrid law (34) in contact, or the approach mode of
+/// [`ForcePi`] with [`ContactLoss`] after the contact was lost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ForceMode {
+    /// The hybrid law: the force loop regulates `λ` (the default).
+    #[default]
+    Contact,
+    /// Contact lost: the force channel drives the tool back to the surface along the
+    /// normal at a bounded speed ([`ContactLoss`]).
+    Approach,
+}
+
+impl ForceMode {
+    /// `"contact"` or `"approach"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Contact => "contact",
+            Self::Approach => "approach",
+        }
+    }
+
+    /// 0 for [`Contact`](Self::Contact), 1 for [`Approach`](Self::Approach) (for tables
+    /// and logs).
+    pub fn code(&self) -> u8 {
+        match self {
+            Self::Contact => 0,
+            Self::Approach => 1,
+        }
+    }
 }
 
 /// PD gains `K_P`, `K_D` (f×f).
@@ -291,8 +337,23 @@ impl ForceLaw for ForceComputedTorque {
 /// sensor read once per sample (the reading of sample `k` is the `λ` of sample `k − 1`) the
 /// loop is `e_{k+1} = −K_F e_k − K_I z_k − Δ`, `z_k = z_{k−1} + h e_k`. For diagonal gains
 /// it is stable exactly when `|K_F| < 1` and `0 < K_I h < 2 (1 − K_F)` (Jury's conditions
-/// on `μ² − (1 − K_F − K_I h) μ − K_F`); a sensor low-pass or a longer delay adds lag and
-/// needs smaller gains.
+/// on `μ² − (1 − K_F − K_I h) μ − K_F`). A torque applied `d` samples late turns the
+/// characteristic polynomial into `μ^{d+1} (μ − 1) + K_F (μ − 1) + K_I h μ`
+/// ([`sampled_spectral_radius`](Self::sampled_spectral_radius) computes its largest root;
+/// [`check_sampled_stability`](Self::check_sampled_stability) refuses gains outside the
+/// unit circle); a sensor low-pass adds lag the same way and needs smaller gains.
+///
+/// **Defaults** ([`DEFAULT_KF`], [`DEFAULT_KI`]): `K_F = 0.2`, `K_I = 150 /s`. Their
+/// sampled loop is stable for every period `h ≤ 4 ms` (250 Hz and faster, the rates of
+/// industrial and research arms) with up to two samples of delay (largest root 0.984 at
+/// `h = 4 ms`, `d = 2`; 0.757 with one sample; 0.878 at 1 kHz without delay), and
+/// converges in the continuous-time limit (`h → 0`) with the time constant
+/// `(1 + K_F) / K_I` = 8 ms. Beyond 4 ms (or with a slow sensor filter) lower `K_I`:
+/// `K_I = 50 /s` is stable up to 10 ms with two samples of delay.
+/// `K_I` sets how closely a drifting model error is followed: an error that changes at
+/// `r` N/s leaves `≈ r / K_I` (measured: the paper arm 20 % heavier, `r ≈ 17 N/s`, leaves
+/// 0.1 N). `K_F` is kept small because the proportional term passes the sensor's noise
+/// straight into `λ` (an RMS of `K_F σ`), and the integral adds `σ √(K_I h / 2)`.
 ///
 /// - **Without a measurement** (`lambda_measured` is `None`) the law is (38) exactly and
 ///   the integral is held (the time without a measurement is not integrated).
@@ -300,15 +361,20 @@ impl ForceLaw for ForceComputedTorque {
 ///   the previous call (backward rectangle: `z_k = z_{k−1} + e_k (t_k − t_{k−1})`; the
 ///   first call after construction or [`reset`](Self::reset) only records its time). It
 ///   is therefore meant to be called once per controller sample (zero-order hold between
-///   samples). Under a
-///   continuous-time integrator, which evaluates the law at trial times and steps back
-///   after a rejected step, the integral would have to be a state of the integrator
-///   instead; a call at an earlier time than the previous one is refused
-///   ([`Error::Law`]) rather than integrated backwards. [`reset`](Self::reset) restarts it.
+///   samples). Under a continuous-time integrator, which evaluates the law at trial times
+///   and steps back after a rejected step, the integral would have to be a state of the
+///   integrator instead; a call with a measurement at an earlier time than the previous
+///   one is refused ([`Error::Law`]) rather than integrated backwards (calls without a
+///   measurement are (38) and may come in any order). [`reset`](Self::reset) restarts it.
 /// - **Anti-windup**: after each update every component of the integral state is clamped,
 ///   `|z_i| ≤ z_max,i` (N·s for a force row, N·m·s for a moment row), so that after a
 ///   saturation or a loss of contact the integral cannot have wound up beyond
 ///   `K_I z_max`. `z_max,i = ∞` disables the clamp of that row.
+/// - **Contact loss** ([`with_contact_loss`](Self::with_contact_loss), off by default): see
+///   [`ContactLoss`]. While the measured normal force is below the loss threshold the
+///   integral is not advanced (conditional integration), and in the approach mode the
+///   force channel drives the tool back to the surface; [`mode`](ForceLaw::mode) says
+///   which.
 ///
 /// Allocates nothing in [`compute`](ForceLaw::compute).
 #[derive(Clone, Debug)]
@@ -320,6 +386,127 @@ pub struct ForcePi {
     last_t: Option<f64>,
     e: DVector<f64>,
     cmd: DVector<f64>,
+    contact_loss: Option<ContactLoss>,
+    mode: ForceMode,
+    below_since: Option<f64>,
+    xi: f64,
+    accel: DVector<f64>,
+}
+
+/// The default `K_F` of [`ForcePi`] (see its docs for why).
+pub const DEFAULT_KF: f64 = 0.2;
+/// The default `K_I` of [`ForcePi`], 1/s (see its docs for why).
+pub const DEFAULT_KI: f64 = 150.0;
+/// The default clamp `z_max` of [`ForcePi`]'s integral, N·s (`K_I z_max` = 60 N with the
+/// default `K_I`: model errors up to 60 N are removed, a wind-up is bounded by it).
+pub const DEFAULT_Z_MAX: f64 = 0.4;
+
+/// The contact-loss option of [`ForcePi`]: a switch to an approach mode when the measured
+/// normal force stays below a threshold, and back at touch-down.
+///
+/// With `f_d = λ_d,n` and `f = λ_meas,n` the normal rows ([`ForceContext::normal_row`]) of
+/// the reference and of the measurement, and the threshold `f_low = fraction · f_d`:
+///
+/// - **Loss.** In contact mode, when `f < f_low` at every sample for `dwell` seconds (the
+///   first sample below the threshold starts the clock; the switch happens at the first
+///   sample at least `dwell` after it, to 1 ns) the law switches to the approach mode. Detection is
+///   armed only while `f_d ≥ min_reference` (a ramp of the reference from zero, where the
+///   noise alone would cross `fraction · f_d`, is not taken for a loss). While `f < f_low`
+///   the PI integral is not advanced, so a lift-off does not wind it up.
+/// - **Approach.** The force channel commands the normal acceleration of the contact
+///   through (36): in free flight `M_λ Ψ̈ = −λ_cmd` (from (18) with `λ = 0` and
+///   `E_q M⁻¹ τ_motion = 0`), so `λ_cmd = −M_λ a` gives `Ψ̈ = a`. The normal row tracks the
+///   approach speed `Ψ̇_n = −speed` with a PI velocity loop, `a_n = −2ω (Ψ̇_n + speed) −
+///   ω² ξ`, `ξ = ∫ (Ψ̇_n + speed) dt` (critically damped at `ω = bandwidth`); the other rows
+///   are held on the manifold, `a_i = −ω² Ψ_i − 2ω Ψ̇_i`. The normal command is clamped to
+///   `|λ_cmd,n| ≤ f_d` (the tool never pushes harder than the reference, in flight or after
+///   touch-down, and `ξ` is not advanced while the clamp acts), which bounds the force at
+///   touch-down by `f_d` plus the model's error. The motion loop keeps tracking the path
+///   tangentially.
+/// - **Touch-down.** In approach mode, the first sample with `f ≥ f_low` switches back to
+///   the hybrid law with the integral as it was before the loss (in contact after the
+///   impact `Ψ̇_n = 0`, the velocity error is `speed` and `ξ` ramps the pushing force up at
+///   `M_λ ω² speed` until the sensor sees it).
+///
+/// Units: the thresholds are in the units of `λ_n` (N for the shipped contacts, whose
+/// normal row is the normal force), `speed` in those of `Ψ̇_n` (m/s for the shipped
+/// contacts, whose normal residual is the distance to the surface to first order).
+/// A bilateral contact (no unilateral row) never switches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactLoss {
+    /// `f_low / f_d` (0.25).
+    pub fraction: f64,
+    /// Time below `f_low` before the switch, s (5 ms).
+    pub dwell: f64,
+    /// Smallest `f_d` for which a loss is detected (2 N).
+    pub min_reference: f64,
+    /// Approach speed along the normal (0.05 m/s).
+    pub speed: f64,
+    /// `ω` of the approach loops, rad/s (30).
+    pub bandwidth: f64,
+}
+
+impl Default for ContactLoss {
+    fn default() -> Self {
+        Self {
+            fraction: 0.25,
+            dwell: 5e-3,
+            min_reference: 2.0,
+            speed: 0.05,
+            bandwidth: 30.0,
+        }
+    }
+}
+
+impl ContactLoss {
+    /// Checks every field: `0 < fraction < 1`, `dwell ≥ 0`, `min_reference ≥ 0`,
+    /// `speed > 0`, `bandwidth > 0`, all finite.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let checks: [(&str, f64, bool, &str); 5] = [
+            (
+                "contact_loss.fraction",
+                self.fraction,
+                self.fraction > 0.0 && self.fraction < 1.0,
+                "in (0, 1)",
+            ),
+            (
+                "contact_loss.dwell",
+                self.dwell,
+                self.dwell >= 0.0,
+                "finite and ≥ 0 (s)",
+            ),
+            (
+                "contact_loss.min_reference",
+                self.min_reference,
+                self.min_reference >= 0.0,
+                "finite and ≥ 0",
+            ),
+            (
+                "contact_loss.speed",
+                self.speed,
+                self.speed > 0.0,
+                "finite and > 0 (m/s)",
+            ),
+            (
+                "contact_loss.bandwidth",
+                self.bandwidth,
+                self.bandwidth > 0.0,
+                "finite and > 0 (rad/s)",
+            ),
+        ];
+        for (what, v, ok, needs) in checks {
+            if !(ok && v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    what: what.into(),
+                    reason: format!("is {v}, needs {needs}"),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 impl ForcePi {
@@ -365,6 +552,11 @@ impl ForcePi {
             last_t: None,
             e: DVector::zeros(m),
             cmd: DVector::zeros(m),
+            contact_loss: None,
+            mode: ForceMode::Contact,
+            below_since: None,
+            xi: 0.0,
+            accel: DVector::zeros(m),
         })
     }
 
@@ -378,6 +570,21 @@ impl ForcePi {
             DMatrix::identity(m, m) * ki,
             DVector::from_element(m, z_max),
         )
+    }
+
+    /// With the contact-loss option ([`ContactLoss`]).
+    ///
+    /// # Errors
+    /// [`ContactLoss::validate`].
+    pub fn with_contact_loss(mut self, options: ContactLoss) -> Result<Self> {
+        options.validate()?;
+        self.contact_loss = Some(options);
+        Ok(self)
+    }
+
+    /// The contact-loss option, if enabled.
+    pub fn contact_loss(&self) -> Option<&ContactLoss> {
+        self.contact_loss.as_ref()
     }
 
     /// `K_F`.
@@ -400,16 +607,104 @@ impl ForcePi {
         &self.cmd
     }
 
-    /// Clears the integral and forgets the time of the last call.
+    /// Clears the integral, forgets the time of the last call and returns to the contact
+    /// mode.
     pub fn reset(&mut self) {
         self.z.fill(0.0);
         self.last_t = None;
+        self.mode = ForceMode::Contact;
+        self.below_since = None;
+        self.xi = 0.0;
+    }
+
+    /// The largest modulus of the roots of the sampled loop's characteristic polynomial
+    /// `μ^{d+1} (μ − 1) + kf (μ − 1) + ki h μ` for scalar gains `kf`, `ki` (1/s), period
+    /// `h` (s) and `delay` whole samples (see the type's docs); `< 1` is stable. Computed
+    /// as the eigenvalues of the companion matrix (allocates; meant for set-up).
+    pub fn sampled_spectral_radius(kf: f64, ki: f64, h: f64, delay: usize) -> f64 {
+        // p(μ) = μ^{d+2} − μ^{d+1} + (kf + ki h) μ − kf, degree d + 2 ≥ 2
+        let deg = delay + 2;
+        let mut c = vec![0.0; deg + 1]; // c[i]: coefficient of μ^i
+        c[deg] = 1.0;
+        c[deg - 1] -= 1.0;
+        c[1] += kf + ki * h;
+        c[0] -= kf;
+        let mut companion = DMatrix::zeros(deg, deg);
+        for i in 1..deg {
+            companion[(i, i - 1)] = 1.0;
+        }
+        for i in 0..deg {
+            companion[(i, deg - 1)] = -c[i];
+        }
+        companion
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
+    }
+
+    /// Refuses gains whose sampled loop (period `h`, `delay` samples) is not stable
+    /// ([`sampled_spectral_radius`](Self::sampled_spectral_radius) `≥ 1` for some row),
+    /// checked row by row on the diagonals of `K_F`, `K_I` (the bound of the type's docs is
+    /// for diagonal gains; off-diagonal entries are not analysed).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the gain (`what`: `"K_I"` when `K_F` alone is
+    /// stable, i.e. `|K_F| < 1`, else `"K_F"`) and the spectral radius; or naming `h` if it
+    /// is not finite and `> 0`.
+    pub fn check_sampled_stability(&self, h: f64, delay: usize) -> Result<()> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "control period h".into(),
+                reason: format!("is {h}, needs finite and > 0"),
+            });
+        }
+        for i in 0..self.z.len() {
+            let (kf, ki) = (self.kf[(i, i)], self.ki[(i, i)]);
+            let rho = Self::sampled_spectral_radius(kf, ki, h, delay);
+            if rho.is_nan() || rho >= 1.0 {
+                let what = if kf.abs() < 1.0 { "K_I" } else { "K_F" };
+                return Err(Error::InvalidParameter {
+                    what: what.into(),
+                    reason: format!(
+                        "row {i}: K_F = {kf}, K_I = {ki} /s at a control period of {h} s with \
+                         {delay} sample(s) of delay give a sampled force loop with a root of \
+                         modulus {rho:.4} ≥ 1 (unstable; needs |K_F| < 1 and, without delay, \
+                         0 < K_I h < 2 (1 − K_F))"
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The approach command (see [`ContactLoss`]) into `self.cmd`.
+    fn approach(&mut self, ctx: &ForceContext<'_>, row: usize, cl: &ContactLoss, dt: f64) {
+        let w = cl.bandwidth;
+        for i in 0..self.accel.len() {
+            self.accel[i] = -w * w * ctx.residual[i] - 2.0 * w * ctx.residual_rate[i];
+        }
+        let e_v = ctx.residual_rate[row] + cl.speed;
+        let xi = self.xi + e_v * dt;
+        self.accel[row] = -2.0 * w * e_v - w * w * xi;
+        ctx.m_lambda.mul_to(&self.accel, &mut self.cmd);
+        self.cmd.neg_mut();
+        let limit = ctx.lambda_ref[row].abs();
+        if self.cmd[row].abs() > limit {
+            self.cmd[row] = self.cmd[row].clamp(-limit, limit);
+        } else {
+            self.xi = xi;
+        }
     }
 }
 
 impl ForceLaw for ForcePi {
     fn name(&self) -> &str {
         "pi"
+    }
+
+    fn mode(&self) -> ForceMode {
+        self.mode
     }
 
     fn compute(&mut self, ctx: &ForceContext<'_>, tau_lambda: &mut DVector<f64>) -> Result<()> {
@@ -423,6 +718,14 @@ impl ForceLaw for ForcePi {
                 ),
             });
         }
+        self.cmd.copy_from(ctx.lambda_ref);
+        let Some(lambda_meas) = ctx.lambda_measured else {
+            // (38) exactly; the integral and the mode are held
+            self.last_t = Some(ctx.t);
+            tau_lambda.copy_from(ctx.c_lambda_q_dot_plus_n_lambda);
+            *tau_lambda -= &self.cmd;
+            return Ok(());
+        };
         let dt = match self.last_t {
             Some(t0) if ctx.t < t0 => {
                 return Err(Error::Law {
@@ -439,16 +742,51 @@ impl ForceLaw for ForcePi {
             None => 0.0,
         };
         self.last_t = Some(ctx.t);
-        self.cmd.copy_from(ctx.lambda_ref);
-        if let Some(lambda_meas) = ctx.lambda_measured {
-            self.e.copy_from(ctx.lambda_ref);
-            self.e -= lambda_meas;
-            self.z.axpy(dt, &self.e, 1.0);
-            for (z, lim) in self.z.iter_mut().zip(self.z_max.iter()) {
-                *z = z.clamp(-*lim, *lim);
+        // contact-loss detection on the normal row
+        let watch = self.contact_loss.zip(ctx.normal_row);
+        let mut below = false;
+        let mut dt_approach = dt;
+        if let Some((cl, row)) = watch {
+            let f_d = ctx.lambda_ref[row];
+            let f = lambda_meas[row];
+            below = f_d >= cl.min_reference && f < cl.fraction * f_d;
+            match self.mode {
+                ForceMode::Contact => {
+                    if below {
+                        let since = *self.below_since.get_or_insert(ctx.t);
+                        // 1 ns: sample times summed in floating point (k·h) fall short
+                        // of the dwell by a few ulps
+                        if ctx.t - since >= cl.dwell - 1e-9 {
+                            self.mode = ForceMode::Approach;
+                            self.below_since = None;
+                            self.xi = 0.0;
+                            dt_approach = 0.0;
+                        }
+                    } else {
+                        self.below_since = None;
+                    }
+                }
+                ForceMode::Approach => {
+                    if !below {
+                        self.mode = ForceMode::Contact;
+                    }
+                }
             }
-            self.cmd.gemv(1.0, &self.kf, &self.e, 1.0);
-            self.cmd.gemv(1.0, &self.ki, &self.z, 1.0);
+        }
+        match (self.mode, watch) {
+            (ForceMode::Approach, Some((cl, row))) => self.approach(ctx, row, &cl, dt_approach),
+            _ => {
+                self.e.copy_from(ctx.lambda_ref);
+                self.e -= lambda_meas;
+                if !below {
+                    self.z.axpy(dt, &self.e, 1.0);
+                    for (z, lim) in self.z.iter_mut().zip(self.z_max.iter()) {
+                        *z = z.clamp(-*lim, *lim);
+                    }
+                }
+                self.cmd.gemv(1.0, &self.kf, &self.e, 1.0);
+                self.cmd.gemv(1.0, &self.ki, &self.z, 1.0);
+            }
         }
         tau_lambda.copy_from(ctx.c_lambda_q_dot_plus_n_lambda);
         *tau_lambda -= &self.cmd;
@@ -481,6 +819,9 @@ impl<T: MotionLaw + ?Sized> MotionLaw for Box<T> {
 impl<T: ForceLaw + ?Sized> ForceLaw for Box<T> {
     fn name(&self) -> &str {
         (**self).name()
+    }
+    fn mode(&self) -> ForceMode {
+        (**self).mode()
     }
     fn compute(&mut self, ctx: &ForceContext<'_>, tau_lambda: &mut DVector<f64>) -> Result<()> {
         (**self).compute(ctx, tau_lambda)
@@ -577,6 +918,14 @@ pub struct ControlOutput {
     pub c_lambda_q_dot_plus_n_lambda: DVector<f64>,
     /// Index of the partition in force.
     pub partition_index: usize,
+    /// `λ_cmd = C_λ q̇ + N_λ − τ_λ` (m): the contact parameters the force law commands
+    /// through (36) (`λ_d` for (38); `λ_d + K_F e + K_I z` for [`ForcePi`]).
+    pub lambda_command: DVector<f64>,
+    /// The force law's mode ([`ForceLaw::mode`]) after this step.
+    pub force_mode: ForceMode,
+    /// The friction feedforward's share of `τ_motion` (n; zero without
+    /// [`FrictionCompensation`]).
+    pub tau_friction: DVector<f64>,
 }
 
 impl ControlOutput {
@@ -600,6 +949,9 @@ impl ControlOutput {
             u_ddot_ref: DVector::zeros(f),
             c_lambda_q_dot_plus_n_lambda: DVector::zeros(m),
             partition_index: 0,
+            lambda_command: DVector::zeros(m),
+            force_mode: ForceMode::Contact,
+            tau_friction: DVector::zeros(n),
         }
     }
 }
@@ -637,6 +989,11 @@ pub struct HybridController<ML: MotionLaw, FL: ForceLaw> {
     tmp_lambda: Vec<f64>,
     measured_wrench: Option<Vector6<f64>>,
     lambda_measured: DVector<f64>,
+    residual_rate: DVector<f64>,
+    normal_row: Option<usize>,
+    friction: Option<FrictionCompensation>,
+    tmp_m: DVector<f64>,
+    tmp_m2: DVector<f64>,
 }
 
 impl<ML: MotionLaw, FL: ForceLaw> std::fmt::Debug for HybridController<ML, FL> {
@@ -695,6 +1052,11 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             tmp_lambda: vec![0.0; m],
             measured_wrench: None,
             lambda_measured: DVector::zeros(m),
+            residual_rate: DVector::zeros(m),
+            normal_row: normal_row(sys.constraint().cone()),
+            friction: None,
+            tmp_m: DVector::zeros(m),
+            tmp_m2: DVector::zeros(m),
         })
     }
 
@@ -749,6 +1111,32 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
     /// The reading set by [`set_measured_wrench`](Self::set_measured_wrench).
     pub fn measured_wrench(&self) -> Option<&Vector6<f64>> {
         self.measured_wrench.as_ref()
+    }
+
+    /// Adds (or, with `None`, removes) the friction feedforward of [`FrictionCompensation`]
+    /// to every following step.
+    ///
+    /// # Errors
+    /// [`FrictionCompensation::validate`].
+    pub fn set_friction_compensation(
+        &mut self,
+        friction: Option<FrictionCompensation>,
+    ) -> Result<()> {
+        if let Some(f) = &friction {
+            f.validate()?;
+        }
+        self.friction = friction;
+        Ok(())
+    }
+
+    /// The friction feedforward, if set.
+    pub fn friction_compensation(&self) -> Option<&FrictionCompensation> {
+        self.friction.as_ref()
+    }
+
+    /// The row of `λ` carrying the normal force ([`ForceContext::normal_row`]).
+    pub fn normal_row(&self) -> Option<usize> {
+        self.normal_row
     }
 
     /// One evaluation of the control law `c(t, q, q̇) = τ` (21) against the joint
@@ -835,6 +1223,10 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         if let Some(w) = &self.measured_wrench {
             sys.lambda_from_wrench(&self.cd, w, &mut self.lambda_measured)?;
         }
+        self.cd.e_q()?.mul_to(
+            &nalgebra::DVectorView::from_slice(qd, n),
+            &mut self.residual_rate,
+        );
         let fctx = ForceContext {
             t,
             q,
@@ -842,10 +1234,17 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             measured_wrench: self.measured_wrench.as_ref(),
             lambda_measured: self.measured_wrench.as_ref().map(|_| &self.lambda_measured),
             lambda_ref: &out.lambda_ref,
+            residual: self.cd.residual()?,
+            residual_rate: &self.residual_rate,
+            normal_row: self.normal_row,
             m_lambda: self.cd.m_lambda()?,
             c_lambda_q_dot_plus_n_lambda: &out.c_lambda_q_dot_plus_n_lambda,
         };
         self.force.compute(&fctx, &mut out.tau_lambda)?;
+        out.force_mode = self.force.mode();
+        out.lambda_command
+            .copy_from(&out.c_lambda_q_dot_plus_n_lambda);
+        out.lambda_command -= &out.tau_lambda;
         // motion law
         let mctx = MotionContext {
             t,
@@ -890,6 +1289,21 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         self.cd
             .e_q()?
             .tr_mul_to(&out.tau_lambda, &mut out.tau_force);
+        if let (Some(fc), Some(row)) = (&self.friction, self.normal_row) {
+            friction_feedforward(
+                fc,
+                &self.cd,
+                row,
+                out.lambda_ref[row],
+                reference.qd,
+                &mut self.tmp_m,
+                &mut self.tmp_m2,
+                &mut out.tau_friction,
+            )?;
+            out.tau_motion += &out.tau_friction;
+        } else {
+            out.tau_friction.fill(0.0);
+        }
         out.tau.copy_from(&out.tau_motion);
         out.tau += &out.tau_force;
         // the constrained and partition updates checked their own outputs; what is left to
@@ -917,4 +1331,119 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         }
         Ok(&self.out)
     }
+}
+
+/// The row of `λ` carrying the normal force: the first unilateral row of `cone`.
+fn normal_row(cone: &crate::cone::WrenchCone) -> Option<usize> {
+    cone.blocks().iter().find_map(|b| match b {
+        crate::cone::ConeBlock::Free { .. } => None,
+        crate::cone::ConeBlock::NonNegative { row } => Some(*row),
+        crate::cone::ConeBlock::SecondOrder { axis, .. } => Some(*axis),
+    })
+}
+
+/// A feedforward of the contact's friction, added to the motion torque of
+/// [`HybridController`] ([`HybridController::set_friction_compensation`]).
+///
+/// The plant's friction at the contact opposes the sliding velocity with `μ f_n` (Coulomb)
+/// plus `c v` (viscous). The feedforward pushes the tool along the reference's sliding
+/// direction with the force the model expects,
+///
+/// `F = (μ f_d + c |v_t|) v_t / √(|v_t|² + ε²)`, `τ_fc = α_qᵀ Jᵀ (F, 0)`,
+///
+/// with `v_t` the tangential part of the tool frame's reference velocity `J(q) q̇_d`
+/// (linear part, tool frame; tangential: orthogonal to the normal `n`, the force part of
+/// the normal row of `E_g`), `f_d = λ_d,n |n|` the reference normal force (N, `≥ 0`), and
+/// `ε` = [`velocity_scale`](Self::velocity_scale) regularising the direction near rest
+/// (as a plant regularises Coulomb's law; polishing slides, so `|v_t| ≫ ε` where it
+/// matters). The projection `α_qᵀ = I − β_qᵀ` (17) keeps the feedforward out of `σ°`:
+/// it changes the motion loop (35) by `B_uᵀ Jᵀ (F, 0)` and leaves the force loop (36)
+/// and `λ` untouched. The force acts at the tool frame's origin (the contact point of the
+/// shipped disc and point contacts). [`ControlOutput::tau_friction`] records `τ_fc`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrictionCompensation {
+    /// Coulomb coefficient `μ` the controller assumes (≥ 0).
+    pub mu: f64,
+    /// Viscous coefficient `c`, N per m/s (≥ 0; 0 by default).
+    pub viscous: f64,
+    /// `ε`, m/s (1e-3).
+    pub velocity_scale: f64,
+}
+
+impl FrictionCompensation {
+    /// Coulomb friction `mu`, no viscous part, `ε = 1e-3 m/s`.
+    pub fn coulomb(mu: f64) -> Self {
+        Self {
+            mu,
+            viscous: 0.0,
+            velocity_scale: 1e-3,
+        }
+    }
+
+    /// Checks `mu ≥ 0`, `viscous ≥ 0`, `velocity_scale > 0`, all finite.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        for (what, v, ok) in [
+            ("friction_compensation.mu", self.mu, self.mu >= 0.0),
+            (
+                "friction_compensation.viscous",
+                self.viscous,
+                self.viscous >= 0.0,
+            ),
+            (
+                "friction_compensation.velocity_scale",
+                self.velocity_scale,
+                self.velocity_scale > 0.0,
+            ),
+        ] {
+            if !(ok && v.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    what: what.into(),
+                    reason: format!("is {v}, needs finite and ≥ 0 (velocity_scale > 0)"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `τ_fc` of [`FrictionCompensation`] into `out` (n), at the position update of `cd`.
+#[allow(clippy::too_many_arguments)]
+fn friction_feedforward(
+    fc: &FrictionCompensation,
+    cd: &ConstrainedData,
+    row: usize,
+    lambda_d_n: f64,
+    qd_ref: &[f64],
+    tmp_m: &mut DVector<f64>,
+    tmp_m2: &mut DVector<f64>,
+    out: &mut DVector<f64>,
+) -> Result<()> {
+    let e_g = cd.e_g()?;
+    let j = cd.jacobian()?;
+    let mut normal = nalgebra::Vector3::new(e_g[(row, 0)], e_g[(row, 1)], e_g[(row, 2)]);
+    let scale = normal.norm();
+    out.fill(0.0);
+    if scale == 0.0 {
+        return Ok(());
+    }
+    normal /= scale;
+    let f_n = (lambda_d_n * scale).max(0.0);
+    let mut v = nalgebra::Vector3::zeros();
+    for (k, vk) in v.iter_mut().enumerate() {
+        *vk = (0..qd_ref.len()).map(|i| j[(k, i)] * qd_ref[i]).sum();
+    }
+    let v_t = v - normal * v.dot(&normal);
+    let speed = v_t.norm();
+    let force = v_t * ((fc.mu * f_n + fc.viscous * speed) / speed.hypot(fc.velocity_scale));
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = (0..3).map(|k| j[(k, i)] * force[k]).sum();
+    }
+    // α_qᵀ τ = τ − E_qᵀ M_λ (M⁻¹ E_qᵀ)ᵀ τ
+    cd.minv_eqt()?.tr_mul_to(out, tmp_m);
+    cd.m_lambda()?.mul_to(tmp_m, tmp_m2);
+    out.gemv_tr(-1.0, cd.e_q()?, tmp_m2, 1.0);
+    Ok(())
 }

@@ -162,6 +162,31 @@ fn controller_step_does_not_allocate() {
         pi.force_law().integral().norm() > 0.0,
         "the integral was exercised"
     );
+    // contact loss (approach mode) and the friction feedforward
+    let mut lost = HybridController::new(
+        &sys,
+        ComputedTorque::new(Gains::paper(3)),
+        ForcePi::diagonal(3, 0.2, 50.0, 1.0)
+            .unwrap()
+            .with_contact_loss(ContactLoss {
+                dwell: 0.0,
+                ..ContactLoss::default()
+            })
+            .unwrap(),
+        PartitionSchedule::constant(schedule_entry(&sys, &q)),
+        field(),
+        ConePolicy::Report,
+    )
+    .unwrap();
+    lost.set_friction_compensation(Some(FrictionCompensation::coulomb(0.3)))
+        .unwrap();
+    lost.set_measured_wrench(Some(Vector6::zeros()));
+    check(&sys, &mut lost, &q);
+    assert_eq!(lost.output().force_mode, ForceMode::Approach);
+    assert!(
+        lost.output().tau_friction.norm() > 0.0,
+        "the feedforward was exercised"
+    );
 }
 
 fn schedule_entry(

@@ -13,14 +13,14 @@ use hfmc_core::Error;
 use hfmc_core::cone::WrenchProjector;
 use hfmc_core::constrained::ConstrainedData;
 use hfmc_core::control::{
-    AugmentedPd, ComputedTorque, ConePolicy, ConstantWrench, ForceComputedTorque, ForceContext,
-    ForceLaw, Gains, HybridController, JointReference, MotionContext, MotionLaw, PickAndPlace,
-    WrenchField,
+    AugmentedPd, ComputedTorque, ConePolicy, ConstantWrench, ContactLoss, ForceComputedTorque,
+    ForceContext, ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference,
+    MotionContext, MotionLaw, PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
 use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector6};
-use numpy::{AllowTypeChange, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
@@ -138,6 +138,12 @@ impl ForceLaw for PyForceLaw {
                 None => d.set_item("lambda_measured", py.None())?,
             }
             d.set_item("lambda_ref", vector_out(py, ctx.lambda_ref.as_slice()))?;
+            d.set_item("residual", vector_out(py, ctx.residual.as_slice()))?;
+            d.set_item(
+                "residual_rate",
+                vector_out(py, ctx.residual_rate.as_slice()),
+            )?;
+            d.set_item("normal_row", ctx.normal_row)?;
             d.set_item("m_lambda", matrix_out(py, ctx.m_lambda))?;
             d.set_item(
                 "c_lambda_q_dot_plus_n_lambda",
@@ -339,6 +345,83 @@ fn cone_policy(cone: &str, options: Option<&Bound<'_, PyDict>>) -> PyResult<Cone
     }
 }
 
+/// The keys of a dict option with their float values, refusing unknown keys.
+fn dict_floats(d: &Bound<'_, PyDict>, option: &str, keys: &[&str]) -> PyResult<Vec<(String, f64)>> {
+    let mut out = Vec::new();
+    for (key, value) in d.iter() {
+        let key: String = key
+            .extract()
+            .map_err(|_| input_error(format!("{option} keys must be strings")))?;
+        if !keys.contains(&key.as_str()) {
+            return Err(input_error(format!(
+                "unknown {option} key '{key}' (expected {})",
+                keys.join(", ")
+            )));
+        }
+        let v = finite_float(&value, &format!("{option}['{key}']"))?;
+        out.push((key, v));
+    }
+    Ok(out)
+}
+
+/// `contact_loss`: None or False (off), True (the defaults of `ContactLoss`) or a dict
+/// with any of fraction, dwell, min_reference, speed, bandwidth.
+pub(crate) fn contact_loss_option(x: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ContactLoss>> {
+    let Some(x) = x else { return Ok(None) };
+    if x.is_none() {
+        return Ok(None);
+    }
+    if let Ok(flag) = x.cast::<pyo3::types::PyBool>() {
+        return Ok(flag.is_true().then(ContactLoss::default));
+    }
+    let d = x.cast::<PyDict>().map_err(|_| {
+        input_error(format!(
+            "contact_loss must be None, a bool or a dict, not {}",
+            type_name(x)
+        ))
+    })?;
+    let mut c = ContactLoss::default();
+    let keys = ["fraction", "dwell", "min_reference", "speed", "bandwidth"];
+    for (key, v) in dict_floats(d, "contact_loss", &keys)? {
+        match key.as_str() {
+            "fraction" => c.fraction = v,
+            "dwell" => c.dwell = v,
+            "min_reference" => c.min_reference = v,
+            "speed" => c.speed = v,
+            _ => c.bandwidth = v,
+        }
+    }
+    c.validate().map_err(core_err)?;
+    Ok(Some(c))
+}
+
+/// `friction_compensation`: None (off), a float μ (Coulomb) or a dict with any of mu,
+/// viscous, velocity_scale.
+pub(crate) fn friction_option(
+    x: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<FrictionCompensation>> {
+    let Some(x) = x else { return Ok(None) };
+    if x.is_none() {
+        return Ok(None);
+    }
+    let f = if let Ok(d) = x.cast::<PyDict>() {
+        let mut f = FrictionCompensation::coulomb(0.0);
+        let keys = ["mu", "viscous", "velocity_scale"];
+        for (key, v) in dict_floats(d, "friction_compensation", &keys)? {
+            match key.as_str() {
+                "mu" => f.mu = v,
+                "viscous" => f.viscous = v,
+                _ => f.velocity_scale = v,
+            }
+        }
+        f
+    } else {
+        FrictionCompensation::coulomb(finite_float(x, "friction_compensation")?)
+    };
+    f.validate().map_err(core_err)?;
+    Ok(Some(f))
+}
+
 type Controller = HybridController<Box<dyn MotionLaw>, Box<dyn ForceLaw>>;
 
 /// The laws, wrench and policy until the partition is known (`partitions=None`).
@@ -347,6 +430,7 @@ struct Parts {
     force: Box<dyn ForceLaw>,
     wrench: Box<dyn WrenchField>,
     policy: ConePolicy,
+    friction: Option<FrictionCompensation>,
 }
 
 enum State {
@@ -369,8 +453,16 @@ enum State {
 ///   callable `law(ctx) -> tau_u (f,)`, `ctx` a dict with t, u, u_dot, u_ref, u_dot_ref,
 ///   u_ddot_ref, e_u, e_u_dot (f,), m_u (f, f), n_u, c_u_u_dot_plus_n_u (f,) and c_u (f, f)
 ///   — `None` unless the callable has a true attribute `needs_coriolis_matrix`.
-/// - `force`: "computed_torque" (38) or a callable `law(ctx) -> tau_lambda (m,)`, `ctx` a
-///   dict with t, lambda_ref (m,), m_lambda (m, m), c_lambda_q_dot_plus_n_lambda (m,).
+/// - `force`: "computed_torque" (38), "pi" ((38) with a PI loop on the measured force,
+///   λ_cmd = λ_d + K_F e + K_I ∫e dt, e = λ_d − λ_meas, gains `kf` (default 0.2) and `ki`
+///   (50 /s) times I, integral clamp `z_max` (1 N·s), optional `contact_loss` (True or a
+///   dict: fraction, dwell, min_reference, speed, bandwidth)) or a callable
+///   `law(ctx) -> tau_lambda (m,)`, `ctx` a dict with t, q, q_dot (n,), measured_wrench
+///   (6,) or None, lambda_measured (m,) or None, lambda_ref, residual, residual_rate (m,),
+///   normal_row (int or None), m_lambda (m, m), c_lambda_q_dot_plus_n_lambda (m,). The
+///   measurement is what `set_measured_wrench` last set.
+/// - `friction_compensation`: None, μ (float) or a dict (mu, viscous, velocity_scale): a
+///   feedforward μ f_d along the reference's sliding direction in the motion torque.
 /// - `kp`, `kd`: K_P, K_D as scalars (times I), (f,) diagonals or (f, f) matrices;
 ///   `kd=None` is the critically damped 2·sqrt(K_P) (2√10 for the default kp=10).
 /// - `partitions`: `[(t0, A0), (t1, A1), ...]` (A_k (f, n) used from t_k on, the first also
@@ -396,6 +488,7 @@ pub struct PyHybridController {
     cone: String,
     kp: DMatrix<f64>,
     kd: DMatrix<f64>,
+    measured: Option<Vector6<f64>>,
 }
 
 #[pymethods]
@@ -404,11 +497,13 @@ impl PyHybridController {
     #[pyo3(
         signature = (
             sys, motion = None, force = None, kp = None, kd = None, partitions = None,
-            wrench = None, cone = "report", projector_options = None
+            wrench = None, cone = "report", projector_options = None, kf = None, ki = None,
+            z_max = None, contact_loss = None, friction_compensation = None
         ),
         text_signature = "(sys, motion='computed_torque', force='computed_torque', kp=10.0, \
                           kd=None, partitions=None, wrench=(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), \
-                          cone='report', projector_options=None)"
+                          cone='report', projector_options=None, kf=None, ki=None, \
+                          z_max=None, contact_loss=None, friction_compensation=None)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -421,6 +516,11 @@ impl PyHybridController {
         wrench: Option<&Bound<'_, PyAny>>,
         cone: &str,
         projector_options: Option<&Bound<'_, PyDict>>,
+        kf: Option<f64>,
+        ki: Option<f64>,
+        z_max: Option<f64>,
+        contact_loss: Option<&Bound<'_, PyAny>>,
+        friction_compensation: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let system = sys.borrow().system().clone();
         let (n, f) = (system.dof(), system.free_dof());
@@ -489,19 +589,38 @@ impl PyHybridController {
                 Some("computed_torque") => {
                     (Box::new(ForceComputedTorque), "computed_torque".into())
                 }
+                Some("pi") => {
+                    let options = hfmc_sim::task::PiOptions {
+                        kf: kf.unwrap_or(hfmc_core::control::DEFAULT_KF),
+                        ki: ki.unwrap_or(hfmc_core::control::DEFAULT_KI),
+                        z_max: z_max.unwrap_or(hfmc_core::control::DEFAULT_Z_MAX),
+                        contact_loss: contact_loss_option(contact_loss)?,
+                    };
+                    let law: ForcePi = options.law(system.dim()).map_err(crate::errors::sim_err)?;
+                    (Box::new(law), "pi".into())
+                }
                 Some(other) => {
                     return Err(input_error(format!(
-                        "force is '{other}', expected 'computed_torque' or a callable"
+                        "force is '{other}', expected 'computed_torque', 'pi' or a callable"
                     )));
                 }
                 None => {
                     return Err(input_error(format!(
-                        "force must be 'computed_torque' or a callable, not {}",
+                        "force must be 'computed_torque', 'pi' or a callable, not {}",
                         type_name(l)
                     )));
                 }
             },
         };
+        if force_name != "pi"
+            && (kf.is_some() || ki.is_some() || z_max.is_some() || contact_loss.is_some())
+        {
+            return Err(input_error(format!(
+                "kf, ki, z_max and contact_loss are options of force='pi', not of \
+                 force='{force_name}'"
+            )));
+        }
+        let friction = friction_option(friction_compensation)?;
         let wrench: Box<dyn WrenchField> = match wrench {
             None => Box::new(ConstantWrench::normal_force(20.0)),
             Some(w) if w.is_callable() => Box::new(PyWrenchField {
@@ -523,6 +642,7 @@ impl PyHybridController {
             force,
             wrench,
             policy,
+            friction,
         };
         let state = match schedule(partitions, f, n)? {
             Some(s) => State::Ready(Box::new(build(&system, parts, s)?)),
@@ -537,6 +657,7 @@ impl PyHybridController {
             cone: cone.to_string(),
             kp,
             kd,
+            measured: None,
         })
     }
 
@@ -590,12 +711,42 @@ impl PyHybridController {
         Ok(Some(list))
     }
 
+    /// The force/torque sensor's latest reading, (6,) = (force, torque) in the tool frame,
+    /// or None (no sensor, the default). It stays in force for every following `step`/`tau`
+    /// until replaced; the force law sees it as `measured_wrench` and the λ it maps to
+    /// (`sys.lambda_from_wrench` at the step's q) as `lambda_measured`.
+    #[pyo3(signature = (wrench))]
+    fn set_measured_wrench(&mut self, wrench: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        self.measured = match wrench {
+            Some(w) if !w.is_none() => Some(crate::conversions::vector6(w, "wrench")?),
+            _ => None,
+        };
+        Ok(())
+    }
+
+    /// The reading set by `set_measured_wrench`, (6,) or None.
+    #[getter]
+    fn measured_wrench<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.measured.map(|w| vector_out(py, w.as_slice()))
+    }
+
+    /// The force law's mode after the last step: "contact" (the hybrid law) or "approach"
+    /// (force="pi" with contact_loss, after the contact was lost).
+    #[getter]
+    fn force_mode(&mut self) -> &'static str {
+        match state(&mut self.state) {
+            State::Ready(c) => c.output().force_mode.name(),
+            _ => "contact",
+        }
+    }
+
     /// One evaluation of the control law τ = c(t, q, q̇) (21) against the joint reference
     /// (q_ref, qd_ref, qdd_ref) (n,) each. Returns a dict: tau, tau_motion, tau_force (n,),
     /// tau_u (f,), tau_lambda (m,), lambda_ref (λ_d used, after any projection) and
     /// lambda_ref_raw (λ_d of (50)) (m,), cone_margin (of the raw λ_d), projected, lifts_off,
     /// e_u, ed_u, u_ref, u_dot_ref, u_ddot_ref (f,), c_lambda_q_dot_plus_n_lambda (m,),
-    /// partition_index.
+    /// lambda_command (m,) (the λ the force law commands), tau_friction (n,) (the friction
+    /// feedforward), force_mode ("contact" | "approach"), partition_index.
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &mut self,
@@ -638,6 +789,7 @@ impl PyHybridController {
             qd: &qd_ref,
             qdd: &qdd_ref,
         };
+        ctrl.set_measured_wrench(self.measured);
         core_call(|| ctrl.step(sys, t, &q, &qd, &reference).map(|_| ()))?;
         let out = ctrl.output();
         let d = PyDict::new(py);
@@ -658,9 +810,12 @@ impl PyHybridController {
                 "c_lambda_q_dot_plus_n_lambda",
                 &out.c_lambda_q_dot_plus_n_lambda,
             ),
+            ("lambda_command", &out.lambda_command),
+            ("tau_friction", &out.tau_friction),
         ] {
             d.set_item(key, vector_out(py, x.as_slice()))?;
         }
+        d.set_item("force_mode", out.force_mode.name())?;
         d.set_item("cone_margin", out.cone_margin)?;
         d.set_item("projected", out.projected)?;
         d.set_item("lifts_off", out.lifts_off)?;
@@ -730,10 +885,11 @@ impl PyHybridController {
             sys_object: sys_object.unbind(),
             state: Mutex::new(State::Ready(Box::new(controller))),
             motion_name: options.motion.name().to_string(),
-            force_name: "computed_torque".into(),
+            force_name: options.force.name().into(),
             cone: cone.to_string(),
             kp: DMatrix::identity(f, f) * options.kp,
             kd: DMatrix::identity(f, f) * options.kd(),
+            measured: None,
         })
     }
 
@@ -746,8 +902,10 @@ impl PyHybridController {
         reference: &JointReference<'_>,
     ) -> PyResult<Vec<f64>> {
         let sys = &self.sys;
+        let measured = self.measured;
         match state(&mut self.state) {
             State::Ready(ctrl) => core_call(|| {
+                ctrl.set_measured_wrench(measured);
                 ctrl.step(sys, t, q, qd, reference)
                     .map(|o| o.tau.as_slice().to_vec())
             }),
@@ -765,7 +923,7 @@ fn state(m: &mut Mutex<State>) -> &mut State {
 }
 
 fn build(sys: &SharedSystem, parts: Parts, schedule: PartitionSchedule) -> PyResult<Controller> {
-    HybridController::new(
+    let mut c = HybridController::new(
         sys,
         parts.motion,
         parts.force,
@@ -773,5 +931,8 @@ fn build(sys: &SharedSystem, parts: Parts, schedule: PartitionSchedule) -> PyRes
         parts.wrench,
         parts.policy,
     )
-    .map_err(core_err)
+    .map_err(core_err)?;
+    c.set_friction_compensation(parts.friction)
+        .map_err(core_err)?;
+    Ok(c)
 }

@@ -12,7 +12,9 @@ use hfmc_sim::paths::{
     TimeLaw, WaypointOptions,
 };
 use hfmc_sim::simulate::{IntegratorKind, SimOptions};
-use hfmc_sim::task::{ControllerOptions, MotionKind, Task, TaskReference, TaskWrench};
+use hfmc_sim::task::{
+    ControllerOptions, ForceKind, MotionKind, PiOptions, Task, TaskReference, TaskWrench,
+};
 use nalgebra::{Vector3, Vector6};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -384,7 +386,12 @@ impl PyTask {
     /// The controller `hfmc.simulate` uses: an `hfmc.HybridController` with the partition
     /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
     /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
-    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report"))]
+    /// `force="pi"`: (38) with a PI loop on the measured force (`ctl.set_measured_wrench`),
+    /// gains `kf` (0.2), `ki` (50 /s), integral clamp `z_max` (1 N·s), stable at every
+    /// control period up to 10 ms with up to two samples of delay; `contact_loss` (True
+    /// or a dict) adds the approach mode. `friction_compensation` (μ or a dict): the
+    /// friction feedforward.
+    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
@@ -395,8 +402,21 @@ impl PyTask {
         kd: Option<f64>,
         partition_dt: Option<f64>,
         cone: &str,
+        kf: Option<f64>,
+        ki: Option<f64>,
+        z_max: Option<f64>,
+        contact_loss: Option<&Bound<'_, PyAny>>,
+        friction_compensation: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyHybridController> {
-        let options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        let mut options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        force_options(
+            &mut options,
+            kf,
+            ki,
+            z_max,
+            contact_loss,
+            friction_compensation,
+        )?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
         let sys = py
@@ -430,12 +450,15 @@ fn controller_options(
     cone: &str,
 ) -> PyResult<ControllerOptions> {
     let d = ControllerOptions::default();
-    if force != "computed_torque" {
-        return Err(input_error(format!(
-            "force is '{force}': a task's controller supports 'computed_torque' (other force \
-             laws come with the plant issue)"
-        )));
-    }
+    let force = match force {
+        "computed_torque" => ForceKind::ComputedTorque,
+        "pi" => ForceKind::Pi(PiOptions::default()),
+        other => {
+            return Err(input_error(format!(
+                "force is '{other}', expected 'computed_torque' or 'pi'"
+            )));
+        }
+    };
     let cone = match cone {
         "report" => ConePolicy::Report,
         "project_exact" => ConePolicy::ProjectExact,
@@ -452,7 +475,41 @@ fn controller_options(
         kd,
         partition_dt: partition_dt.unwrap_or(d.partition_dt),
         cone,
+        force,
+        ..d
     })
+}
+
+/// The PI law's keywords and the friction feedforward, on top of [`controller_options`].
+fn force_options(
+    options: &mut ControllerOptions,
+    kf: Option<f64>,
+    ki: Option<f64>,
+    z_max: Option<f64>,
+    contact_loss: Option<&Bound<'_, PyAny>>,
+    friction_compensation: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    let contact_loss = crate::control::contact_loss_option(contact_loss)?;
+    match &mut options.force {
+        ForceKind::Pi(pi) => {
+            pi.kf = kf.unwrap_or(pi.kf);
+            pi.ki = ki.unwrap_or(pi.ki);
+            pi.z_max = z_max.unwrap_or(pi.z_max);
+            pi.contact_loss = contact_loss;
+            // the gains' checks, now rather than at the first step
+            pi.law(1).map_err(sim_err)?;
+        }
+        ForceKind::ComputedTorque => {
+            if kf.is_some() || ki.is_some() || z_max.is_some() || contact_loss.is_some() {
+                return Err(input_error(
+                    "kf, ki, z_max and contact_loss are options of force='pi', not of \
+                     force='computed_torque'",
+                ));
+            }
+        }
+    }
+    options.friction_compensation = crate::control::friction_option(friction_compensation)?;
+    Ok(())
 }
 
 /// The joint reference of a task: `eval(t) -> (q_d, q̇_d, q̈_d)`, `sigma_min() -> (t, σ)`.
@@ -542,22 +599,43 @@ pub fn simulate(
                 };
                 for key in kw.keys() {
                     let key: String = key.extract()?;
-                    if !["motion", "force", "kp", "kd", "partition_dt", "cone"]
-                        .contains(&key.as_str())
+                    if ![
+                        "motion",
+                        "force",
+                        "kp",
+                        "kd",
+                        "partition_dt",
+                        "cone",
+                        "kf",
+                        "ki",
+                        "z_max",
+                        "contact_loss",
+                        "friction_compensation",
+                    ]
+                    .contains(&key.as_str())
                     {
                         return Err(input_error(format!(
                             "controller options: unknown key '{key}'"
                         )));
                     }
                 }
-                controller_options(
+                let mut o = controller_options(
                     &s("motion", "computed_torque")?,
                     &s("force", "computed_torque")?,
                     f("kp")?,
                     f("kd")?,
                     f("partition_dt")?,
                     &s("cone", "report")?,
-                )?
+                )?;
+                force_options(
+                    &mut o,
+                    f("kf")?,
+                    f("ki")?,
+                    f("z_max")?,
+                    get("contact_loss")?.as_ref(),
+                    get("friction_compensation")?.as_ref(),
+                )?;
+                o
             }
             Err(_) => {
                 return Err(input_error(
@@ -617,6 +695,10 @@ pub fn task_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("kp", c.kp)?;
     d.set_item("kd", c.kd())?;
     d.set_item("partition_dt", c.partition_dt)?;
+    let pi = PiOptions::default();
+    d.set_item("kf", pi.kf)?;
+    d.set_item("ki", pi.ki)?;
+    d.set_item("z_max", pi.z_max)?;
     d.set_item("integrator", s.integrator.name())?;
     d.set_item("rtol", s.rtol)?;
     d.set_item("atol", s.atol)?;

@@ -290,7 +290,7 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
             "controller".to_string(),
             o.controller.motion.name().to_string(),
         ),
-        ("force_law".into(), "computed_torque".into()),
+        ("force_law".into(), o.controller.force.name().into()),
         ("kp".into(), o.controller.kp.to_string()),
         ("kd".into(), o.controller.kd().to_string()),
         ("partition_dt".into(), o.controller.partition_dt.to_string()),

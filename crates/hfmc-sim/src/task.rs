@@ -26,8 +26,9 @@ use nalgebra::{DVector, Vector6};
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
-    AugmentedPd, ComputedTorque, ConePolicy, ControlOutput, ForceComputedTorque, ForceLaw, Gains,
-    HybridController, JointReference, MotionLaw, PickAndPlace, WrenchField,
+    AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
+    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference, MotionLaw,
+    PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -223,6 +224,84 @@ impl MotionKind {
     }
 }
 
+/// The PI force law's options ([`ForcePi`] with scalar gains on every row).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PiOptions {
+    /// `K_F = kf·I` ([`hfmc_core::control::DEFAULT_KF`] = 0.2).
+    pub kf: f64,
+    /// `K_I = ki·I`, 1/s ([`hfmc_core::control::DEFAULT_KI`] = 50).
+    pub ki: f64,
+    /// The integral's clamp on every row, N·s ([`hfmc_core::control::DEFAULT_Z_MAX`] = 1).
+    pub z_max: f64,
+    /// The contact-loss option ([`ContactLoss`]; `None`: off).
+    pub contact_loss: Option<ContactLoss>,
+}
+
+impl Default for PiOptions {
+    fn default() -> Self {
+        Self {
+            kf: hfmc_core::control::DEFAULT_KF,
+            ki: hfmc_core::control::DEFAULT_KI,
+            z_max: hfmc_core::control::DEFAULT_Z_MAX,
+            contact_loss: None,
+        }
+    }
+}
+
+impl PiOptions {
+    /// The law for `m` rows. Checks the gains against what no sampling period makes
+    /// stable: `|kf| < 1` and `ki ≥ 0` (see [`ForcePi`]); the bound on `ki h` needs the
+    /// period: [`ForcePi::check_sampled_stability`].
+    ///
+    /// # Errors
+    /// [`hfmc_core::Error::InvalidParameter`] naming `kf`, `ki`, `z_max` or the
+    /// contact-loss field.
+    pub fn law(&self, m: usize) -> Result<ForcePi> {
+        if !(self.kf.is_finite() && self.kf.abs() < 1.0) {
+            return Err(hfmc_core::Error::InvalidParameter {
+                what: "kf".into(),
+                reason: format!(
+                    "is {}, needs |kf| < 1 (the sampled force loop is unstable otherwise at                      any control rate)",
+                    self.kf
+                ),
+            }
+            .into());
+        }
+        if !(self.ki.is_finite() && self.ki >= 0.0) {
+            return Err(hfmc_core::Error::InvalidParameter {
+                what: "ki".into(),
+                reason: format!("is {}, needs finite and ≥ 0 (1/s)", self.ki),
+            }
+            .into());
+        }
+        let law = ForcePi::diagonal(m, self.kf, self.ki, self.z_max)?;
+        Ok(match self.contact_loss {
+            Some(cl) => law.with_contact_loss(cl)?,
+            None => law,
+        })
+    }
+}
+
+/// The force law of a task's controller.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ForceKind {
+    /// Computed torque (38), feedforward only (the paper's; the default).
+    #[default]
+    ComputedTorque,
+    /// (38) with a PI loop on the measured force ([`ForcePi`]).
+    Pi(PiOptions),
+}
+
+impl ForceKind {
+    /// `"computed_torque"` or `"pi"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::ComputedTorque => "computed_torque",
+            Self::Pi(_) => "pi",
+        }
+    }
+}
+
 /// Options of [`Task::controller`]; the defaults are those of `docs/tasks.md` (and the
 /// Python signature's).
 #[derive(Clone, Debug, PartialEq)]
@@ -237,6 +316,10 @@ pub struct ControllerOptions {
     pub partition_dt: f64,
     /// What to do with a `λ_d` outside the wrench cone (report).
     pub cone: ConePolicy,
+    /// The force law (computed torque (38)).
+    pub force: ForceKind,
+    /// A feedforward of the contact's friction ([`FrictionCompensation`]; `None`: off).
+    pub friction_compensation: Option<FrictionCompensation>,
 }
 
 /// The default `kp` of [`ControllerOptions`].
@@ -257,6 +340,8 @@ impl Default for ControllerOptions {
             kd: None,
             partition_dt: DEFAULT_PARTITION_DT,
             cone: ConePolicy::Report,
+            force: ForceKind::ComputedTorque,
+            friction_compensation: None,
         }
     }
 }
@@ -311,6 +396,17 @@ impl TaskController {
     /// The hybrid controller.
     pub fn controller(&self) -> &BoxedController {
         &self.controller
+    }
+
+    /// The hybrid controller, mutable (to set its measured wrench or friction feedforward).
+    pub fn controller_mut(&mut self) -> &mut BoxedController {
+        &mut self.controller
+    }
+
+    /// The force/torque sensor's latest reading for the following steps
+    /// ([`HybridController::set_measured_wrench`]; the PI law's `λ_meas`).
+    pub fn set_measured_wrench(&mut self, wrench: Option<Vector6<f64>>) {
+        self.controller.set_measured_wrench(wrench);
     }
 
     /// The options it was built with.
@@ -463,14 +559,19 @@ impl Task {
             MotionKind::AugmentedPd => Box::new(AugmentedPd::new(gains)),
             MotionKind::PickAndPlace => Box::new(PickAndPlace::new(gains)),
         };
-        let controller = HybridController::new(
+        let force: Box<dyn ForceLaw> = match &options.force {
+            ForceKind::ComputedTorque => Box::new(ForceComputedTorque),
+            ForceKind::Pi(pi) => Box::new(pi.law(sys.dim())?),
+        };
+        let mut controller = HybridController::new(
             &sys,
             motion,
-            Box::new(ForceComputedTorque) as Box<dyn ForceLaw>,
+            force,
             schedule,
             Box::new(self.wrench.clone()),
             options.cone.clone(),
         )?;
+        controller.set_friction_compensation(options.friction_compensation)?;
         Ok(TaskController {
             sys,
             controller,

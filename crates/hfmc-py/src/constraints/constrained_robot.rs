@@ -292,6 +292,26 @@ impl PyConstrainedRobot {
         Ok(vector_out(py, lam.as_slice()))
     }
 
+    /// The contact parameters λ (m,) whose wrench E_gᵀ λ is nearest to `wrench` (6,) =
+    /// (force, torque) in the tool frame, at `q`: λ = (E_g E_gᵀ)⁻¹ E_g D, the least-squares
+    /// inverse of `contact_wrench` (what a force/torque sensor's reading maps to).
+    fn lambda_from_wrench<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        wrench: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = self.q(q)?;
+        let w = vector6(wrench, "wrench")?;
+        let (sys, cd) = (&self.sys, &mut self.cd);
+        let mut lam = DVector::zeros(sys.dim());
+        core_call(|| {
+            sys.update_position(cd, &q)?;
+            sys.lambda_from_wrench(cd, &w, &mut lam)
+        })?;
+        Ok(vector_out(py, lam.as_slice()))
+    }
+
     /// M_λ = (E_q M⁻¹ E_qᵀ)⁻¹, (m, m) (eq. (27)).
     fn mass_lambda<'py>(
         &mut self,
