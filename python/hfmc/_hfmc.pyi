@@ -250,6 +250,7 @@ class ConstrainedRobot:
     ) -> tuple[_Vector, _Vector]: ...
     def split_torque(self, q: npt.ArrayLike, tau: npt.ArrayLike) -> tuple[_Vector, _Vector]: ...
     def lambda_desired(self, q: npt.ArrayLike, wrench: npt.ArrayLike) -> _Vector: ...
+    def lambda_from_wrench(self, q: npt.ArrayLike, wrench: npt.ArrayLike) -> _Vector: ...
     def mass_lambda(self, q: npt.ArrayLike) -> _Matrix: ...
     def projectors(self, q: npt.ArrayLike) -> tuple[_Matrix, _Matrix]: ...
     def c_lambda_qdot_plus_n_lambda(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Vector: ...
@@ -289,6 +290,9 @@ class _ForceContext(TypedDict):
     measured_wrench: Optional[_Vector]
     lambda_measured: Optional[_Vector]
     lambda_ref: _Vector
+    residual: _Vector
+    residual_rate: _Vector
+    normal_row: Optional[int]
     m_lambda: _Matrix
     c_lambda_q_dot_plus_n_lambda: _Vector
 
@@ -310,10 +314,15 @@ class _StepOutput(TypedDict):
     u_ddot_ref: _Vector
     c_lambda_q_dot_plus_n_lambda: _Vector
     partition_index: int
+    lambda_command: _Vector
+    tau_friction: _Vector
+    force_mode: Literal["contact", "approach"]
 
 _MotionLaw = Union[str, Callable[[_MotionContext], npt.ArrayLike]]
 _ForceLaw = Union[str, Callable[[_ForceContext], npt.ArrayLike]]
 _WrenchField = Union[npt.ArrayLike, Callable[[_Matrix], npt.ArrayLike]]
+_ContactLoss = Union[None, bool, Mapping[str, float]]
+_FrictionCompensation = Union[None, float, Mapping[str, float]]
 
 @final
 class HybridController:
@@ -330,6 +339,11 @@ class HybridController:
         wrench: Optional[_WrenchField] = (0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
         cone: str = "report",
         projector_options: Optional[dict[str, Any]] = None,
+        kf: Optional[float] = None,
+        ki: Optional[float] = None,
+        z_max: Optional[float] = None,
+        contact_loss: _ContactLoss = None,
+        friction_compensation: _FrictionCompensation = None,
     ) -> HybridController: ...
     @property
     def sys(self) -> ConstrainedRobot: ...
@@ -345,6 +359,11 @@ class HybridController:
     def kd(self) -> _Matrix: ...
     @property
     def partitions(self) -> Optional[list[tuple[float, _Matrix]]]: ...
+    def set_measured_wrench(self, wrench: Optional[npt.ArrayLike]) -> None: ...
+    @property
+    def measured_wrench(self) -> Optional[_Vector]: ...
+    @property
+    def force_mode(self) -> Literal["contact", "approach"]: ...
     def step(
         self,
         t: float,
@@ -643,6 +662,11 @@ class Task:
         kd: Optional[float] = None,
         partition_dt: Optional[float] = None,
         cone: str = "report",
+        kf: Optional[float] = None,
+        ki: Optional[float] = None,
+        z_max: Optional[float] = None,
+        contact_loss: _ContactLoss = None,
+        friction_compensation: _FrictionCompensation = None,
     ) -> HybridController: ...
 
 def simulate(
