@@ -24,6 +24,18 @@ pub enum JointKind {
     Prismatic,
 }
 
+impl JointKind {
+    /// The URDF name of the kind: `"revolute"`, `"continuous"` or `"prismatic"` (what an
+    /// exporter writes, and what `hfmc.Robot.joints` reports as `type`).
+    pub fn urdf_name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+}
+
 /// Position, velocity and effort limits of a joint, as the URDF gives them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
@@ -158,6 +170,13 @@ impl Model {
     /// The joints in coordinate order.
     pub fn joints(&self) -> &[Joint] {
         &self.joints
+    }
+
+    /// The joint of coordinate `i`, with the body it moves (its placement in the parent
+    /// body at `q = 0`, axis, kind, limits and the body's inertia in the joint frame: what
+    /// an exporter to another engine needs); `None` if `i ≥ dof`.
+    pub fn joint(&self, i: usize) -> Option<&Joint> {
+        self.joints.get(i)
     }
 
     /// Joint names in coordinate order.

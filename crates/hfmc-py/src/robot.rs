@@ -262,6 +262,72 @@ impl PyRobot {
         self.model.warnings().to_vec()
     }
 
+    /// The joints in coordinate order, each with the body it moves: what an exporter to
+    /// another engine (`hfmc.mujoco`) needs. A list of dicts with keys
+    ///
+    /// - `name` (str), `body` (str: the URDF child link the joint moves);
+    /// - `parent` (int or None): index of the parent body (its joint), None for the fixed
+    ///   base; parents come before their children;
+    /// - `type` ("revolute" | "continuous" | "prismatic");
+    /// - `placement` (4, 4): parent body frame ← joint frame at q = 0 (the body frame is the
+    ///   joint frame);
+    /// - `axis` (3,): unit axis in the joint frame;
+    /// - `limits`: None, or a dict with `lower`, `upper`, `effort`, `velocity`;
+    /// - `mass` [kg], `com` (3,) in the joint frame, `inertia` (3, 3) about the centre of
+    ///   mass in joint-frame axes [kg·m²]: the body's inertia with the links on fixed joints
+    ///   below it (and a tool of `with_tool`) merged in.
+    #[getter]
+    fn joints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for j in self.model.joints() {
+            let d = PyDict::new(py);
+            d.set_item("name", &j.name)?;
+            d.set_item("body", &j.body_name)?;
+            d.set_item("parent", j.parent)?;
+            d.set_item("type", j.kind.urdf_name())?;
+            d.set_item(
+                "placement",
+                matrix_out(py, &j.parent_from_joint.to_homogeneous()),
+            )?;
+            d.set_item("axis", vector_out(py, j.axis.as_slice()))?;
+            match &j.limits {
+                Some(l) => {
+                    let ld = PyDict::new(py);
+                    ld.set_item("lower", l.lower)?;
+                    ld.set_item("upper", l.upper)?;
+                    ld.set_item("effort", l.effort)?;
+                    ld.set_item("velocity", l.velocity)?;
+                    d.set_item("limits", ld)?;
+                }
+                None => d.set_item("limits", py.None())?,
+            }
+            d.set_item("mass", j.inertia.mass)?;
+            d.set_item("com", vector_out(py, j.inertia.com.as_slice()))?;
+            d.set_item("inertia", matrix_out(py, &j.inertia.inertia))?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The frames, in the order of `frame_names`: a list of dicts with keys `name` (str),
+    /// `body` (int or None: the index of the body (joint) carrying it, None for the fixed
+    /// base) and `placement` (4, 4): body frame ← frame (world ← frame on the base).
+    #[getter]
+    fn frames<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for f in self.model.frames() {
+            let d = PyDict::new(py);
+            d.set_item("name", &f.name)?;
+            d.set_item("body", f.body)?;
+            d.set_item(
+                "placement",
+                matrix_out(py, &f.body_from_frame.to_homogeneous()),
+            )?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
     /// Inverse dynamics `M(q) a + C(q, v) v + N(q)`, (n,).
     fn rnea<'py>(
         &mut self,
