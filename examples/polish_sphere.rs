@@ -66,12 +66,10 @@ fn main() -> ExitCode {
     };
     let (result, failure) = match prepared.run() {
         Ok(r) => (r, None),
-        Err(hfmc::sim::Error::RunAborted { t, reason, partial }) => (
-            *partial,
-            Some(format!("the run aborted at t = {t}: {reason}")),
-        ),
-        Err(e) => {
-            eprintln!("error: {e}");
+        // failed part way: the samples up to the failure are still written
+        Err(f) if !f.partial.is_empty() => (*f.partial, Some(f.error.to_string())),
+        Err(f) => {
+            eprintln!("error: {}", f.error);
             return ExitCode::FAILURE;
         }
     };

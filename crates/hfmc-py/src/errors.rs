@@ -47,9 +47,10 @@
 //!   or an unknown integrator name is a core `InvalidParameter` → `InputError`);
 //! - `IkNotConverged`, `BranchNotFound`, `Continuation` (the joint reference could not be
 //!   computed), `Integration` (the integrator could not be set up) → `SolverError`;
-//! - `RunAborted` (the integrator gave up part way) → `SolverError` whose attribute
-//!   `partial` is an `hfmc.SimResult` with every sample recorded before the failure (its
-//!   `save_mcap` still works);
+//! - a failed run (`hfmc_sim::RunFailure { error, partial }`, see [`run_failure_err`]) →
+//!   the class of its error; when the integrator gave up part way it is a `SolverError`
+//!   whose attribute `partial` is an `hfmc.SimResult` with every sample recorded before the
+//!   failure (its `save_mcap` still works);
 //! - `Log`, `LogNonFinite`, `LogShape`, `LogTime` (the MCAP log could not be created or
 //!   written: a missing directory, no permission, a full disk, or a sample the log cannot
 //!   hold) → the root `HfmcError`, with the path and the OS's reason in the message. Not an
@@ -282,8 +283,7 @@ pub fn sim_kind_of(e: &hfmc_sim::Error) -> Kind {
         S::IkNotConverged { .. }
         | S::BranchNotFound { .. }
         | S::Continuation { .. }
-        | S::Integration { .. }
-        | S::RunAborted { .. } => Kind::Solver,
+        | S::Integration { .. } => Kind::Solver,
         S::Path { .. } | S::PathUnreachable { .. } | S::SingularPath { .. } => Kind::Input,
         S::Log { .. } | S::LogNonFinite { .. } | S::LogShape { .. } | S::LogTime { .. } => {
             Kind::Hfmc
@@ -293,25 +293,30 @@ pub fn sim_kind_of(e: &hfmc_sim::Error) -> Kind {
 }
 
 /// Raises an [`hfmc_sim::Error`] as its class of the tree, with its `Display` text. A core
-/// error goes through [`core_err`]; `RunAborted` becomes a `SolverError` carrying the
-/// partial record as its attribute `partial` (an `hfmc.SimResult`).
+/// error goes through [`core_err`].
 pub fn sim_err(e: hfmc_sim::Error) -> PyErr {
     match e {
         hfmc_sim::Error::Core(core) => core_err(core),
-        aborted @ hfmc_sim::Error::RunAborted { .. } => {
-            let err = new_err(Kind::Solver, aborted.to_string());
-            let hfmc_sim::Error::RunAborted { partial, .. } = aborted else {
-                unreachable!("matched above")
-            };
-            Python::attach(|py| {
-                let result = Py::new(py, crate::scenarios::PySimResult::from(*partial))
-                    .and_then(|r| err.value(py).setattr("partial", r));
-                match result {
-                    Ok(()) => err,
-                    Err(e) => e,
-                }
-            })
-        }
         other => new_err(sim_kind_of(&other), other.to_string()),
     }
+}
+
+/// Raises a failed run ([`hfmc_sim::RunFailure`]) as [`sim_err`] raises its error; when
+/// the integrator gave up part way (samples were recorded), the `SolverError` carries the
+/// partial record as its attribute `partial` (an `hfmc.SimResult`).
+pub fn run_failure_err(f: hfmc_sim::RunFailure) -> PyErr {
+    let hfmc_sim::RunFailure { error, partial } = f;
+    let aborted = matches!(error, hfmc_sim::Error::Integration { .. }) && !partial.is_empty();
+    let err = sim_err(error);
+    if !aborted {
+        return err;
+    }
+    Python::attach(|py| {
+        let result = Py::new(py, crate::scenarios::PySimResult::from(*partial))
+            .and_then(|r| err.value(py).setattr("partial", r));
+        match result {
+            Ok(()) => err,
+            Err(e) => e,
+        }
+    })
 }

@@ -28,7 +28,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat};
 
-use crate::errors::{Kind, input_error, new_err, sim_err, with_note};
+use crate::errors::{Kind, input_error, new_err, run_failure_err, sim_err, with_note};
 use crate::robot::PyRobot;
 
 // ---------------------------------------------------------------------------------------
@@ -322,7 +322,7 @@ impl PyPolishSphere {
         let config = &self.config;
         py.detach(|| config.run())
             .map(PySimResult::from)
-            .map_err(sim_err)
+            .map_err(run_failure_err)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -888,7 +888,7 @@ pub fn run_batch(
             Some(Err(e)) => {
                 let err = with_note(
                     py,
-                    sim_err(e),
+                    run_failure_err(e),
                     format!("raised by scenarios[{i}] of hfmc.scenarios.run_batch"),
                 );
                 if raise {

@@ -21,7 +21,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::constraints::{PyConstrainedRobot, PyConstraint, PyPointOnSurface};
 use crate::control::PyHybridController;
 use crate::conversions::{finite_float, matrix_out, pose, twist, vector, vector_out, vector3};
-use crate::errors::{callback_failure, input_error, sim_err, with_note};
+use crate::errors::{callback_failure, input_error, run_failure_err, sim_err, with_note};
 use crate::robot::PyRobot;
 use crate::scenarios::PySimResult;
 
@@ -583,23 +583,7 @@ pub fn simulate(
     };
     let task = &task.get().inner;
     let r = py.detach(|| hfmc_sim::simulate(task, &options));
-    match r {
-        Ok(r) => Ok(PySimResult::from(r)),
-        Err(f) => {
-            let partial = f.partial;
-            let err = match f.error {
-                hfmc_sim::Error::Integration { reason } if !partial.is_empty() => {
-                    hfmc_sim::Error::RunAborted {
-                        t: partial.t.last().copied().unwrap_or(0.0),
-                        reason,
-                        partial,
-                    }
-                }
-                other => other,
-            };
-            Err(sim_err(err))
-        }
-    }
+    r.map(PySimResult::from).map_err(run_failure_err)
 }
 
 /// The defaults Rust fills in for `None` keywords (so tests and stubs can check them).

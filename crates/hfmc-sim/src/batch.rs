@@ -30,11 +30,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::Error;
 use crate::result::SimResult;
 use crate::scenarios::PolishSphere;
 use crate::simulate::{RunFailure, SimOptions};
 use crate::task::Task;
+
+/// The outcome of one run of a batch: its record, or its [`RunFailure`].
+pub type RunOutcome = std::result::Result<SimResult, RunFailure>;
 
 /// How a batch runs.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -63,16 +66,16 @@ impl BatchOptions {
 /// order: the calls are serialised (never two at once), so the last one is
 /// `(total, total)`. It runs on the worker threads; keep it short.
 ///
-/// A variant that fails yields its error ([`Error::RunAborted`] with the partial record
-/// when the integrator gave up part way) and does not disturb the others. A variant that
-/// panics (a bug) yields [`Error::Integration`] with the panic's message instead of
-/// tearing down the batch. If the thread pool cannot be created the variants run one
+/// A variant that fails yields its [`RunFailure`] (the error and the samples recorded
+/// before it, when the integrator gave up part way) and does not disturb the others. A
+/// variant that panics (a bug) yields [`Error::Integration`] with the panic's message (and
+/// an empty record) instead of tearing down the batch. If the thread pool cannot be created the variants run one
 /// after another on the calling thread.
 pub fn run_batch<P>(
     configs: &[PolishSphere],
     options: &BatchOptions,
     progress: P,
-) -> Vec<Result<SimResult>>
+) -> Vec<RunOutcome>
 where
     P: Fn(usize, usize) + Sync,
 {
@@ -93,7 +96,7 @@ pub fn run_batch_until<P>(
     configs: &[PolishSphere],
     options: &BatchOptions,
     progress: P,
-) -> Vec<Option<Result<SimResult>>>
+) -> Vec<Option<RunOutcome>>
 where
     P: Fn(usize, usize) -> ControlFlow<()> + Sync,
 {
@@ -103,7 +106,7 @@ where
     }
     let done = Mutex::new(0usize);
     let stop = AtomicBool::new(false);
-    let one = |config: &PolishSphere| -> Option<Result<SimResult>> {
+    let one = |config: &PolishSphere| -> Option<RunOutcome> {
         if stop.load(Ordering::Relaxed) {
             return None;
         }
@@ -151,13 +154,28 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".to_string())
 }
 
+/// A panic caught in a run, as a failure with an empty record of `model`'s `m` rows.
+fn panicked(
+    payload: &(dyn std::any::Any + Send),
+    model: &hfmc_core::Model,
+    m: usize,
+) -> RunFailure {
+    RunFailure {
+        error: Error::Integration {
+            reason: format!("the run panicked: {}", panic_message(payload)),
+        },
+        partial: Box::new(SimResult::new(model.clone(), m)),
+    }
+}
+
 /// [`PolishSphere::run`], with a panic turned into an error.
-fn run_isolated(config: &PolishSphere) -> Result<SimResult> {
+fn run_isolated(config: &PolishSphere) -> RunOutcome {
     catch_unwind(AssertUnwindSafe(|| config.run())).unwrap_or_else(|payload| {
-        let message = panic_message(payload.as_ref());
-        Err(Error::Integration {
-            reason: format!("the run panicked: {message}"),
-        })
+        Err(panicked(
+            payload.as_ref(),
+            &hfmc_core::robots::paper_arm(),
+            3,
+        ))
     })
 }
 
@@ -169,7 +187,7 @@ pub fn run_task_batch<P>(
     tasks: &[(Task, SimOptions)],
     options: &BatchOptions,
     progress: P,
-) -> Vec<std::result::Result<SimResult, RunFailure>>
+) -> Vec<RunOutcome>
 where
     P: Fn(usize, usize) + Sync,
 {
@@ -181,16 +199,8 @@ where
     let one = |(task, opts): &(Task, SimOptions)| {
         let outcome = catch_unwind(AssertUnwindSafe(|| crate::simulate::simulate(task, opts)))
             .unwrap_or_else(|payload| {
-                let message = panic_message(payload.as_ref());
-                Err(RunFailure {
-                    error: Error::Integration {
-                        reason: format!("the run panicked: {message}"),
-                    },
-                    partial: Box::new(SimResult::new(
-                        task.model.clone(),
-                        task.constraint.dim().min(task.model.dof()),
-                    )),
-                })
+                let m = task.constraint.dim().min(task.model.dof());
+                Err(panicked(payload.as_ref(), &task.model, m))
             });
         let mut count = done.lock().unwrap_or_else(|e| e.into_inner());
         *count += 1;

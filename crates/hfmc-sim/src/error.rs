@@ -125,17 +125,6 @@ pub enum Error {
         /// What the integrator said.
         reason: String,
     },
-    /// A run stopped part way (the integrator failed); `partial` holds every sample
-    /// recorded before the failure (its log can still be written).
-    #[error("the run aborted at t = {t}: {reason}")]
-    RunAborted {
-        /// Last output time reached.
-        t: f64,
-        /// What the integrator said.
-        reason: String,
-        /// The samples up to the failure.
-        partial: Box<crate::result::SimResult>,
-    },
 }
 
 /// `Result` with [`enum@Error`].

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::paper_arm_ik::PaperArmReference;
 use crate::reference::PolishSphereReference;
 use crate::result::SimResult;
-use crate::simulate::{PreparedSimulation, SimOptions};
+use crate::simulate::{PreparedSimulation, RunFailure, SimOptions};
 use crate::task::{ControllerOptions, MotionKind, Task};
 
 /// The motion law of a scenario.
@@ -260,9 +260,16 @@ impl PolishSphere {
         })
     }
 
-    /// Prepares and runs.
-    pub fn run(&self) -> Result<SimResult> {
-        self.prepare()?.run()
+    /// Prepares and runs. A failure is a [`RunFailure`]: the error and every sample
+    /// recorded before it (an empty record when the set-up failed).
+    pub fn run(&self) -> std::result::Result<SimResult, RunFailure> {
+        match self.prepare() {
+            Ok(mut p) => p.run(),
+            Err(error) => Err(RunFailure {
+                error,
+                partial: Box::new(SimResult::new(hfmc_core::robots::paper_arm(), 3)),
+            }),
+        }
     }
 }
 
@@ -312,16 +319,9 @@ impl PreparedRun {
         self.sim.discontinuities()
     }
 
-    /// Integrates and records. On an integration failure returns
-    /// [`Error::RunAborted`] holding everything recorded up to the failure.
-    pub fn run(&mut self) -> Result<SimResult> {
-        self.sim.run().map_err(|f| match f.error {
-            Error::Integration { reason } if !f.partial.is_empty() => Error::RunAborted {
-                t: f.partial.t.last().copied().unwrap_or(0.0),
-                reason,
-                partial: f.partial,
-            },
-            other => other,
-        })
+    /// Integrates and records. A failure part way is a [`RunFailure`] holding the error
+    /// and everything recorded up to it (its log can still be written).
+    pub fn run(&mut self) -> std::result::Result<SimResult, RunFailure> {
+        self.sim.run()
     }
 }

@@ -7,10 +7,10 @@
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 
-use hfmc_sim::Error;
 use hfmc_sim::batch::{BatchOptions, gain_sweep, run_batch, run_batch_until, sweep};
 use hfmc_sim::result::SimResult;
 use hfmc_sim::scenarios::{ControllerKind, IntegratorKind, PolishSphere, Recording};
+use hfmc_sim::{Error, RunFailure};
 
 fn short() -> PolishSphere {
     PolishSphere {
@@ -121,22 +121,30 @@ fn a_failing_variant_fails_alone() {
     assert_eq!(*count.lock().unwrap(), 4);
     assert!(results[0].is_ok());
     match &results[1] {
-        Err(Error::Core(hfmc_core::Error::InvalidParameter { what, .. })) => {
-            assert_eq!(what, "rtol")
+        Err(RunFailure {
+            error: Error::Core(hfmc_core::Error::InvalidParameter { what, .. }),
+            partial,
+        }) => {
+            assert_eq!(what, "rtol");
+            // the set-up failed: nothing was recorded
+            assert!(partial.is_empty());
         }
         other => panic!("expected an InvalidParameter error for rtol, got {other:?}"),
     }
     assert_same(results[2].as_ref().unwrap(), &variants[2].run().unwrap());
     match &results[3] {
-        Err(Error::RunAborted { t, partial, .. }) => {
-            assert_eq!(*t, 0.0);
+        Err(RunFailure {
+            error: Error::Integration { reason },
+            partial,
+        }) => {
+            assert!(reason.contains("aborted at t = 0"), "{reason}");
             assert_eq!(partial.t, [0.0]);
             assert_eq!(
                 partial.q.row(0),
                 variants[3].prepare().unwrap().initial_state()[..6].to_vec()
             );
         }
-        other => panic!("expected RunAborted, got {other:?}"),
+        other => panic!("expected an integration failure with its partial record, got {other:?}"),
     }
 }
 
