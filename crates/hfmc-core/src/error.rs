@@ -92,6 +92,15 @@ pub enum Error {
         /// How many numbers it must hold.
         expected: usize,
     },
+    /// A URDF `<visual>` that cannot be drawn: a missing or non-positive size, radius,
+    /// length or scale, a colour outside `[0, 1]`, a mesh without a filename.
+    #[error("{element}: {reason}")]
+    InvalidVisual {
+        /// Which visual ("link 'forearm' visual 0", "material 'grey'").
+        element: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A negative mass.
     #[error("link '{link}' has negative mass {mass}")]
     NegativeMass {

@@ -18,4 +18,4 @@ pub mod urdf;
 
 pub use data::Data;
 pub use error::{Error, Result};
-pub use model::{FrameId, Model, ModelBuilder};
+pub use model::{FrameId, Model, ModelBuilder, Visual, VisualGeometry};

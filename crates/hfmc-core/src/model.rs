@@ -130,6 +130,58 @@ pub struct Frame {
     pub body_from_frame: Se3,
 }
 
+/// The shape of a [`Visual`] (URDF `<visual><geometry>`), in the visual's own frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VisualGeometry {
+    /// A box of edge lengths `size` (m), centred on the frame, edges along its axes.
+    Box {
+        /// Edge lengths along x, y, z (m), each > 0.
+        size: [f64; 3],
+    },
+    /// A cylinder about the frame's z axis, centred on the frame.
+    Cylinder {
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Length along z (m), > 0.
+        length: f64,
+    },
+    /// A sphere centred on the frame.
+    Sphere {
+        /// Radius (m), > 0.
+        radius: f64,
+    },
+    /// A mesh file.
+    Mesh {
+        /// The `filename` as written (`package://pkg/meshes/link.dae`, a relative path,
+        /// `file:///abs/path.stl`).
+        filename: String,
+        /// The file it names, when the loader found it (see
+        /// [`crate::urdf::UrdfOptions::package_dirs`]); `None` when it did not.
+        path: Option<std::path::PathBuf>,
+        /// Scale along x, y, z (default 1), each > 0.
+        scale: [f64; 3],
+    },
+}
+
+/// One visual element of a link: a shape, where it sits on its body and its colour. The
+/// URDF loader carries the visuals of links merged through fixed joints to the body that
+/// carries them, with their placement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Visual {
+    /// The URDF link it belongs to.
+    pub link: String,
+    /// The body carrying it, `None` for the fixed base.
+    pub body: Option<usize>,
+    /// Its placement in that body's frame (the world frame for the base): the link's place
+    /// on the body composed with the visual's `<origin>`.
+    pub body_from_visual: Se3,
+    /// Its shape.
+    pub geometry: VisualGeometry,
+    /// Its colour `[r, g, b, a]` in `[0, 1]` (from `<material><color rgba>`, inline or by
+    /// name from a robot-level `<material>`), `None` if the URDF gives none.
+    pub color: Option<[f64; 4]>,
+}
+
 /// An immutable kinematic tree. See the module docs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -141,12 +193,19 @@ pub struct Model {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    visuals: Vec<Visual>,
 }
 
 impl Model {
     /// Robot name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// The visual geometry of the links (URDF `<visual>`), in file order of the links; empty
+    /// for a model built without any.
+    pub fn visuals(&self) -> &[Visual] {
+        &self.visuals
     }
 
     /// Number of coordinates (= number of joints = number of bodies).
@@ -379,6 +438,7 @@ pub struct ModelBuilder {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    visuals: Vec<Visual>,
     inertia_check: InertiaCheck,
     // the names so far, so that the duplicate checks stay O(1) for models with 10⁵ frames
     joint_names: HashSet<String>,
@@ -396,6 +456,7 @@ impl ModelBuilder {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             mimics: Vec::new(),
             warnings: Vec::new(),
+            visuals: Vec::new(),
             inertia_check: InertiaCheck::Strict,
             joint_names: HashSet::new(),
             frame_names: HashSet::new(),
@@ -490,6 +551,25 @@ impl ModelBuilder {
         Ok(FrameId(self.frames.len() - 1))
     }
 
+    /// Adds a visual element. Its body must already exist; its placement must be finite.
+    pub fn add_visual(&mut self, visual: Visual) -> Result<()> {
+        if let Some(b) = visual.body
+            && b >= self.joints.len()
+        {
+            return Err(Error::MissingLink {
+                joint: format!("visual of link '{}'", visual.link),
+                role: "parent",
+                link: format!("#{b}"),
+            });
+        }
+        check_placement(
+            &visual.body_from_visual,
+            &format!("visual of link '{}'", visual.link),
+        )?;
+        self.visuals.push(visual);
+        Ok(())
+    }
+
     /// Records a mimic coupling that the model does not enforce.
     pub fn add_ignored_mimic(&mut self, m: MimicCoupling) {
         self.mimics.push(m);
@@ -562,6 +642,7 @@ impl ModelBuilder {
             gravity: self.gravity,
             mimics: self.mimics,
             warnings: self.warnings,
+            visuals: self.visuals,
         })
     }
 }

@@ -119,8 +119,8 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 pub use crate::model::InertiaCheck;
 use crate::model::{
-    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, check_inertia_with,
-    merge_fixed_inertia,
+    Joint, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, Visual, VisualGeometry,
+    check_inertia_with, merge_fixed_inertia,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 
@@ -156,6 +156,13 @@ pub struct UrdfOptions {
     pub inertia: InertiaCheck,
     /// Size limits of the document and of the model. Default [`UrdfLimits::default`].
     pub limits: UrdfLimits,
+    /// Where `package://PKG/REST` mesh files are looked for: for each directory `D`, first
+    /// `D/PKG/REST`, then `D/REST` (`D` is the package itself). After these, the loader
+    /// looks for an ancestor directory named `PKG` of the URDF file ([`from_urdf_file`]).
+    /// A relative filename is resolved against the URDF file's directory, `file://` paths
+    /// as written. A mesh that is not found keeps `path: None` (see
+    /// [`VisualGeometry::Mesh`]). Default: none.
+    pub package_dirs: Vec<std::path::PathBuf>,
 }
 
 impl Default for UrdfOptions {
@@ -166,6 +173,7 @@ impl Default for UrdfOptions {
             lock_joints: Vec::new(),
             inertia: InertiaCheck::Warn,
             limits: UrdfLimits::default(),
+            package_dirs: Vec::new(),
         }
     }
 }
@@ -207,8 +215,19 @@ impl Default for UrdfLimits {
 
 /// Loads a model from URDF text. See the [module docs](self) for the mapping and the checks.
 pub fn from_urdf_str(xml: &str, options: &UrdfOptions) -> Result<Model> {
+    load(xml, options, None)
+}
+
+fn load(xml: &str, options: &UrdfOptions, urdf_dir: Option<&Path>) -> Result<Model> {
     check_limits(xml, &options.limits)?;
-    let (raw, shallow) = prepass(xml, &options.limits)?;
+    let (mut raw, shallow) = prepass(xml, &options.limits)?;
+    for visuals in raw.visuals.values_mut() {
+        for v in visuals {
+            if let VisualGeometry::Mesh { filename, path, .. } = &mut v.geometry {
+                *path = resolve_mesh(filename, urdf_dir, &options.package_dirs);
+            }
+        }
+    }
     let robot = urdf_rs::read_from_string(&shallow).map_err(|e| Error::UrdfParse {
         reason: e.to_string(),
     })?;
@@ -243,7 +262,43 @@ pub fn from_urdf_file(path: impl AsRef<Path>, options: &UrdfOptions) -> Result<M
     }
     let xml = String::from_utf8(bytes)
         .map_err(|_| io(std::io::Error::from(std::io::ErrorKind::InvalidData)))?;
-    from_urdf_str(&xml, options)
+    load(&xml, options, path.parent())
+}
+
+/// The file a mesh `filename` names, if it exists (see [`UrdfOptions::package_dirs`]).
+fn resolve_mesh(
+    filename: &str,
+    urdf_dir: Option<&Path>,
+    package_dirs: &[std::path::PathBuf],
+) -> Option<std::path::PathBuf> {
+    let existing = |p: std::path::PathBuf| p.is_file().then_some(p);
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let (pkg, rel) = rest.split_once('/')?;
+        for d in package_dirs {
+            if let Some(p) = existing(d.join(pkg).join(rel)).or_else(|| existing(d.join(rel))) {
+                return Some(p);
+            }
+        }
+        let mut dir = urdf_dir;
+        while let Some(d) = dir {
+            if d.file_name().is_some_and(|n| n == pkg) {
+                if let Some(p) = existing(d.join(rel)) {
+                    return Some(p);
+                }
+            }
+            dir = d.parent();
+        }
+        return None;
+    }
+    if let Some(abs) = filename.strip_prefix("file://") {
+        return existing(std::path::PathBuf::from(abs));
+    }
+    let p = Path::new(filename);
+    if p.is_absolute() {
+        existing(p.to_path_buf())
+    } else {
+        urdf_dir.and_then(|d| existing(d.join(p)))
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -457,6 +512,9 @@ fn write_attributes(out: &mut String, node: roxmltree::Node<'_, '_>) {
 struct RawFacts {
     /// Joints that have a `<limit>` element.
     limited: HashSet<String>,
+    /// Each link's `<visual>` elements, placed in the link frame (`body: None` until the
+    /// link is placed).
+    visuals: HashMap<String, Vec<Visual>>,
 }
 
 /// Parses the raw XML (roxmltree: no recursion), checks it, and returns what it learnt with
@@ -490,6 +548,8 @@ fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
     let mut links = HashSet::new();
     let mut joints = HashSet::new();
     let mut limited = HashSet::new();
+    let mut visuals: HashMap<String, Vec<Visual>> = HashMap::new();
+    let materials = named_materials(robot)?;
     let mut n_links = 0usize;
     for node in robot.children().filter(|n| n.is_element()) {
         match node.tag_name().name() {
@@ -514,6 +574,11 @@ fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
                         for a in ["ixx", "ixy", "ixz", "iyy", "iyz", "izz"] {
                             check_numbers(&inertia, a, 1, &element, &format!("inertia {a}"))?;
                         }
+                    }
+                }
+                for (k, visual) in children(&node, "visual").enumerate() {
+                    if let Some(v) = parse_visual(&visual, name, k, &materials)? {
+                        visuals.entry(name.to_string()).or_default().push(v);
                     }
                 }
             }
@@ -561,7 +626,7 @@ fn prepass(xml: &str, limits: &UrdfLimits) -> Result<(RawFacts, String)> {
             _ => {}
         }
     }
-    Ok((RawFacts { limited }, shallow_copy(robot)))
+    Ok((RawFacts { limited, visuals }, shallow_copy(robot)))
 }
 
 fn children<'a, 'input>(
@@ -635,6 +700,153 @@ fn check_numbers(
         });
     }
     Ok(())
+}
+
+/// The numbers of an attribute that [`check_numbers`] passed (`None` if absent).
+fn numbers<const N: usize>(
+    node: &roxmltree::Node<'_, '_>,
+    attribute: &str,
+    element: &str,
+    what: &str,
+) -> Result<Option<[f64; N]>> {
+    check_numbers(node, attribute, N, element, what)?;
+    let Some(text) = node.attribute(attribute) else {
+        return Ok(None);
+    };
+    let mut out = [0.0; N];
+    for (o, t) in out.iter_mut().zip(text.split_whitespace()) {
+        *o = t.parse().unwrap_or(f64::NAN); // checked above
+    }
+    Ok(Some(out))
+}
+
+/// A required attribute of positive numbers (sizes, radii, scales).
+fn positive<const N: usize>(
+    node: &roxmltree::Node<'_, '_>,
+    attribute: &str,
+    element: &str,
+    what: &str,
+    default: Option<[f64; N]>,
+) -> Result<[f64; N]> {
+    let values = match (numbers::<N>(node, attribute, element, what)?, default) {
+        (Some(v), _) => v,
+        (None, Some(d)) => d,
+        (None, None) => {
+            return Err(Error::InvalidVisual {
+                element: element.to_string(),
+                reason: format!("{what} is missing"),
+            });
+        }
+    };
+    if let Some(v) = values.iter().find(|v| **v <= 0.0) {
+        return Err(Error::InvalidVisual {
+            element: element.to_string(),
+            reason: format!("{what} must be > 0, got {v}"),
+        });
+    }
+    Ok(values)
+}
+
+/// An `rgba` colour: four finite numbers in `[0, 1]`.
+fn rgba(node: &roxmltree::Node<'_, '_>, element: &str) -> Result<Option<[f64; 4]>> {
+    let Some(c) = numbers::<4>(node, "rgba", element, "material color rgba")? else {
+        return Ok(None);
+    };
+    if let Some(v) = c.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+        return Err(Error::InvalidVisual {
+            element: element.to_string(),
+            reason: format!("material color rgba must lie in [0, 1], got {v}"),
+        });
+    }
+    Ok(Some(c))
+}
+
+/// The robot-level `<material name><color rgba/></material>` colours.
+fn named_materials(robot: roxmltree::Node<'_, '_>) -> Result<HashMap<String, [f64; 4]>> {
+    let mut out = HashMap::new();
+    for m in children(&robot, "material") {
+        let Some(name) = m.attribute("name") else {
+            continue;
+        };
+        let element = format!("material '{name}'");
+        if let Some(c) = children(&m, "color").next() {
+            if let Some(rgba) = rgba(&c, &element)? {
+                out.insert(name.to_string(), rgba);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The `k`-th `<visual>` of link `link`, in the link frame (`None`: no `<geometry>`, or one
+/// this loader does not draw, such as a vendor extension; they are skipped).
+fn parse_visual(
+    node: &roxmltree::Node<'_, '_>,
+    link: &str,
+    k: usize,
+    materials: &HashMap<String, [f64; 4]>,
+) -> Result<Option<Visual>> {
+    let element = format!("link '{link}' visual {k}");
+    let mut origin = Se3::identity();
+    if let Some(o) = children(node, "origin").next() {
+        check_origin(&o, &element, "origin")?;
+        let xyz = numbers::<3>(&o, "xyz", &element, "origin xyz")?.unwrap_or([0.0; 3]);
+        let rpy = numbers::<3>(&o, "rpy", &element, "origin rpy")?.unwrap_or([0.0; 3]);
+        origin = Se3::new(
+            Se3::rot_from_rpy(rpy[0], rpy[1], rpy[2]),
+            Vector3::from(xyz),
+        );
+    }
+    let mut color = None;
+    if let Some(m) = children(node, "material").next() {
+        color = match children(&m, "color").next() {
+            Some(c) => rgba(&c, &element)?,
+            None => None,
+        };
+        if color.is_none() {
+            color = m.attribute("name").and_then(|n| materials.get(n).copied());
+        }
+    }
+    let Some(geometry) = children(node, "geometry").next() else {
+        return Ok(None);
+    };
+    let Some(shape) = geometry.children().find(|n| n.is_element()) else {
+        return Ok(None);
+    };
+    let geometry = match shape.tag_name().name() {
+        "box" => VisualGeometry::Box {
+            size: positive::<3>(&shape, "size", &element, "box size", None)?,
+        },
+        "cylinder" => VisualGeometry::Cylinder {
+            radius: positive::<1>(&shape, "radius", &element, "cylinder radius", None)?[0],
+            length: positive::<1>(&shape, "length", &element, "cylinder length", None)?[0],
+        },
+        "sphere" => VisualGeometry::Sphere {
+            radius: positive::<1>(&shape, "radius", &element, "sphere radius", None)?[0],
+        },
+        "mesh" => {
+            let filename = shape
+                .attribute("filename")
+                .filter(|f| !f.trim().is_empty())
+                .ok_or_else(|| Error::InvalidVisual {
+                    element: element.clone(),
+                    reason: "mesh filename is missing".into(),
+                })?;
+            VisualGeometry::Mesh {
+                filename: filename.to_string(),
+                path: None,
+                scale: positive::<3>(&shape, "scale", &element, "mesh scale", Some([1.0; 3]))?,
+            }
+        }
+        _ => return Ok(None),
+    };
+    Ok(Some(Visual {
+        link: link.to_string(),
+        body: None,
+        body_from_visual: origin,
+        geometry,
+        color,
+    }))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -958,11 +1170,15 @@ fn build(robot: &urdf_rs::Robot, raw: &RawFacts, options: &UrdfOptions) -> Resul
         b.add_joint(joint)?;
     }
     for (link, place) in frames {
-        b.add_frame(
-            robot.links[link].name.clone(),
-            place.body,
-            place.body_from_link,
-        )?;
+        let name = &robot.links[link].name;
+        for v in raw.visuals.get(name).into_iter().flatten() {
+            b.add_visual(Visual {
+                body: place.body,
+                body_from_visual: place.body_from_link.compose(&v.body_from_visual),
+                ..v.clone()
+            })?;
+        }
+        b.add_frame(name.clone(), place.body, place.body_from_link)?;
     }
     for (_, m) in mimics {
         b.add_ignored_mimic(m);

@@ -161,6 +161,7 @@ pub fn kind_of(e: &Error) -> Kind {
         | Error::ZeroAxis { .. }
         | Error::NonFiniteModel { .. }
         | Error::InvalidNumber { .. }
+        | Error::InvalidVisual { .. }
         | Error::NegativeMass { .. }
         | Error::InvalidInertia { .. }
         | Error::MasslessSubtree { .. }
