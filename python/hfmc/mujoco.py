@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -587,6 +587,7 @@ def simulate(
     t_end: Optional[float] = None,
     q0: Optional[npt.ArrayLike] = None,
     qd0: Optional[npt.ArrayLike] = None,
+    on_sample: Optional[Callable[[float, Dict[str, Any]], None]] = None,
     **options: Any,
 ) -> MujocoResult:
     """Runs `task` in MuJoCo: the task's controller (``task.controller(**controller)``) and
@@ -598,6 +599,11 @@ def simulate(
     (``q0``/``qd0`` override it) and ends at `t_end` (None: the path's duration). At each
     control instant ``mj_forward`` evaluates the contacts of the current state, the result
     records it, and the controller's torque is applied until the next one.
+
+    ``on_sample(t, sample)``, if given, is called at each instant *before* the controller,
+    with ``sample`` a dict of ``q``, ``qd``, ``force``, ``torque`` (the measured contact
+    wrench in the tool frame) and ``contacts``: a force sensor for an outer loop, e.g. a
+    force PI that feeds the task's ``wrench`` callable (docs/mujoco.md).
     """
     mujoco = _mujoco()
     if not (control_rate > 0 and math.isfinite(control_rate)):
@@ -629,9 +635,12 @@ def simulate(
     for i in range(k):
         mujoco.mj_forward(mj.model, mj.data)
         q, qd = mj.state()
+        f, l, cnt = tool_wrench(mj)
+        if on_sample is not None:
+            on_sample(float(t[i]), {"q": q.copy(), "qd": qd.copy(), "force": f.copy(),
+                                    "torque": l.copy(), "contacts": cnt})
         q_d, qd_d, qdd_d = ref.eval(min(t[i], task.path.duration))
         tau = ctl.tau(t[i], q, qd, q_d, qd_d, qdd_d)
-        f, l, cnt = tool_wrench(mj)
         rec["q"][i], rec["qd"][i], rec["q_ref"][i], rec["tau"][i] = q, qd, q_d, tau
         force[i], torque[i], contacts[i] = f, l, cnt
         gap[i] = sys.residual(q)[0]

@@ -298,7 +298,34 @@ def test_default_contact_loses_contact(paper_task: hfmc.Task) -> None:
         lines.append(f"{label}: first lift-off {lifts[label]} s, over [0.01, 0.8] s "
                      f"RMS |F_n − 20| = {np.sqrt(np.mean(err ** 2)):.2f} N, max {np.abs(err).max():.2f} N, "
                      f"{len(res.events)} contact events")
+    # an outer PI on MuJoCo's measured normal force, through the task's wrench callable
+    # and on_sample, does not keep the default contact either (docs/mujoco.md)
+    kf, ki = 0.5, 10.0
+    state = {"fn": 20.0, "integral": 0.0, "t": 0.0, "samples": 0}
+
+    def wrench(t: float) -> Tuple[float, ...]:
+        return (0.0, 0.0, 20.0 + kf * (20.0 - state["fn"]) + ki * state["integral"], 0.0, 0.0, 0.0)
+
+    def on_sample(t: float, sample: Dict[str, object]) -> None:
+        fn = float(np.asarray(sample["force"])[2])
+        state["integral"] += (20.0 - fn) * (t - state["t"])
+        state["t"], state["fn"] = t, fn
+        state["samples"] += 1
+
+    sphere = hfmc.DiscOnSphere.paper()
+    q0 = paper_task.joint_reference().eval(0.0)[0]
+    pi_task = hfmc.Task(hfmc.Robot.paper_arm(), sphere, hfmc.paths.great_circles(sphere),
+                        frame="ee", wrench=wrench, q_seed=q0)
+    res = hm.simulate(pi_task, t_end=0.8, timestep=1e-4, contact=hm.DEFAULT_CONTACT,
+                      on_sample=on_sample)
+    assert state["samples"] == len(res.t)
+    after = res.t >= 0.01
+    err = res.normal_force[after] - 20.0
+    lifts["pi"] = res.first_lift_off()
+    lines.append(f"default + outer PI (K_F = {kf}, K_I = {ki}): first lift-off {lifts['pi']} s, "
+                 f"RMS |F_n − 20| = {np.sqrt(np.mean(err ** 2)):.2f} N")
     print("\n" + "\n".join(lines))
+    assert lifts["pi"] is not None and lifts["pi"] < 0.8
     assert lifts["default"] is not None and lifts["default"] < 0.8
     assert lifts["d=0.2"] is not None and lifts["d=0.2"] < 0.8
     assert lifts["d=0.05"] is None
