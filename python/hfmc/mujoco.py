@@ -21,10 +21,11 @@ writes text and works without it. See ``docs/mujoco.md``.
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -72,7 +73,7 @@ TOOL_SPHERE_RADIUS = 1e-3
 
 def _mujoco() -> Any:
     try:
-        import mujoco
+        mujoco = importlib.import_module("mujoco")
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ImportError(
             "hfmc.mujoco needs the optional dependency 'mujoco' (MuJoCo's Python bindings): "
@@ -86,8 +87,8 @@ def _f(x: float) -> str:
     return repr(float(x))
 
 
-def _vec(v: Sequence[float]) -> str:
-    return " ".join(_f(x) for x in v)
+def _vec(v: npt.ArrayLike) -> str:
+    return " ".join(_f(x) for x in np.asarray(v, dtype=float).ravel())
 
 
 def _quat(r: npt.NDArray[np.float64]) -> Tuple[float, float, float, float]:
@@ -480,7 +481,7 @@ class MujocoModel:
 
     def bias(self) -> npt.NDArray[np.float64]:
         """MuJoCo's ``qfrc_bias`` (C q̇ + N) in hfmc's coordinate order."""
-        return self.data.qfrc_bias[self.dof_index].copy()
+        return np.array(self.data.qfrc_bias[self.dof_index], dtype=np.float64)
 
 
 def load(robot: Any, task: Any = None, **options: Any) -> MujocoModel:
@@ -628,7 +629,7 @@ def simulate(
     rec = {name: np.zeros((k, n)) for name in ("q", "qd", "q_ref", "tau")}
     force, torque = np.zeros((k, 3)), np.zeros((k, 3))
     gap, contacts = np.zeros(k), np.zeros(k, dtype=np.int64)
-    t = np.arange(k) * dt_ctl
+    t = np.arange(k, dtype=np.float64) * dt_ctl
     events: List[Dict[str, Any]] = []
     start = time.perf_counter()
     steps = 0

@@ -329,3 +329,25 @@ def test_default_contact_loses_contact(paper_task: hfmc.Task) -> None:
     assert lifts["default"] is not None and lifts["default"] < 0.8
     assert lifts["d=0.2"] is not None and lifts["d=0.2"] < 0.8
     assert lifts["d=0.05"] is None
+
+
+def test_on_a_plane_the_default_contact_holds() -> None:
+    """The other half of the explanation: on a plane the curvature term J̇q̇ of the contact
+    distance vanishes, so MuJoCo's default contact keeps the UR5's disc on the table (the
+    README's raster task, 15 N)."""
+    ur5 = hfmc.Robot.from_urdf(example_robot(UR5))
+    offset = np.diag([1.0, -1.0, -1.0, 1.0])
+    offset[2, 3] = 0.02
+    robot = ur5.with_tool(parent="tool0", name="disc", offset=offset, mass=1.0,
+                          com=(0, 0, 0.01), inertia=np.diag([6.25e-4, 6.25e-4, 1.25e-3]))
+    table = hfmc.DiscOnPlane(point=(0, 0, 0.1), normal=(0, 0, 1), rim_radius=0.05)
+    path = hfmc.paths.raster(table, corner=(0.35, -0.05, 0.1), along=(1, 0, 0), across=(0, 1, 0),
+                             length=0.15, width=0.1, spacing=0.05, speed=0.1)
+    task = hfmc.Task(robot, table, path, frame="disc", wrench=(0, 0, 15, 0, 0, 0),
+                     q_seed=[0.0, -1.9, 1.9, -1.57, -1.57, 0.0])
+    res = hm.simulate(task, t_end=3.0, timestep=1e-4, contact=hm.DEFAULT_CONTACT)
+    err = res.normal_force[res.t >= 0.01] - 15.0
+    print(f"\nUR5 raster on a plane, MuJoCo defaults, [0.01, 3] s: max |F_n − 15| = "
+          f"{np.abs(err).max():.3f} N, RMS {np.sqrt(np.mean(err ** 2)):.4f} N, events {res.events}")
+    assert res.first_lift_off() is None
+    assert np.abs(err).max() < 0.2
