@@ -31,7 +31,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import numpy.typing as npt
 
-from ._errors import InputError, ModelError
+from ._errors import InputError, ModelError, SolverError
 
 __all__ = [
     "DEFAULT_CONTACT",
@@ -487,7 +487,12 @@ class MujocoModel:
 def load(robot: Any, task: Any = None, **options: Any) -> MujocoModel:
     """Compiles :func:`to_mjcf` ``(robot, task, **options)`` with ``mujoco.MjModel.from_xml_string``."""
     mujoco = _mujoco()
-    xml = to_mjcf(robot, task, **options)
+    if task is not None:
+        if options.get("constraint") is not None:
+            raise InputError("give a task or a constraint (with its frame), not both")
+        sys = task.controller().sys  # once: it runs the task's IK
+        options = {**options, "constraint": sys.constraint, "frame": sys.frame}
+    xml = to_mjcf(robot, **options)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     names = robot.joint_names
@@ -495,12 +500,8 @@ def load(robot: Any, task: Any = None, **options: Any) -> MujocoModel:
     dof = np.array([model.joint(n).dofadr[0] for n in names], dtype=np.int64)
     ctrl = np.array([model.actuator(n).id for n in names], dtype=np.int64)
     out = MujocoModel(model, data, xml, qpos, dof, ctrl)
-    frame = None
-    if task is not None:
-        frame = task.controller().sys.frame
-    elif options.get("constraint") is not None:
+    if options.get("constraint") is not None:
         frame = options.get("frame") or "ee"
-    if frame is not None:
         out.tool_site = model.site(frame).id
         out.surface_geom = model.geom("surface").id
         out.contact_geoms = [
@@ -609,11 +610,15 @@ def simulate(
     mujoco = _mujoco()
     if not (control_rate > 0 and math.isfinite(control_rate)):
         raise InputError(f"control_rate is {control_rate}, expected a positive finite rate in Hz")
-    robot = task.controller().sys.robot
+    if t_end is not None and not (t_end >= 0 and math.isfinite(t_end)):
+        raise InputError(f"t_end is {t_end}, expected a finite time ≥ 0 s or None")
+    if "constraint" in options or "frame" in options:
+        raise InputError("simulate takes the constraint and tool frame from the task")
     ctl = task.controller(**dict(controller or {}))
     ref = task.joint_reference()
     sys = ctl.sys
-    mj = load(robot, task, **options)
+    robot = sys.robot
+    mj = load(robot, constraint=sys.constraint, frame=sys.frame, **options)
     dt_ctl = 1.0 / control_rate
     h = mj.model.opt.timestep
     substeps = int(round(dt_ctl / h))
@@ -624,8 +629,13 @@ def simulate(
     t_end = task.path.duration if t_end is None else float(t_end)
     k = int(math.floor(t_end / dt_ctl + 1e-9)) + 1
     q_d, qd_d, _ = ref.eval(0.0)
-    mj.set_state(q_d if q0 is None else q0, qd_d if qd0 is None else qd0)
     n = robot.dof
+    start_q = q_d if q0 is None else np.asarray(q0, dtype=float)
+    start_qd = qd_d if qd0 is None else np.asarray(qd0, dtype=float)
+    for name, x in (("q0", start_q), ("qd0", start_qd)):
+        if x.shape != (n,) or not np.all(np.isfinite(x)):
+            raise InputError(f"{name} must be {n} finite numbers, got shape {x.shape}")
+    mj.set_state(start_q, start_qd)
     rec = {name: np.zeros((k, n)) for name in ("q", "qd", "q_ref", "tau")}
     force, torque = np.zeros((k, 3)), np.zeros((k, 3))
     gap, contacts = np.zeros(k), np.zeros(k, dtype=np.int64)
@@ -654,7 +664,10 @@ def simulate(
             mujoco.mj_step(mj.model, mj.data)
         steps += substeps
         if not np.all(np.isfinite(mj.data.qpos)):
-            raise InputError(f"MuJoCo's state is not finite at t = {t[i + 1]} s (the run diverged)")
+            raise SolverError(
+                f"MuJoCo's state is not finite at t = {t[i + 1]} s (the run diverged; a smaller "
+                "timestep or a softer contact may help)"
+            )
     wall = time.perf_counter() - start
     used = {"control_rate": control_rate, "timestep": h, **{k2: v for k2, v in options.items()}}
     return MujocoResult(

@@ -351,3 +351,21 @@ def test_on_a_plane_the_default_contact_holds() -> None:
           f"{np.abs(err).max():.3f} N, RMS {np.sqrt(np.mean(err ** 2)):.4f} N, events {res.events}")
     assert res.first_lift_off() is None
     assert np.abs(err).max() < 0.2
+
+
+def test_loop_applies_the_tasks_controller_and_checks_its_inputs(paper_task: hfmc.Task) -> None:
+    res = hm.simulate(paper_task, t_end=0.05, contact=hm.RECOMMENDED_CONTACT)
+    assert res.t.shape == (51,) and res.stats["control_steps"] == 51 and res.stats["steps"] == 500
+    ctl, ref = paper_task.controller(), paper_task.joint_reference()
+    # the held torque is the task's controller at the recorded state (bit for bit: the
+    # same call on the same numbers)
+    for i in (0, 17, 50):
+        q_d, qd_d, qdd_d = ref.eval(res.t[i])
+        assert np.array_equal(res.q_ref[i], q_d)
+        assert np.array_equal(res.tau[i], ctl.tau(res.t[i], res.q[i], res.qd[i], q_d, qd_d, qdd_d))
+    # the recorded state is MuJoCo's, mapped to hfmc's order
+    assert np.array_equal(res.q[0], ref.eval(0.0)[0])
+    for kw in [{"control_rate": 0.0}, {"control_rate": 300.0}, {"t_end": float("nan")},
+               {"q0": np.zeros(5)}, {"qd0": [np.nan] * 6}, {"frame": "ee"}]:
+        with pytest.raises(hfmc.InputError):
+            hm.simulate(paper_task, **kw)
