@@ -223,6 +223,15 @@ impl Model {
     /// The joint of coordinate `i`, with the body it moves (its placement in the parent
     /// body at `q = 0`, axis, kind, limits and the body's inertia in the joint frame: what
     /// an exporter to another engine needs); `None` if `i ≥ dof`.
+    ///
+    /// ```
+    /// let arm = hfmc_core::robots::paper_arm();
+    /// let wrist = arm.joint(3).unwrap();
+    /// assert_eq!(wrist.kind.urdf_name(), "continuous");
+    /// assert_eq!(wrist.inertia.mass, 0.0); // the paper arm's link 4 has no mass
+    /// assert_eq!(wrist.parent, Some(2));
+    /// assert!(arm.joint(arm.dof()).is_none());
+    /// ```
     pub fn joint(&self, i: usize) -> Option<&Joint> {
         self.joints.get(i)
     }
