@@ -124,8 +124,7 @@ use crate::error::{Error, Result};
 pub use crate::model::InertiaCheck;
 use crate::model::{
     Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, Model, ModelBuilder, Visual,
-    VisualGeometry,
-    check_inertia_with, merge_fixed_inertia,
+    VisualGeometry, check_inertia_with, merge_fixed_inertia,
 };
 use crate::spatial::{Inertia, Se3, axis_angle};
 
