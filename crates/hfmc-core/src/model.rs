@@ -24,6 +24,18 @@ pub enum JointKind {
     Prismatic,
 }
 
+impl JointKind {
+    /// The URDF name of the kind: `"revolute"`, `"continuous"` or `"prismatic"` (what an
+    /// exporter writes, and what `hfmc.Robot.joints` reports as `type`).
+    pub fn urdf_name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+}
+
 /// Position, velocity and effort limits of a joint, as the URDF gives them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
@@ -35,6 +47,19 @@ pub struct JointLimits {
     pub effort: f64,
     /// Maximal velocity.
     pub velocity: f64,
+}
+
+/// Friction in a joint, as the URDF's `<dynamics damping friction>` gives it (both `≥ 0`,
+/// 0 when absent): the joint's friction torque (force for a prismatic joint) is
+/// `−damping · q̇ − friction · sign(q̇)` (N·m·s/rad or N·s/m, and N·m or N). The model's own
+/// algorithms ignore it (the paper's arm is frictionless); a plant that models joint
+/// friction reads it from [`Model::joint_dynamics`].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct JointDynamics {
+    /// Viscous coefficient.
+    pub damping: f64,
+    /// Coulomb (dry) friction magnitude.
+    pub friction: f64,
 }
 
 /// A mimic coupling `q[joint] = multiplier · q[mimicked] + offset` that the model does **not**
@@ -130,6 +155,58 @@ pub struct Frame {
     pub body_from_frame: Se3,
 }
 
+/// The shape of a [`Visual`] (URDF `<visual><geometry>`), in the visual's own frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VisualGeometry {
+    /// A box of edge lengths `size` (m), centred on the frame, edges along its axes.
+    Box {
+        /// Edge lengths along x, y, z (m), each > 0.
+        size: [f64; 3],
+    },
+    /// A cylinder about the frame's z axis, centred on the frame.
+    Cylinder {
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Length along z (m), > 0.
+        length: f64,
+    },
+    /// A sphere centred on the frame.
+    Sphere {
+        /// Radius (m), > 0.
+        radius: f64,
+    },
+    /// A mesh file.
+    Mesh {
+        /// The `filename` as written (`package://pkg/meshes/link.dae`, a relative path,
+        /// `file:///abs/path.stl`).
+        filename: String,
+        /// The file it names, when the loader found it (see
+        /// [`crate::urdf::UrdfOptions::package_dirs`]); `None` when it did not.
+        path: Option<std::path::PathBuf>,
+        /// Scale along x, y, z (default 1), each > 0.
+        scale: [f64; 3],
+    },
+}
+
+/// One visual element of a link: a shape, where it sits on its body and its colour. The
+/// URDF loader carries the visuals of links merged through fixed joints to the body that
+/// carries them, with their placement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Visual {
+    /// The URDF link it belongs to.
+    pub link: String,
+    /// The body carrying it, `None` for the fixed base.
+    pub body: Option<usize>,
+    /// Its placement in that body's frame (the world frame for the base): the link's place
+    /// on the body composed with the visual's `<origin>`.
+    pub body_from_visual: Se3,
+    /// Its shape.
+    pub geometry: VisualGeometry,
+    /// Its colour `[r, g, b, a]` in `[0, 1]` (from `<material><color rgba>`, inline or by
+    /// name from a robot-level `<material>`), `None` if the URDF gives none.
+    pub color: Option<[f64; 4]>,
+}
+
 /// An immutable kinematic tree. See the module docs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -141,12 +218,54 @@ pub struct Model {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    dynamics: Vec<JointDynamics>,
+    visuals: Vec<Visual>,
 }
 
 impl Model {
+    /// The joints' friction coefficients in coordinate order (URDF `<dynamics>`; zero for a
+    /// joint without it and for models built with [`ModelBuilder`]).
+    pub fn joint_dynamics(&self) -> &[JointDynamics] {
+        &self.dynamics
+    }
+
+    /// The same model with these joint friction coefficients (n entries, each finite and
+    /// `≥ 0`).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong count, [`Error::InvalidParameter`] naming
+    /// the joint for a negative or non-finite coefficient.
+    pub fn with_joint_dynamics(mut self, dynamics: Vec<JointDynamics>) -> Result<Self> {
+        if dynamics.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                what: "joint dynamics",
+                expected: self.dof(),
+                got: dynamics.len(),
+            });
+        }
+        for (j, d) in self.joints.iter().zip(&dynamics) {
+            for (what, v) in [("damping", d.damping), ("friction", d.friction)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::InvalidParameter {
+                        what: format!("joint '{}' dynamics {what}", j.name),
+                        reason: format!("is {v}, must be finite and ≥ 0"),
+                    });
+                }
+            }
+        }
+        self.dynamics = dynamics;
+        Ok(self)
+    }
+
     /// Robot name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// The visual geometry of the links (URDF `<visual>`), in file order of the links; empty
+    /// for a model built without any.
+    pub fn visuals(&self) -> &[Visual] {
+        &self.visuals
     }
 
     /// Number of coordinates (= number of joints = number of bodies).
@@ -158,6 +277,22 @@ impl Model {
     /// The joints in coordinate order.
     pub fn joints(&self) -> &[Joint] {
         &self.joints
+    }
+
+    /// The joint of coordinate `i`, with the body it moves (its placement in the parent
+    /// body at `q = 0`, axis, kind, limits and the body's inertia in the joint frame: what
+    /// an exporter to another engine needs); `None` if `i ≥ dof`.
+    ///
+    /// ```
+    /// let arm = hfmc_core::robots::paper_arm();
+    /// let wrist = arm.joint(3).unwrap();
+    /// assert_eq!(wrist.kind.urdf_name(), "continuous");
+    /// assert_eq!(wrist.inertia.mass, 0.0); // the paper arm's link 4 has no mass
+    /// assert_eq!(wrist.parent, Some(2));
+    /// assert!(arm.joint(arm.dof()).is_none());
+    /// ```
+    pub fn joint(&self, i: usize) -> Option<&Joint> {
+        self.joints.get(i)
     }
 
     /// Joint names in coordinate order.
@@ -379,6 +514,7 @@ pub struct ModelBuilder {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    visuals: Vec<Visual>,
     inertia_check: InertiaCheck,
     // the names so far, so that the duplicate checks stay O(1) for models with 10⁵ frames
     joint_names: HashSet<String>,
@@ -396,6 +532,7 @@ impl ModelBuilder {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             mimics: Vec::new(),
             warnings: Vec::new(),
+            visuals: Vec::new(),
             inertia_check: InertiaCheck::Strict,
             joint_names: HashSet::new(),
             frame_names: HashSet::new(),
@@ -490,6 +627,25 @@ impl ModelBuilder {
         Ok(FrameId(self.frames.len() - 1))
     }
 
+    /// Adds a visual element. Its body must already exist; its placement must be finite.
+    pub fn add_visual(&mut self, visual: Visual) -> Result<()> {
+        if let Some(b) = visual.body
+            && b >= self.joints.len()
+        {
+            return Err(Error::MissingLink {
+                joint: format!("visual of link '{}'", visual.link),
+                role: "parent",
+                link: format!("#{b}"),
+            });
+        }
+        check_placement(
+            &visual.body_from_visual,
+            &format!("visual of link '{}'", visual.link),
+        )?;
+        self.visuals.push(visual);
+        Ok(())
+    }
+
     /// Records a mimic coupling that the model does not enforce.
     pub fn add_ignored_mimic(&mut self, m: MimicCoupling) {
         self.mimics.push(m);
@@ -503,6 +659,11 @@ impl ModelBuilder {
     /// Whether no body was added yet.
     pub fn is_empty(&self) -> bool {
         self.joints.is_empty()
+    }
+
+    /// The names of the joints added so far, in coordinate order.
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
     }
 
     /// Validates and freezes the model: at least one joint, finite gravity, and every joint
@@ -562,6 +723,8 @@ impl ModelBuilder {
             gravity: self.gravity,
             mimics: self.mimics,
             warnings: self.warnings,
+            dynamics: vec![JointDynamics::default(); n],
+            visuals: self.visuals,
         })
     }
 }
