@@ -158,6 +158,34 @@ def _bodies(robot: Any, min_mass: Optional[float]) -> Tuple[List[List[int]], Lis
     return groups, parents
 
 
+#: MuJoCo's ``mjMINVAL``: the least mass and principal moment of a moving body it accepts.
+MJ_MINVAL = 1e-15
+
+
+def _check_for_mujoco(joint: Mapping[str, Any], mass: float, inertia: npt.NDArray[np.float64]) -> None:
+    """What MuJoCo's compiler refuses in a moving body's inertia, as a ModelError naming it
+    (hfmc accepts these: its algorithms need only M(q) > 0)."""
+    where = f"body '{joint['body']}' (joint '{joint['name']}')"
+    if mass < MJ_MINVAL:
+        raise ModelError(
+            f"{where} has rotational inertia but mass {mass} kg: MuJoCo refuses moving bodies "
+            "with less mass than 1e-15 kg"
+        )
+    moments = np.sort(np.linalg.eigvalsh(inertia))
+    if moments[0] < MJ_MINVAL:
+        raise ModelError(
+            f"{where} has principal moments {moments.tolist()} kg·m²: MuJoCo needs them all "
+            "positive (a point mass or a thin rod has a zero one)"
+        )
+    # MuJoCo's own test, with a relative slack for the round-off of rotated inertias
+    if moments[2] > moments[0] + moments[1] + 1e-12 * moments[2]:
+        raise ModelError(
+            f"{where} has principal moments {moments.tolist()} kg·m² that break the triangle "
+            "inequality (hfmc loads it with a warning): MuJoCo refuses it, and its "
+            "balanceinertia option would change the dynamics"
+        )
+
+
 def _contact_attrs(contact: Mapping[str, Any]) -> str:
     unknown = set(contact) - set(DEFAULT_CONTACT)
     if unknown:
@@ -379,6 +407,7 @@ def to_mjcf(
         if _massless(last):
             assert min_mass is not None  # _bodies refused it otherwise
             mass, inertia, com = min_mass, np.eye(3) * min_mass * 1e-2, np.zeros(3)
+        _check_for_mujoco(last, mass, inertia)
         full = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
         out += f'{inner}<inertial pos="{_vec(com)}" mass="{_f(mass)}" fullinertia="{_vec(full)}"/>\n'
         # joint j's anchor and axis in the chain's last frame: Q_j⁻¹ with Q_j = P_{j+1}⋯P_k
@@ -493,7 +522,10 @@ def load(robot: Any, task: Any = None, **options: Any) -> MujocoModel:
         sys = task.controller().sys  # once: it runs the task's IK
         options = {**options, "constraint": sys.constraint, "frame": sys.frame}
     xml = to_mjcf(robot, **options)
-    model = mujoco.MjModel.from_xml_string(xml)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as e:  # how the bindings raise a compiler error
+        raise ModelError(f"MuJoCo refuses the exported model: {e}") from e
     data = mujoco.MjData(model)
     names = robot.joint_names
     qpos = np.array([model.joint(n).qposadr[0] for n in names], dtype=np.int64)

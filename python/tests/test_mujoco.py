@@ -369,3 +369,26 @@ def test_loop_applies_the_tasks_controller_and_checks_its_inputs(paper_task: hfm
                {"q0": np.zeros(5)}, {"qd0": [np.nan] * 6}, {"frame": "ee"}]:
         with pytest.raises(hfmc.InputError):
             hm.simulate(paper_task, **kw)
+
+
+POINT_MASS = """<robot name="pendulum">
+  <link name="base"/>
+  <link name="bob"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+    <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="swing" type="continuous"><parent link="base"/><child link="bob"/>
+    <axis xyz="0 1 0"/></joint>
+</robot>"""
+
+
+def test_inertias_mujoco_refuses_are_model_errors() -> None:
+    # a point mass: hfmc's M is fine (m l² about the axis), MuJoCo needs positive moments
+    robot = hfmc.Robot.from_urdf_string(POINT_MASS)
+    assert robot.mass_matrix([0.0])[0, 0] == pytest.approx(0.25)
+    with pytest.raises(hfmc.ModelError, match="principal moments"):
+        hm.to_mjcf(robot)
+    # an inertia that breaks the triangle inequality (hfmc loads it with a warning)
+    bad = POINT_MASS.replace('ixx="0" iyy="0" izz="0"', 'ixx="1e-3" iyy="1e-3" izz="3e-3"')
+    with pytest.warns(hfmc.ModelWarning):
+        robot = hfmc.Robot.from_urdf_string(bad)
+    with pytest.raises(hfmc.ModelError, match="triangle"):
+        hm.to_mjcf(robot)
