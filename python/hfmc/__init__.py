@@ -26,7 +26,7 @@ from ._hfmc import (
     simulate,
     solve_ivp,
 )
-from . import paths, plot, scenarios
+from . import paths, plot, scenarios, sweep
 
 __all__ = [
     "ConstrainedRobot",
@@ -51,4 +51,5 @@ __all__ = [
     "scenarios",
     "simulate",
     "solve_ivp",
+    "sweep",
 ]

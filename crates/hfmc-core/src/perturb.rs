@@ -141,6 +141,36 @@ pub fn perturb_each(model: &Model, amounts: &[RelativeAmounts]) -> Result<Model>
 /// inertia half-width `≥ 1` (a draw could reach −100 %); as [`perturb`] otherwise.
 pub fn perturb_random(model: &Model, amplitude: &RelativeAmounts, seed: u64) -> Result<Model> {
     amplitude.check("amplitude", true)?;
+    perturb_random_each(model, &vec![*amplitude; model.dof()], seed)
+}
+
+/// As [`perturb_random`] with half-widths of their own for body `i`, `amplitudes[i]` (one
+/// entry per joint, in the model's joint order): a body whose half-widths are all zero stays
+/// as it is. Draws are made in joint order, and a zero half-width draws nothing, so with the
+/// same half-widths everywhere this is [`perturb_random`] exactly; zeroing some bodies
+/// changes the draws of the bodies after them.
+///
+/// # Errors
+/// As [`perturb_random`], and [`Error::InvalidParameter`] unless there is one entry per
+/// joint.
+pub fn perturb_random_each(
+    model: &Model,
+    amplitudes: &[RelativeAmounts],
+    seed: u64,
+) -> Result<Model> {
+    if amplitudes.len() != model.dof() {
+        return Err(Error::InvalidParameter {
+            what: "amplitudes".into(),
+            reason: format!(
+                "has {} entries, the model has {} joints",
+                amplitudes.len(),
+                model.dof()
+            ),
+        });
+    }
+    for (i, a) in amplitudes.iter().enumerate() {
+        a.check(&format!("amplitudes[{i}]"), true)?;
+    }
     let mut rng = StdRng::seed_from_u64(seed);
     let mut draw = |a: f64| {
         if a > 0.0 {
@@ -149,8 +179,9 @@ pub fn perturb_random(model: &Model, amplitude: &RelativeAmounts, seed: u64) -> 
             0.0
         }
     };
-    let draws: Vec<(f64, [f64; 3], [f64; 3])> = (0..model.dof())
-        .map(|_| {
+    let draws: Vec<(f64, [f64; 3], [f64; 3])> = amplitudes
+        .iter()
+        .map(|amplitude| {
             let m = draw(amplitude.mass);
             let c = [
                 draw(amplitude.com),

@@ -6,7 +6,9 @@ mod common;
 
 use common::random_tree;
 use hfmc_core::model::{Joint, JointKind, ModelBuilder, check_inertia};
-use hfmc_core::perturb::{RelativeAmounts, perturb, perturb_each, perturb_random};
+use hfmc_core::perturb::{
+    RelativeAmounts, perturb, perturb_each, perturb_random, perturb_random_each,
+};
 use hfmc_core::spatial::{Inertia, Se3};
 use hfmc_core::{Error, Model};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -232,4 +234,38 @@ fn bad_amounts_are_typed_errors() {
     each[3].mass = -2.0;
     let err = perturb_each(&arm, &each).unwrap_err();
     assert!(err.to_string().contains("amounts[3].mass"), "{err}");
+}
+
+#[test]
+fn random_each_matches_random_and_leaves_zeroed_bodies_alone() {
+    let arm = hfmc_core::robots::paper_arm();
+    let a = RelativeAmounts {
+        mass: 0.2,
+        com: 0.1,
+        inertia: 0.3,
+    };
+    let uniform = perturb_random_each(&arm, &vec![a; arm.dof()], 11).unwrap();
+    assert_eq!(uniform, perturb_random(&arm, &a, 11).unwrap());
+    // only the first and the last body with mass perturbed: the others keep their inertia
+    // bit for bit
+    let massive: Vec<usize> = (0..arm.dof())
+        .filter(|&i| arm.joints()[i].inertia.mass > 0.0)
+        .collect();
+    let (first, last) = (massive[0], massive[massive.len() - 1]);
+    assert_ne!(first, last);
+    let mut each = vec![RelativeAmounts::default(); arm.dof()];
+    each[first] = a;
+    each[last] = a;
+    let p = perturb_random_each(&arm, &each, 11).unwrap();
+    for (i, (j0, j1)) in arm.joints().iter().zip(p.joints()).enumerate() {
+        if i == first || i == last {
+            assert_ne!(j1.inertia.mass, j0.inertia.mass, "body {i}");
+        } else {
+            assert_eq!(j1.inertia, j0.inertia, "body {i}");
+        }
+    }
+    assert!(perturb_random_each(&arm, &each[..3], 11).is_err());
+    let mut bad = each.clone();
+    bad[first].mass = 1.0;
+    assert!(perturb_random_each(&arm, &bad, 11).is_err());
 }

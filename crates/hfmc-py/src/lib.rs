@@ -6,6 +6,8 @@ mod control;
 mod conversions;
 mod errors;
 mod integrators;
+mod perturbing;
+mod pickling;
 mod robot;
 mod scenarios;
 mod tasks;

@@ -396,6 +396,47 @@ impl PyRobot {
         Ok(vector_out(py, twist.to_vector().as_slice()))
     }
 
+    /// A copy with link masses, centres of mass and rotational inertias changed by relative
+    /// amounts (model error for a plant), every inertia kept physical (Rust
+    /// `hfmc_core::perturb`: the principal second moments of the mass distribution are
+    /// scaled, so the triangle inequality holds by construction).
+    ///
+    /// `mass`, `com`, `inertia`: one float for every body or one per body (n values, joint
+    /// order); `0.2` is +20 %. Without `seed` they are the amounts themselves: mass
+    /// `m(1 + δ)`, each centre-of-mass coordinate `c(1 + δ)`, the rotational inertia
+    /// `I(1 + δ)`. With an integer `seed` they are half-widths and each body's mass, its
+    /// three centre-of-mass coordinates and its three principal second moments are drawn
+    /// uniformly from `[−a, a]` (the same seed gives the same robot, bit for bit). `links`:
+    /// the bodies to perturb, by link or joint name (None: all); the others keep their
+    /// inertia bit for bit. A mass or inertia amount at or below −100 % (a half-width ≥ 1),
+    /// a non-finite amount, a wrong count or an unknown name raises `hfmc.InputError`.
+    #[pyo3(signature = (mass = None, com = None, inertia = None, seed = None, links = None))]
+    fn perturbed(
+        &self,
+        mass: Option<&Bound<'_, PyAny>>,
+        com: Option<&Bound<'_, PyAny>>,
+        inertia: Option<&Bound<'_, PyAny>>,
+        seed: Option<u64>,
+        links: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let model = crate::perturbing::perturbed(&self.model, mass, com, inertia, seed, links)?;
+        Ok(Self::new(model))
+    }
+
+    /// Pickle support: the robot's model itself (every joint, body inertia, frame and the
+    /// loader's warnings), rebuilt bit for bit (see `crates/hfmc-py/src/pickling.rs`).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let state = crate::pickling::model_state(py, &self.model)?;
+        let args = pyo3::types::PyTuple::new(py, [state])?;
+        crate::pickling::reduce_class(py, "Robot", Some("_from_state"), args, None)
+    }
+
+    /// The robot of a pickle state (`__reduce__`); not for direct use.
+    #[staticmethod]
+    fn _from_state(state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::new(crate::pickling::model_from_state(state)?))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Robot(name='{}', dof={}, frames={})",

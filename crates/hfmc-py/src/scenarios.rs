@@ -441,6 +441,22 @@ impl PySimResult {
 
 #[pymethods]
 impl PySimResult {
+    /// Pickle support: every array as its f64 bytes and the plant's model (see
+    /// `crates/hfmc-py/src/pickling.rs`); the copy equals the record bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let state = crate::pickling::sim_result_state(py, &self.inner)?;
+        let args = pyo3::types::PyTuple::new(py, [state])?;
+        crate::pickling::reduce_class(py, "SimResult", Some("_from_state"), args, None)
+    }
+
+    /// The record of a pickle state (`__reduce__`); not for direct use.
+    #[staticmethod]
+    fn _from_state(state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::pickling::sim_result_from_state(state)?,
+        })
+    }
+
     /// Output times (k,).
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

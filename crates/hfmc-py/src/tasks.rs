@@ -35,6 +35,19 @@ use crate::scenarios::PySimResult;
 #[pyclass(name = "Path", module = "hfmc.paths", frozen)]
 pub struct PyPath {
     pub(crate) inner: Arc<dyn Path>,
+    /// The `hfmc.paths` function that made it and its arguments as read, for pickling
+    /// (`None`: not picklable).
+    pub(crate) made_by: Option<(&'static str, Py<PyTuple>)>,
+}
+
+impl PyPath {
+    /// A path made by `hfmc.paths.<function>(*args)`.
+    fn made(inner: Arc<dyn Path>, function: &'static str, args: Bound<'_, PyTuple>) -> Self {
+        Self {
+            inner,
+            made_by: Some((function, args.unbind())),
+        }
+    }
 }
 
 fn sample_dict<'py>(py: Python<'py>, s: &PoseSample) -> PyResult<Bound<'py, PyDict>> {
@@ -67,6 +80,24 @@ impl PyPath {
         let t = finite_float(t, "t")?;
         let s = self.inner.eval(t).map_err(sim_err)?;
         sample_dict(py, &s)
+    }
+
+    /// Pickle support: the `hfmc.paths` call that made the path, with its arguments as read
+    /// (a custom path's `fn` pickles as Python pickles it: cloudpickle for a lambda).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        match &self.made_by {
+            Some((function, args)) => crate::pickling::reduce(
+                py,
+                "hfmc.paths".into_pyobject(py)?.into_any(),
+                Some(function),
+                args.bind(py).clone(),
+                None,
+            ),
+            None => Err(crate::errors::new_err(
+                crate::errors::Kind::Hfmc,
+                "cannot pickle this Path: it was not made by an hfmc.paths function",
+            )),
+        }
     }
 
     fn __repr__(&self) -> String {
@@ -141,6 +172,11 @@ fn waypoint_options(
     })
 }
 
+/// Points as rows `[x, y, z]` (their pickled form).
+fn point_rows(points: &[Vector3<f64>]) -> Vec<(f64, f64, f64)> {
+    points.iter().map(|p| (p.x, p.y, p.z)).collect()
+}
+
 fn points(x: &Bound<'_, PyAny>) -> PyResult<Vec<Vector3<f64>>> {
     let (shape, data) = crate::conversions::float_array(x, "points")?;
     if shape.len() != 2 || shape[1] != 3 {
@@ -174,7 +210,18 @@ pub fn waypoints(
     let pts = self::points(points)?;
     let o = waypoint_options(speed, spin_rate, heading, time_law, dwell)?;
     let p = paths::waypoints(&c, &pts, &o).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    let py = constraint.py();
+    let args = (
+        constraint.clone(),
+        point_rows(&pts),
+        speed,
+        spin_rate,
+        heading.map(|_| (o.heading.x, o.heading.y, o.heading.z)),
+        time_law,
+        dwell,
+    )
+        .into_pyobject(py)?;
+    Ok(PyPath::made(Arc::new(p), "waypoints", args))
 }
 
 /// A raster on a plane (a DiscOnPlane): strokes of `length` along `along`, `spacing` apart
@@ -206,7 +253,22 @@ pub fn raster(
     };
     let o = waypoint_options(speed, spin_rate, heading, None, dwell)?;
     let p = paths::raster(&c, &pattern, &o).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    let v = |x: Vector3<f64>| (x.x, x.y, x.z);
+    let args = (
+        plane.clone(),
+        v(pattern.corner),
+        v(pattern.along),
+        v(pattern.across),
+        length,
+        width,
+        spacing,
+        speed,
+        spin_rate,
+        heading.map(|_| v(o.heading)),
+        dwell,
+    )
+        .into_pyobject(plane.py())?;
+    Ok(PyPath::made(Arc::new(p), "raster", args))
 }
 
 /// Great-circle arcs through `points` on a sphere (a DiscOnSphere), the orientation
@@ -222,6 +284,8 @@ pub fn great_circles(
     spin_rate: Option<f64>,
 ) -> PyResult<PyPath> {
     let c = task_constraint(sphere)?;
+    let py = sphere.py();
+    let mut read_points = None;
     let p = match points {
         None => {
             if arc_durations.is_some() || spin_rate.is_some() {
@@ -233,12 +297,14 @@ pub fn great_circles(
         }
         Some(pts) => {
             let pts = self::points(pts)?;
-            let durations = arc_durations.unwrap_or_else(|| vec![1.0]);
+            read_points = Some(point_rows(&pts));
+            let durations = arc_durations.clone().unwrap_or_else(|| vec![1.0]);
             paths::great_circles(&c, &pts, &durations, spin_rate.unwrap_or(0.0), None)
                 .map_err(sim_err)?
         }
     };
-    Ok(PyPath { inner: Arc::new(p) })
+    let args = (sphere.clone(), read_points, arc_durations, spin_rate).into_pyobject(py)?;
+    Ok(PyPath::made(Arc::new(p), "great_circles", args))
 }
 
 /// A path given by `fn(t) -> (pose (4, 4), twist (6,), twist_dot (6,))` on
@@ -249,6 +315,7 @@ pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> P
     if !fn_.is_callable() {
         return Err(input_error("custom needs a callable fn(t)"));
     }
+    let args = (fn_.clone(), duration, breakpoints.clone()).into_pyobject(fn_.py())?;
     let f = fn_.clone().unbind();
     let call = move |t: f64| -> hfmc_sim::Result<PoseSample> {
         Python::attach(|py| -> PyResult<PoseSample> {
@@ -281,7 +348,7 @@ pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> P
         })
     };
     let p = paths::custom(Arc::new(call), duration, &breakpoints).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    Ok(PyPath::made(Arc::new(p), "custom", args))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -297,6 +364,9 @@ pub struct PyTask {
     inner: Task,
     robot: Py<PyRobot>,
     constraint: Py<PyConstraint>,
+    /// The path object and the wrench as read (a (6,) tuple or the callable), for pickling.
+    path_object: Py<PyPath>,
+    wrench_arg: Py<PyAny>,
 }
 
 fn wrench_of(w: &Bound<'_, PyAny>) -> PyResult<TaskWrench> {
@@ -339,9 +409,17 @@ impl PyTask {
                 c.dim()
             )));
         }
+        let callable_wrench = wrench.filter(|w| w.is_callable()).cloned();
         let wrench = match wrench {
             Some(w) => wrench_of(w)?,
             None => TaskWrench::Constant(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0)),
+        };
+        let wrench_arg = match (&wrench, callable_wrench) {
+            (_, Some(f)) => f.unbind(),
+            (TaskWrench::Constant(w), None) => PyTuple::new(robot.py(), w.iter().copied())?
+                .into_any()
+                .unbind(),
+            (_, None) => robot.py().None(),
         };
         let mut task = Task::new(model, c, path.get().inner.clone(), frame, wrench);
         task.q_seed = q_seed.map(|q| vector(q, "q_seed", n)).transpose()?;
@@ -353,15 +431,27 @@ impl PyTask {
             inner: task,
             robot: robot.clone().unbind(),
             constraint: constraint.clone().unbind(),
+            path_object: path.clone().unbind(),
+            wrench_arg,
         })
     }
 
-    /// The path.
+    /// The path (the object the task was made with).
     #[getter]
-    fn path(&self) -> PyPath {
-        PyPath {
-            inner: self.inner.path.clone(),
-        }
+    fn path(&self, py: Python<'_>) -> Py<PyPath> {
+        self.path_object.clone_ref(py)
+    }
+
+    /// The robot (the object the task was made with; the task holds a copy of its model).
+    #[getter]
+    fn robot(&self, py: Python<'_>) -> Py<PyRobot> {
+        self.robot.clone_ref(py)
+    }
+
+    /// The constraint (the object the task was made with).
+    #[getter]
+    fn constraint(&self, py: Python<'_>) -> Py<PyConstraint> {
+        self.constraint.clone_ref(py)
     }
 
     /// The tool frame.
@@ -408,6 +498,24 @@ impl PyTask {
             ))?
             .cast_into::<PyConstrainedRobot>()?;
         PyHybridController::from_task(sys, ctl, cone)
+    }
+
+    /// Pickle support: `Task(robot, constraint, path, frame, wrench, q_seed, rest_posture)`
+    /// with each part pickled by its own `__reduce__` (a wrench `fn(t)` as Python pickles
+    /// it).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let t = &self.inner;
+        let args = (
+            self.robot.clone_ref(py),
+            self.constraint.clone_ref(py),
+            self.path_object.clone_ref(py),
+            t.frame.as_str(),
+            self.wrench_arg.clone_ref(py),
+            t.q_seed.clone(),
+            t.rest_posture.clone(),
+        )
+            .into_pyobject(py)?;
+        crate::pickling::reduce_class(py, "Task", None, args, None)
     }
 
     fn __repr__(&self) -> String {

@@ -427,6 +427,22 @@ impl PyConstrainedRobot {
         Ok(vector_out(py, &p.lambda))
     }
 
+    /// Pickle support: `ConstrainedRobot(robot, constraint, frame, **limits)`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let args = (
+            self.robot.clone_ref(py),
+            self.constraint.clone_ref(py),
+            self.frame_name.as_str(),
+        )
+            .into_pyobject(py)?;
+        let l = self.sys.limits();
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("rank_condition_limit", l.rank)?;
+        kwargs.set_item("mass_condition_limit", l.mass)?;
+        kwargs.set_item("constraint_condition_limit", l.constraint)?;
+        crate::pickling::reduce_class(py, "ConstrainedRobot", None, args, Some(kwargs))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         format!(
             "ConstrainedRobot(robot='{}', constraint={}, frame='{}', n={}, m={})",

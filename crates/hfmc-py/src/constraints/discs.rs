@@ -6,6 +6,7 @@ use hfmc_core::constraints::{DiscOnPlane, DiscOnSphere};
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use super::base::PyConstraint;
 use crate::conversions::{vector_out, vector3};
@@ -79,6 +80,18 @@ impl PyDiscOnSphere {
         self.inner.tan_alpha()
     }
 
+    /// Pickle support: `DiscOnSphere(center, radius, rim_radius)`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let c = self.inner.center();
+        let args = (
+            (c.x, c.y, c.z),
+            self.inner.radius(),
+            self.inner.rim_radius(),
+        )
+            .into_pyobject(py)?;
+        crate::pickling::reduce_class(py, "DiscOnSphere", None, args, None)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "DiscOnSphere(center={:?}, radius={:?}, rim_radius={:?})",
@@ -95,6 +108,8 @@ impl PyDiscOnSphere {
 #[pyclass(name = "DiscOnPlane", module = "hfmc", extends = PyConstraint, frozen)]
 pub struct PyDiscOnPlane {
     inner: DiscOnPlane,
+    /// `point` and `normal` as given (before normalisation), for pickling.
+    given: [Vector3<f64>; 2],
 }
 
 #[pymethods]
@@ -112,7 +127,10 @@ impl PyDiscOnPlane {
         Ok(PyClassInitializer::from(PyConstraint {
             inner: Arc::new(inner.clone()),
         })
-        .add_subclass(Self { inner }))
+        .add_subclass(Self {
+            inner,
+            given: [point, normal],
+        }))
     }
 
     /// A point of the plane, (3,).
@@ -131,6 +149,14 @@ impl PyDiscOnPlane {
     #[getter]
     fn rim_radius(&self) -> f64 {
         self.inner.rim_radius()
+    }
+
+    /// Pickle support: `DiscOnPlane(point, normal, rim_radius)` with the point and normal
+    /// as they were given.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let [p, n] = self.given;
+        let args = ((p.x, p.y, p.z), (n.x, n.y, n.z), self.inner.rim_radius()).into_pyobject(py)?;
+        crate::pickling::reduce_class(py, "DiscOnPlane", None, args, None)
     }
 
     fn __repr__(&self) -> String {

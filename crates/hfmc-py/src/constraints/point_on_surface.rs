@@ -8,6 +8,7 @@ use hfmc_core::Error;
 use hfmc_core::constraints::{Constraint, ImplicitSurface, PointOnSurface};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use super::base::PyConstraint;
 use crate::conversions::{float_array, fmt_shape, matrix, vector_out, vector3};
@@ -125,6 +126,9 @@ pub struct PyPointOnSurface {
     implicit: Arc<dyn ImplicitSurface>,
     /// `PointOnSurface.<kind>(name=value, ...)` for a ready-made surface.
     repr: String,
+    /// The constructor (`"sphere"`, ...) and its arguments as read, for pickling a
+    /// ready-made surface.
+    made_by: Option<(&'static str, Py<PyTuple>)>,
 }
 
 impl PyPointOnSurface {
@@ -134,7 +138,11 @@ impl PyPointOnSurface {
     }
 
     /// A ready-made (Rust) surface, or its construction error.
-    fn ready_made(py: Python<'_>, c: hfmc_core::Result<PointOnSurface>) -> PyResult<Py<Self>> {
+    fn ready_made(
+        py: Python<'_>,
+        c: hfmc_core::Result<PointOnSurface>,
+        made_by: (&'static str, Bound<'_, PyTuple>),
+    ) -> PyResult<Py<Self>> {
         let inner = c.map_err(core_err)?;
         let params = inner.parameters();
         let kind = params
@@ -157,6 +165,7 @@ impl PyPointOnSurface {
                 surface: None,
                 implicit,
                 repr,
+                made_by: Some((made_by.0, made_by.1.unbind())),
             }),
         )
     }
@@ -175,6 +184,7 @@ impl PyPointOnSurface {
             surface: Some(surface.clone().unbind()),
             implicit,
             repr: String::new(),
+            made_by: None,
         }))
     }
 
@@ -183,7 +193,8 @@ impl PyPointOnSurface {
     #[staticmethod]
     fn sphere(py: Python<'_>, center: &Bound<'_, PyAny>, radius: f64) -> PyResult<Py<Self>> {
         let center = vector3(center, "center")?;
-        Self::ready_made(py, PointOnSurface::sphere(center, radius))
+        let args = ((center.x, center.y, center.z), radius).into_pyobject(py)?;
+        Self::ready_made(py, PointOnSurface::sphere(center, radius), ("sphere", args))
     }
 
     /// The tool point on the outside of the infinite cylinder of `radius` about the line
@@ -198,7 +209,17 @@ impl PyPointOnSurface {
     ) -> PyResult<Py<Self>> {
         let point = vector3(point, "point")?;
         let axis = vector3(axis, "axis")?;
-        Self::ready_made(py, PointOnSurface::cylinder(point, axis, radius))
+        let args = (
+            (point.x, point.y, point.z),
+            (axis.x, axis.y, axis.z),
+            radius,
+        )
+            .into_pyobject(py)?;
+        Self::ready_made(
+            py,
+            PointOnSurface::cylinder(point, axis, radius),
+            ("cylinder", args),
+        )
     }
 
     /// The tool point on the outside of the ring torus about `axis` (3,, normalised)
@@ -216,13 +237,47 @@ impl PyPointOnSurface {
     ) -> PyResult<Py<Self>> {
         let center = vector3(center, "center")?;
         let axis = vector3(axis, "axis")?;
-        Self::ready_made(py, PointOnSurface::torus(center, axis, major, minor))
+        let args = (
+            (center.x, center.y, center.z),
+            (axis.x, axis.y, axis.z),
+            major,
+            minor,
+        )
+            .into_pyobject(py)?;
+        Self::ready_made(
+            py,
+            PointOnSurface::torus(center, axis, major, minor),
+            ("torus", args),
+        )
     }
 
     /// The Python surface object (None for the ready-made `sphere`, `cylinder` and `torus`).
     #[getter]
     fn surface(&self, py: Python<'_>) -> Option<Py<PyAny>> {
         self.surface.as_ref().map(|s| s.clone_ref(py))
+    }
+
+    /// Pickle support: `PointOnSurface.sphere(...)` (cylinder, torus) with the arguments as
+    /// read, or `PointOnSurface(surface)` with the Python surface object pickled as Python
+    /// pickles it (its class by reference; cloudpickle for one defined interactively).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        match (&self.made_by, &self.surface) {
+            (Some((name, args)), _) => crate::pickling::reduce_class(
+                py,
+                "PointOnSurface",
+                Some(name),
+                args.bind(py).clone(),
+                None,
+            ),
+            (None, Some(s)) => {
+                let args = PyTuple::new(py, [s.bind(py).clone()])?;
+                crate::pickling::reduce_class(py, "PointOnSurface", None, args, None)
+            }
+            (None, None) => Err(crate::errors::new_err(
+                crate::errors::Kind::Hfmc,
+                "cannot pickle this PointOnSurface: it holds no surface to rebuild it from",
+            )),
+        }
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
