@@ -28,7 +28,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat};
 
-use crate::errors::{Kind, input_error, new_err, sim_err, with_note};
+use crate::errors::{Kind, input_error, new_err, run_failure_err, sim_err, with_note};
 use crate::robot::PyRobot;
 
 // ---------------------------------------------------------------------------------------
@@ -322,7 +322,7 @@ impl PyPolishSphere {
         let config = &self.config;
         py.detach(|| config.run())
             .map(PySimResult::from)
-            .map_err(sim_err)
+            .map_err(run_failure_err)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -441,6 +441,22 @@ impl PySimResult {
 
 #[pymethods]
 impl PySimResult {
+    /// Pickle support: every array as its f64 bytes and the plant's model (see
+    /// `crates/hfmc-py/src/pickling.rs`); the copy equals the record bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let state = crate::pickling::sim_result_state(py, &self.inner)?;
+        let args = pyo3::types::PyTuple::new(py, [state])?;
+        crate::pickling::reduce_class(py, "SimResult", Some("_from_state"), args, None)
+    }
+
+    /// The record of a pickle state (`__reduce__`); not for direct use.
+    #[staticmethod]
+    fn _from_state(state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: crate::pickling::sim_result_from_state(state)?,
+        })
+    }
+
     /// Output times (k,).
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -947,7 +963,7 @@ pub fn run_batch(
             Some(Err(e)) => {
                 let err = with_note(
                     py,
-                    sim_err(e),
+                    run_failure_err(e),
                     format!("raised by scenarios[{i}] of hfmc.scenarios.run_batch"),
                 );
                 if raise {

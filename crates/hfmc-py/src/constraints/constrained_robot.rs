@@ -292,6 +292,26 @@ impl PyConstrainedRobot {
         Ok(vector_out(py, lam.as_slice()))
     }
 
+    /// The contact parameters λ (m,) whose wrench E_gᵀ λ is nearest to `wrench` (6,) =
+    /// (force, torque) in the tool frame, at `q`: λ = (E_g E_gᵀ)⁻¹ E_g D, the least-squares
+    /// inverse of `contact_wrench` (what a force/torque sensor's reading maps to).
+    fn lambda_from_wrench<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        wrench: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = self.q(q)?;
+        let w = vector6(wrench, "wrench")?;
+        let (sys, cd) = (&self.sys, &mut self.cd);
+        let mut lam = DVector::zeros(sys.dim());
+        core_call(|| {
+            sys.update_position(cd, &q)?;
+            sys.lambda_from_wrench(cd, &w, &mut lam)
+        })?;
+        Ok(vector_out(py, lam.as_slice()))
+    }
+
     /// M_λ = (E_q M⁻¹ E_qᵀ)⁻¹, (m, m) (eq. (27)).
     fn mass_lambda<'py>(
         &mut self,
@@ -425,6 +445,22 @@ impl PyConstrainedRobot {
         let options = projector_options(max_iter, time_limit, tol, accept_almost_solved);
         let p = projection(&**self.sys.constraint(), lam.as_slice(), &options)?;
         Ok(vector_out(py, &p.lambda))
+    }
+
+    /// Pickle support: `ConstrainedRobot(robot, constraint, frame, **limits)`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let args = (
+            self.robot.clone_ref(py),
+            self.constraint.clone_ref(py),
+            self.frame_name.as_str(),
+        )
+            .into_pyobject(py)?;
+        let l = self.sys.limits();
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("rank_condition_limit", l.rank)?;
+        kwargs.set_item("mass_condition_limit", l.mass)?;
+        kwargs.set_item("constraint_condition_limit", l.constraint)?;
+        crate::pickling::reduce_class(py, "ConstrainedRobot", None, args, Some(kwargs))
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
