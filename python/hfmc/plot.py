@@ -2,7 +2,8 @@
 Clerici & Brauchli 2000, §11).
 
 :func:`task_figures` draws what makes sense for any task (the path on the surface, force
-tracking, the joint torques split, the drift); :func:`paper_figures` draws Figures 2–6 of
+tracking, the joint torques split, the drift); :func:`animate` writes a movie of the arm
+on its surface (mp4 or gif); :func:`paper_figures` draws Figures 2–6 of
 the paper, plus a picture of the arm on the sphere, as PNG files; :func:`arm_on_sphere`
 draws that picture alone. :func:`load_mcap` (from :mod:`hfmc.log`, which reads logs and
 their metadata) reads a run's MCAP log into the attributes of a ``SimResult``.
@@ -30,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, 
 import numpy as np
 import numpy.typing as npt
 
+from ._animate import WriterUnavailableError, animate
 from .log import RunMetadata, load_mcap
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -41,6 +43,8 @@ __all__ = [
     "FIGURE_FILES",
     "FIGURE_SIZES",
     "TASK_FIGURE_FILES",
+    "WriterUnavailableError",
+    "animate",
     "arm_on_sphere",
     "load_mcap",
     "paper_figures",

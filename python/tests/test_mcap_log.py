@@ -59,6 +59,12 @@ CHANNELS: Dict[str, Tuple[str, List[str]]] = {
     "/hfmc/solver": ("hfmc.Solver", ["t", "step", "order", "rhs_evals", "rejected"]),
     "/tf": ("foxglove.FrameTransforms", ["transforms"]),
 }
+# the 3-D scene channels of a simulation's log: topic -> schema name
+SCENE_CHANNELS: Dict[str, str] = {
+    "/scene": "foxglove.SceneUpdate",
+    "/robot": "foxglove.SceneUpdate",
+    "/joint_states": "foxglove.JointStates",
+}
 TRANSFORM_FIELDS = ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"]
 STREAM_ERRORS = (McapError, struct.error)
 
@@ -104,8 +110,14 @@ def check_log(data: bytes, n: Optional[int] = None, m: Optional[int] = None) -> 
     summary = reader.get_summary()
     assert summary is not None
     topics = {c.topic: c for c in summary.channels.values()}
-    assert sorted(topics) == sorted(CHANNELS)
+    # a simulation's log also has the scene channels (checked in test_scene_log.py)
+    scene = {t for t in topics if t in SCENE_CHANNELS}
+    assert sorted(set(topics) - scene) == sorted(CHANNELS)
+    assert scene in (set(), set(SCENE_CHANNELS)), scene
     for topic, channel in topics.items():
+        if topic in scene:
+            assert summary.schemas[channel.schema_id].name == SCENE_CHANNELS[topic]
+            continue
         schema = summary.schemas[channel.schema_id]
         assert schema.name == CHANNELS[topic][0], topic
         assert schema.encoding == "jsonschema", topic
@@ -122,14 +134,18 @@ def check_log(data: bytes, n: Optional[int] = None, m: Optional[int] = None) -> 
     assert all(isinstance(k, str) and isinstance(v, str) for k, v in metadata[0].metadata.items())
 
     by_topic: Dict[str, List[Tuple[int, int, dict]]] = {t: [] for t in CHANNELS}
+    n_messages = 0
     for _schema, channel, message in reader.iter_messages():
         assert message.publish_time == message.log_time
+        n_messages += 1
+        if channel.topic in scene:
+            continue
         by_topic[channel.topic].append((message.log_time, message.sequence, json.loads(message.data)))
 
     # Streaming the whole file also checks the data section CRC (DataEnd record).
     streamed, err = stream(data)
     assert err is None
-    assert len(streamed) == sum(len(v) for v in by_topic.values())
+    assert len(streamed) == n_messages
 
     times = [lt for lt, _, _ in by_topic["/hfmc/state"]]
     assert times, "at least one sample"

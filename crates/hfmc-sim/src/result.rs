@@ -7,9 +7,11 @@ use hfmc_core::Model;
 use hfmc_core::spatial::Se3;
 
 use crate::error::Result;
+use crate::log::scene::{self, RunScene, SceneFrame, SceneSurface};
 use crate::log::{
     ContactSample, FramePose, LogSample, McapLogger, ReferenceSample, RunMetadata,
-    SolverSample as LogSolverSample, TorqueSample, TrackingSample,
+    SCHEMA_JOINT_STATES, SCHEMA_SCENE_UPDATE, SolverSample as LogSolverSample, TorqueSample,
+    TrackingSample,
 };
 pub use crate::simulation::{SolverSample, Table};
 
@@ -88,6 +90,9 @@ pub struct SimResult {
     pub stats: RunStats,
     /// The run's parameters, as strings (written into the log's `hfmc.run` record).
     pub metadata: Vec<(String, String)>,
+    /// The task's surface and tool, for the log's 3-D scene (`/scene`); `None` when the
+    /// record does not come from a task (the scene then shows the paths and the robot only).
+    pub scene: Option<RunScene>,
 }
 
 impl SimResult {
@@ -124,6 +129,7 @@ impl SimResult {
             partition_index: Vec::new(),
             stats: RunStats::default(),
             metadata: Vec::new(),
+            scene: None,
         }
     }
 
@@ -148,7 +154,9 @@ impl SimResult {
     }
 
     /// Writes the MCAP log of `docs/mcap-log.md` (every channel at every sample, `/tf`
-    /// with every link's pose, the `hfmc.run` metadata).
+    /// with every link's pose, the `hfmc.run` metadata), with its 3-D scene: `/joint_states`
+    /// at every sample, `/robot` once (frame-locked to `/tf`), `/scene` at most every
+    /// [`scene::SCENE_PERIOD`] (50 Hz) and at the last sample.
     pub fn save_mcap(&self, path: impl AsRef<Path>) -> Result<()> {
         if self.tau.rows() != self.len() || self.solver.len() != self.len() {
             return Err(crate::Error::Log {
@@ -163,6 +171,7 @@ impl SimResult {
         let mut data = hfmc_core::Data::new(&self.model);
         let plan = tf_plan(&self.model);
         let mut poses: Vec<FramePose> = Vec::with_capacity(plan.len());
+        let mut scene_log = SceneLog::new(self, &mut logger)?;
         for i in 0..self.len() {
             hfmc_core::algorithms::forward_kinematics(&self.model, &mut data, self.q.row(i))?;
             poses.clear();
@@ -220,8 +229,141 @@ impl SimResult {
                 frames: &poses,
             };
             logger.log(&sample)?;
+            scene_log.write(self, &mut logger, &data, i)?;
         }
         logger.finish()?;
+        Ok(())
+    }
+}
+
+/// The scene channels of one log being written.
+struct SceneLog {
+    scene_id: u16,
+    robot_id: u16,
+    joints_id: u16,
+    joint_names: Vec<String>,
+    surface: Option<SceneSurface>,
+    reference: Vec<[f64; 3]>,
+    travelled: Vec<[f64; 3]>,
+    /// The tool frame: its body (`None`: the base) and placement on it.
+    tool: Option<(Option<usize>, Se3)>,
+    scenes: u32,
+    last_scene: f64,
+    last_key: f64,
+    buf: Vec<u8>,
+}
+
+impl SceneLog {
+    fn new(r: &SimResult, logger: &mut McapLogger) -> Result<Self> {
+        let rows = |t: &Table| -> Vec<[f64; 3]> { (0..t.rows()).map(|i| arr3(t.row(i))).collect() };
+        let reference = rows(&r.ref_position);
+        let travelled = rows(&r.position);
+        let surface = match &r.scene {
+            Some(s) => {
+                let mut pts = reference.clone();
+                pts.extend_from_slice(&travelled);
+                SceneSurface::around(&s.surface, &pts).map_err(|e| match e {
+                    crate::Error::Log { reason, .. } => crate::Error::Log {
+                        path: logger.path().display().to_string(),
+                        reason,
+                    },
+                    e => e,
+                })?
+            }
+            None => None,
+        };
+        let tool = r.scene.as_ref().and_then(|s| {
+            r.model
+                .frames()
+                .iter()
+                .find(|f| f.name == s.tool_frame)
+                .map(|f| (f.body, f.body_from_frame))
+        });
+        Ok(Self {
+            scene_id: logger.add_channel(
+                scene::TOPIC_SCENE,
+                "foxglove.SceneUpdate",
+                SCHEMA_SCENE_UPDATE,
+            )?,
+            robot_id: logger.add_channel(
+                scene::TOPIC_ROBOT,
+                "foxglove.SceneUpdate",
+                SCHEMA_SCENE_UPDATE,
+            )?,
+            joints_id: logger.add_channel(
+                scene::TOPIC_JOINT_STATES,
+                "foxglove.JointStates",
+                SCHEMA_JOINT_STATES,
+            )?,
+            joint_names: r.model.joint_names(),
+            surface,
+            reference,
+            travelled,
+            tool,
+            scenes: 0,
+            last_scene: f64::NEG_INFINITY,
+            last_key: f64::NEG_INFINITY,
+            buf: Vec::new(),
+        })
+    }
+
+    /// The scene messages of sample `i` (`data` holds its forward kinematics).
+    fn write(
+        &mut self,
+        r: &SimResult,
+        logger: &mut McapLogger,
+        data: &hfmc_core::Data,
+        i: usize,
+    ) -> Result<()> {
+        let t = r.t[i];
+        let ns = (t * 1e9).round() as u64;
+        scene::write_joint_states(
+            &mut self.buf,
+            ns,
+            &self.joint_names,
+            r.q.row(i),
+            r.qd.row(i),
+            r.tau.row(i),
+        )?;
+        logger.write_message(self.joints_id, i as u32, ns, &self.buf)?;
+        if i == 0 {
+            let tool = r
+                .scene
+                .as_ref()
+                .and_then(|s| s.tool_radius.map(|rad| (s.tool_frame.as_str(), rad)));
+            scene::write_robot(&mut self.buf, ns, &r.model, tool)?;
+            logger.write_message(self.robot_id, 0, ns, &self.buf)?;
+        }
+        // 1e-9 s: output grids are multiples of output_dt up to round-off
+        let last = i + 1 == r.len();
+        if i == 0 || last || t >= self.last_scene + scene::SCENE_PERIOD - 1e-9 {
+            let keyframe = i == 0 || t >= self.last_key + scene::SCENE_KEYFRAME_PERIOD - 1e-9;
+            let force = self.tool.map(|(body, body_from_tool)| {
+                let x = match body {
+                    Some(b) => data.world_from_body[b].compose(&body_from_tool),
+                    None => body_from_tool,
+                };
+                let rho = r.force.row(i);
+                (
+                    x.trans,
+                    x.rot * nalgebra::Vector3::new(rho[0], rho[1], rho[2]),
+                )
+            });
+            let frame = SceneFrame {
+                reference: &self.reference,
+                travelled: &self.travelled,
+                index: i,
+                force,
+                keyframe,
+            };
+            scene::write_scene(&mut self.buf, ns, self.surface.as_ref(), &frame)?;
+            logger.write_message(self.scene_id, self.scenes, ns, &self.buf)?;
+            self.scenes += 1;
+            self.last_scene = t;
+            if keyframe {
+                self.last_key = t;
+            }
+        }
         Ok(())
     }
 }

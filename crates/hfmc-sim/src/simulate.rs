@@ -353,6 +353,26 @@ impl PreparedSimulation {
         &mut self.closed_loop
     }
 
+    /// What the log draws of this run's task (surface, tool frame, disc radius).
+    fn run_scene(&self) -> crate::log::scene::RunScene {
+        let plant = self.closed_loop.plant();
+        let tool_radius = match self.constraint.kind() {
+            crate::paths::ContactKind::Disc => self
+                .constraint
+                .constraint()
+                .parameters()
+                .into_iter()
+                .find(|(k, _)| k == "rim_radius")
+                .and_then(|(_, v)| v.parse::<f64>().ok()),
+            _ => None,
+        };
+        crate::log::scene::RunScene {
+            surface: self.constraint.surface().clone(),
+            tool_frame: plant.model().frame(plant.frame()).name.clone(),
+            tool_radius,
+        }
+    }
+
     /// Replaces the run's metadata (a named instance such as the paper's keeps its own).
     pub fn set_metadata(&mut self, metadata: Vec<(String, String)>) {
         self.metadata = metadata;
@@ -415,6 +435,7 @@ impl PreparedSimulation {
         let wall_s = start.elapsed().as_secs_f64();
         let mut result = SimResult::new(self.closed_loop.plant().model().clone(), m);
         result.metadata = self.metadata.clone();
+        result.scene = Some(self.run_scene());
         result.stats = RunStats {
             steps: stats.steps,
             rejected: stats.rejected,

@@ -78,7 +78,7 @@ impl<'b> Json<'b> {
 
 /// Appends `x` in Rust's shortest round-trip form, which is valid JSON for finite numbers
 /// (`1.0`, `-0.5`, `1e-7`, `1.5e300`).
-fn write_f64(buf: &mut Vec<u8>, x: f64) -> std::result::Result<(), ()> {
+pub(super) fn write_f64(buf: &mut Vec<u8>, x: f64) -> std::result::Result<(), ()> {
     if !x.is_finite() {
         return Err(());
     }
@@ -87,12 +87,12 @@ fn write_f64(buf: &mut Vec<u8>, x: f64) -> std::result::Result<(), ()> {
     Ok(())
 }
 
-fn write_u64(buf: &mut Vec<u8>, x: u64) {
+pub(super) fn write_u64(buf: &mut Vec<u8>, x: u64) {
     let _ = write!(buf, "{x}");
 }
 
 /// Appends `s` as a JSON string literal.
-fn write_json_string(buf: &mut Vec<u8>, s: &str) {
+pub(super) fn write_json_string(buf: &mut Vec<u8>, s: &str) {
     buf.push(b'"');
     for &b in s.as_bytes() {
         match b {

@@ -66,6 +66,7 @@ use crate::error::Error;
 
 mod json;
 mod records;
+pub mod scene;
 mod schemas;
 mod writer;
 
@@ -74,8 +75,8 @@ pub use records::{
     TrackingSample,
 };
 pub use schemas::{
-    SCHEMA_CONTACT, SCHEMA_FRAME_TRANSFORMS, SCHEMA_REFERENCE, SCHEMA_SOLVER, SCHEMA_STATE,
-    SCHEMA_TORQUE, SCHEMA_TRACKING,
+    SCHEMA_CONTACT, SCHEMA_FRAME_TRANSFORMS, SCHEMA_JOINT_STATES, SCHEMA_REFERENCE,
+    SCHEMA_SCENE_UPDATE, SCHEMA_SOLVER, SCHEMA_STATE, SCHEMA_TORQUE, SCHEMA_TRACKING,
 };
 pub use writer::{LogOptions, McapLogger};
 

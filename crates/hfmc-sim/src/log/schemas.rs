@@ -170,3 +170,13 @@ pub const SCHEMA_FRAME_TRANSFORMS: &str = r#"{
   "required": ["transforms"]
 }
 "#;
+
+/// JSON Schema of `foxglove.SceneUpdate` (`/scene`, `/robot`): Foxglove's published
+/// schema, as the protobuf definition in PyPI's `foxglove-sdk` maps to JSON (time as
+/// `{sec, nsec}`, bytes as base64, enums as integers); `python/tests/foxglove_schemas.py`
+/// derives it and `python/tests/test_scene_log.py` checks that this text still equals it.
+pub const SCHEMA_SCENE_UPDATE: &str = include_str!("foxglove/SceneUpdate.json");
+
+/// JSON Schema of `foxglove.JointStates` (`/joint_states`), derived like
+/// [`SCHEMA_SCENE_UPDATE`].
+pub const SCHEMA_JOINT_STATES: &str = include_str!("foxglove/JointStates.json");

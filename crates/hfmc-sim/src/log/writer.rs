@@ -200,6 +200,52 @@ impl McapLogger {
         Ok(())
     }
 
+    /// Registers a further JSON channel (`topic`, schema `schema_name` with the JSON Schema
+    /// text `schema`) next to the seven per-sample ones, such as the scene channels
+    /// ([`super::scene`]); returns its id for [`write_message`](Self::write_message).
+    pub fn add_channel(&mut self, topic: &str, schema_name: &str, schema: &str) -> Result<u16> {
+        let path = self.path.clone();
+        let writer = self.open_writer()?;
+        let schema_id = writer
+            .add_schema(schema_name, SCHEMA_ENCODING, schema.as_bytes())
+            .map_err(|e| mcap_error(&path, e))?;
+        writer
+            .add_channel(schema_id, topic, MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| mcap_error(&path, e))
+    }
+
+    /// Writes one message (`data`, JSON) on a channel of [`add_channel`](Self::add_channel)
+    /// with `log_time = publish_time = time_ns`. It goes into the chunk of the next
+    /// [`log`](Self::log)ged sample.
+    pub fn write_message(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<()> {
+        let path = self.path.clone();
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.open_writer()?
+            .write_to_known_channel(&header, data)
+            .map_err(|e| mcap_error(&path, e))
+    }
+
+    fn open_writer(&mut self) -> Result<&mut Writer<BufWriter<File>>> {
+        match self.writer.as_mut() {
+            Some(w) => Ok(w),
+            None => Err(Error::Log {
+                path: self.path.display().to_string(),
+                reason: "the logger was already finished".into(),
+            }),
+        }
+    }
+
     /// Closes the current chunk and flushes the file to the OS.
     pub fn flush(&mut self) -> Result<()> {
         if let Some(w) = self.writer.as_mut() {
