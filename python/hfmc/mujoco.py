@@ -293,6 +293,8 @@ def to_mjcf(
     cone: str = "pyramidal",
     contact: Optional[Mapping[str, Any]] = None,
     min_mass: Optional[float] = None,
+    joint_friction: bool = False,
+    torque_limits: bool = False,
     plane_size: float = 2.0,
     cylinder_length: float = 2.0,
 ) -> str:
@@ -325,6 +327,10 @@ def to_mjcf(
       ``<pair>`` contacts tool sphere ↔ surface exist (every geom has contype = conaffinity
       = 0), with the settings `contact` (keys of :data:`DEFAULT_CONTACT`: ``solref``,
       ``solimp``, ``condim``, ``friction``, ``margin``; MuJoCo's defaults when None).
+    - `joint_friction`: write the URDF ``<dynamics>`` coefficients as MuJoCo's joint
+      ``damping`` and ``frictionloss`` (off by default: hfmc's model has no joint friction,
+      as ``hfmc.Plant(joint_friction=False)``); `torque_limits`: limit each motor to
+      ± the URDF effort limit (``ctrlrange``; joints without one stay unlimited).
     - ``<option>``: the robot's gravity, `timestep` [s], `integrator` ("Euler" | "RK4" |
       "implicit" | "implicitfast"), `cone` ("pyramidal" | "elliptic").
     """
@@ -425,9 +431,12 @@ def to_mjcf(
                 lo, hi = j["limits"]["lower"], j["limits"]["upper"]
                 if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
                     limits = f' limited="true" range="{_f(lo)} {_f(hi)}"'
+            friction = ""
+            if joint_friction and (j["damping"] > 0 or j["friction"] > 0):
+                friction = f' damping="{_f(j["damping"])}" frictionloss="{_f(j["friction"])}"'
             out += (
                 f'{inner}<joint name={quoteattr(j["name"])} type="{kind}" pos="{_vec(anchor)}" '
-                f'axis="{_vec(axis)}"{limits}/>\n'
+                f'axis="{_vec(axis)}"{limits}{friction}/>\n'
             )
         for name, fx in frames_of.get(gi, []):
             out += site(name, fx, inner)
@@ -457,7 +466,11 @@ def to_mjcf(
     xml += "  </worldbody>\n"
     xml += "  <actuator>\n"
     for j in joints:
-        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"/>\n'
+        limit = ""
+        effort = j["limits"]["effort"] if j["limits"] is not None else math.inf
+        if torque_limits and 0 < effort < math.inf:
+            limit = f' ctrllimited="true" ctrlrange="{_f(-effort)} {_f(effort)}"'
+        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"{limit}/>\n'
     xml += "  </actuator>\n"
     if points:
         xml += "  <contact>\n"

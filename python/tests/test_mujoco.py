@@ -392,3 +392,22 @@ def test_inertias_mujoco_refuses_are_model_errors() -> None:
         robot = hfmc.Robot.from_urdf_string(bad)
     with pytest.raises(hfmc.ModelError, match="triangle"):
         hm.to_mjcf(robot)
+
+
+def test_joint_friction_and_torque_limits_are_exported_on_request() -> None:
+    xml = TWO_ARMS.replace(
+        '<axis xyz="0 0 1"/>\n    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>',
+        '<axis xyz="0 0 1"/>\n    <limit lower="-1" upper="1" effort="7" velocity="1"/>'
+        '<dynamics damping="0.5" friction="0.25"/></joint>')
+    robot = hfmc.Robot.from_urdf_string(xml)
+    j1 = robot.joints[0]
+    assert (j1["damping"], j1["friction"]) == (0.5, 0.25)
+    assert (robot.joints[1]["damping"], robot.joints[1]["friction"]) == (0.0, 0.0)
+    plain = hm.load(robot, min_mass=1e-6).model
+    assert not plain.dof_damping.any() and not plain.dof_frictionloss.any()
+    assert not plain.actuator_ctrllimited.any()
+    full = hm.load(robot, min_mass=1e-6, joint_friction=True, torque_limits=True)
+    d = full.dof_index[0]
+    assert full.model.dof_damping[d] == 0.5 and full.model.dof_frictionloss[d] == 0.25
+    a = full.ctrl_index[0]
+    assert full.model.actuator_ctrllimited[a] and list(full.model.actuator_ctrlrange[a]) == [-7.0, 7.0]

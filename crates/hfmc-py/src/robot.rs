@@ -275,11 +275,13 @@ impl PyRobot {
     /// - `limits`: None, or a dict with `lower`, `upper`, `effort`, `velocity`;
     /// - `mass` [kg], `com` (3,) in the joint frame, `inertia` (3, 3) about the centre of
     ///   mass in joint-frame axes [kg·m²]: the body's inertia with the links on fixed joints
-    ///   below it (and a tool of `with_tool`) merged in.
+    ///   below it (and a tool of `with_tool`) merged in;
+    /// - `damping`, `friction`: the URDF `<dynamics>` coefficients (0 when absent), which
+    ///   the model's own dynamics ignore.
     #[getter]
     fn joints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for j in self.model.joints() {
+        for (j, dynamics) in self.model.joints().iter().zip(self.model.joint_dynamics()) {
             let d = PyDict::new(py);
             d.set_item("name", &j.name)?;
             d.set_item("body", &j.body_name)?;
@@ -304,6 +306,8 @@ impl PyRobot {
             d.set_item("mass", j.inertia.mass)?;
             d.set_item("com", vector_out(py, j.inertia.com.as_slice()))?;
             d.set_item("inertia", matrix_out(py, &j.inertia.inertia))?;
+            d.set_item("damping", dynamics.damping)?;
+            d.set_item("friction", dynamics.friction)?;
             list.append(d)?;
         }
         Ok(list)
