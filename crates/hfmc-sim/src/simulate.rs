@@ -436,7 +436,10 @@ impl PreparedSimulation {
 
     /// What the log draws of this run's task (surface, tool frame, disc radius).
     fn run_scene(&self) -> crate::log::scene::RunScene {
-        let plant = self.closed_loop.plant();
+        let plant = match &self.engine {
+            Engine::Ideal(cl) => cl.plant(),
+            Engine::Plant(lp) => lp.plant().robot(),
+        };
         let tool_radius = match self.constraint.kind() {
             crate::paths::ContactKind::Disc => self
                 .constraint
