@@ -8,7 +8,9 @@
 #   against the headers and libraries under <site-packages>/cmeel.prefix, with the compile
 #   definitions Pinocchio's installed CMake config gives its targets (read from it, not
 #   hard-coded) and -O3 for baseline x86-64 (no -march), as cargo builds hfmc; the timed
-#   algorithms themselves are the wheel's precompiled ones (libpinocchio_default);
+#   algorithms themselves are the wheel's precompiled ones (libpinocchio_default: the harness
+#   calls them with the argument types of its explicit instantiations). The binary is cached
+#   under the target dir, keyed by a hash of sources, compiler, flags and Pinocchio version;
 # - builds hfmc's criterion benchmarks (cargo bench --no-run);
 # - runs N rounds (default 3), each: Pinocchio harness, hfmc's benches, Pinocchio harness
 #   again, and takes per round the ratio hfmc / (faster of the two Pinocchio runs);
@@ -69,15 +71,35 @@ PY
 )
 urdf_cflags=$(PKG_CONFIG_PATH=$PREFIX/lib/pkgconfig pkg-config --cflags urdfdom_headers)
 CXX=${CXX:-g++}
+SRC=$ROOT/benches/pinocchio
+# The harness is built once per (sources, compiler, flags, Pinocchio) and cached under the
+# target dir, keyed by a hash of all of them: the first build takes minutes of g++ on a loaded
+# machine (Pinocchio's headers are heavy even when the algorithms come precompiled), every
+# later run of the script reuses the binary. Two translation units (setup.cpp: the URDF
+# parser; bench.cpp: the timing), compiled in parallel.
 build_pin() { # $1 = output, $2.. = extra flags
   local out=$1; shift
-  if [ ! -x "$out" ] || [ "$ROOT/benches/pinocchio/bench.cpp" -nt "$out" ]; then
-    echo "building $out ($CXX -O3 $*)" >&2
-    "$CXX" -std=c++17 -O3 -DNDEBUG "$@" $defs $urdf_cflags -I"$PREFIX/include" \
-      -I"$PREFIX/include/eigen3" "$ROOT/benches/pinocchio/bench.cpp" -o "$out" \
+  local flags=(-std=c++17 -O3 -DNDEBUG "$@" $defs $urdf_cflags -I"$PREFIX/include" -I"$PREFIX/include/eigen3")
+  local key
+  key=$( { cat "$SRC/bench.cpp" "$SRC/setup.cpp" "$SRC/setup.hpp"; "$CXX" --version | head -1;
+           echo "${flags[*]} $PIN_VERSION $PREFIX"; } | sha256sum | cut -c1-16)
+  local cached=$OUT/cache/$(basename "$out")-$key
+  if [ ! -x "$cached" ]; then
+    mkdir -p "$OUT/cache"
+    echo "building $cached ($CXX ${flags[*]:0:3} $*), a few minutes" >&2
+    local t0=$SECONDS
+    "$CXX" "${flags[@]}" -c "$SRC/setup.cpp" -o "$cached-setup.o" &
+    local setup_pid=$!
+    "$CXX" "${flags[@]}" -c "$SRC/bench.cpp" -o "$cached-bench.o"
+    wait $setup_pid
+    "$CXX" "$cached-bench.o" "$cached-setup.o" -o "$cached.tmp" \
       -L"$PREFIX/lib" -Wl,-rpath,"$PREFIX/lib" \
       -lpinocchio_parsers -lpinocchio_default -lurdfdom_model
+    mv "$cached.tmp" "$cached"
+    rm -f "$cached-bench.o" "$cached-setup.o"
+    echo "built in $((SECONDS - t0)) s" >&2
   fi
+  ln -sf "$cached" "$out"
 }
 build_pin "$OUT/pin-bench-baseline"
 [ $NATIVE = 1 ] && build_pin "$OUT/pin-bench-native" -march=native

@@ -16,7 +16,8 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
-#include <pinocchio/parsers/urdf.hpp>
+
+#include "setup.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -114,7 +115,7 @@ static void time_call(const std::string & id, F && f)
 static void bench_robot(const std::string & name, const std::string & urdf, const std::string & tool)
 {
   pin::Model model;
-  pin::urdf::buildModel(urdf, model);
+  load_urdf(urdf, model);
   pin::Data data(model);
   const int n = model.nv;
   Eigen::VectorXd angles, v, a;
@@ -128,19 +129,27 @@ static void bench_robot(const std::string & name, const std::string & urdf, cons
   }
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
   pin::Data::Matrix6x J = pin::Data::Matrix6x::Zero(6, n);
+  // The wheel's libpinocchio_default holds the algorithms precompiled for these argument
+  // types (its `extern template` declarations): Eigen::Ref<const VectorXd> for rnea, crba,
+  // aba, coriolis and forwardKinematics, VectorXd / Matrix6x for the frame Jacobian and
+  // constraintDynamics. Calling with exactly those types links to them instead of compiling
+  // the algorithms again from the headers (which is what made the harness take > 40 min to
+  // build here).
+  using CRef = Eigen::Ref<const Eigen::VectorXd>;
+  const CRef qr(q), vr(v), ar(a), zr(zero);
 
   time_call("rnea/" + name, [&] {
     escape(q);
-    escape(pin::rnea(model, data, q, v, a));
+    escape(pin::rnea(model, data, qr, vr, ar));
   });
   time_call("crba/" + name, [&] {
     escape(q);
     // Pinocchio's default (LOCAL) crba fills the upper triangle; hfmc's both
-    escape(pin::crba(model, data, q));
+    escape(pin::crba(model, data, qr, pin::Convention::LOCAL));
   });
   time_call("coriolis/" + name, [&] {
     escape(q);
-    escape(pin::computeCoriolisMatrix(model, data, q, v));
+    escape(pin::computeCoriolisMatrix(model, data, qr, vr));
   });
   time_call("jacobian/" + name, [&] {
     escape(q);
@@ -149,13 +158,13 @@ static void bench_robot(const std::string & name, const std::string & urdf, cons
   });
   time_call("jdot_qdot/" + name, [&] {
     escape(q);
-    pin::forwardKinematics(model, data, q, v, zero);
+    pin::forwardKinematics(model, data, qr, vr, zr);
     auto acc = pin::getFrameAcceleration(model, data, fid, pin::LOCAL);
     escape(acc);
   });
   time_call("forward_dynamics/" + name, [&] {
     escape(q);
-    escape(pin::aba(model, data, q, v, a));
+    escape(pin::aba(model, data, qr, vr, ar, pin::Convention::LOCAL));
   });
 
   // constrained forward dynamics: a 3D point contact at the tool frame (m = 3, as hfmc's
