@@ -74,10 +74,29 @@ def _chain_poses(d: SimpleNamespace, robot: Any, idx: List[int]) -> Dict[str, _A
     }
 
 
+def _links(robot: Any, names: List[str], q0: _Array) -> List[Any]:
+    """(child, parent) index pairs of the frame tree, from which joints move each frame:
+    a frame's parent is the latest earlier frame (frames come in depth-first order) moved
+    by the most joints among those moved by no joint that does not move it. Frames moved
+    by no joint hang from the first frame (the base)."""
+    supports = []
+    for name in names:
+        jac = np.asarray(robot.frame_jacobian(q0, name), dtype=float)
+        supports.append(frozenset(np.flatnonzero(np.any(np.abs(jac) > 0.0, axis=0)).tolist()))
+    pairs = []
+    for k in range(1, len(names)):
+        best, size = 0, -1
+        for g in range(k):
+            if supports[g] <= supports[k] and len(supports[g]) >= size:
+                best, size = g, len(supports[g])
+        pairs.append((k, best))
+    return pairs
+
+
 def _surface(ax: Any, d: SimpleNamespace, lo: _Array, hi: _Array) -> None:
     """The task's surface from the run's metadata: sphere, plane patch or cylinder."""
     c = d.run.constraint
-    color = dict(color="0.6", lw=0.4, alpha=0.45)
+    color = dict(color="0.45", lw=0.6, alpha=0.6)
     if d.sphere_known:
         u, v = np.mgrid[0 : 2 * np.pi : 25j, 0 : np.pi : 13j]
         r, cc = d.sphere_radius, d.sphere_center
@@ -181,8 +200,13 @@ def animate(
     if ref is not None:
         ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], "k--", lw=0.9, label="reference path")
     (travelled,) = ax.plot([], [], [], "-", color="tab:orange", lw=2.0, label="travelled path")
-    (links,) = ax.plot([], [], [], "-o", color="0.15", lw=3.0, ms=4, mfc="tab:red",
-                       label="links (frame origins)")
+    pairs: List[Any] = []
+    if chain and robot is not None and d.q is not None and not getattr(d, "_frames", None):
+        pairs = _links(robot, chain, d.q[0])
+    # the links: each frame joined to its parent frame (a polyline in frame order when the
+    # tree is unknown), NaN-separated segments of one line
+    (links,) = ax.plot([], [], [], "-", color="0.15", lw=3.0, label="links")
+    (joints,) = ax.plot([], [], [], "o", color="tab:red", ms=4, label="frame origins")
     arrow: List[Any] = []
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -197,7 +221,13 @@ def animate(
         for k, i in enumerate(idx):
             if chain:
                 org = np.array([poses[f][k, :3, 3] for f in chain])
-                links.set_data_3d(org[:, 0], org[:, 1], org[:, 2])
+                if pairs:
+                    gap = np.full(3, np.nan)
+                    seg = np.array([p for c, pa in pairs for p in (org[pa], org[c], gap)])
+                else:
+                    seg = org
+                links.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
+                joints.set_data_3d(org[:, 0], org[:, 1], org[:, 2])
             if pos is not None:
                 travelled.set_data_3d(pos[: i + 1, 0], pos[: i + 1, 1], pos[: i + 1, 2])
             for a in arrow:

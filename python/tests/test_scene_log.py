@@ -158,12 +158,15 @@ def world_force_arrow_matches(by_topic: Dict[str, Any], res: Any, tool: str) -> 
 
 
 def run_example(name: str) -> Dict[str, Any]:
-    old = sys.path[:]
+    """The example's globals (its `task`, `robot`, `res`), run without arguments (an
+    argument would be a file to save the log to)."""
+    old_path, old_argv = sys.path[:], sys.argv[:]
     sys.path.insert(0, str(EXAMPLES))
+    sys.argv = [str(EXAMPLES / name)]
     try:
         return runpy.run_path(str(EXAMPLES / name), run_name="example")
     finally:
-        sys.path[:] = old
+        sys.path[:], sys.argv[:] = old_path, old_argv
 
 
 @pytest.fixture(scope="module")
