@@ -18,6 +18,7 @@ from ._hfmc import (
     ModelWarning,
     JointReference,
     Path,
+    Plant,
     PointOnSurface,
     Robot,
     SimResult,
@@ -26,7 +27,7 @@ from ._hfmc import (
     simulate,
     solve_ivp,
 )
-from . import paths, plot, scenarios
+from . import paths, plot, scenarios, sweep
 
 __all__ = [
     "ConstrainedRobot",
@@ -40,6 +41,7 @@ __all__ = [
     "ModelError",
     "ModelWarning",
     "Path",
+    "Plant",
     "PointOnSurface",
     "Robot",
     "SimResult",
@@ -51,4 +53,5 @@ __all__ = [
     "scenarios",
     "simulate",
     "solve_ivp",
+    "sweep",
 ]

@@ -24,6 +24,18 @@ pub enum JointKind {
     Prismatic,
 }
 
+impl JointKind {
+    /// The URDF name of the kind: `"revolute"`, `"continuous"` or `"prismatic"` (what an
+    /// exporter writes, and what `hfmc.Robot.joints` reports as `type`).
+    pub fn urdf_name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+}
+
 /// Position, velocity and effort limits of a joint, as the URDF gives them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
@@ -35,6 +47,19 @@ pub struct JointLimits {
     pub effort: f64,
     /// Maximal velocity.
     pub velocity: f64,
+}
+
+/// Friction in a joint, as the URDF's `<dynamics damping friction>` gives it (both `≥ 0`,
+/// 0 when absent): the joint's friction torque (force for a prismatic joint) is
+/// `−damping · q̇ − friction · sign(q̇)` (N·m·s/rad or N·s/m, and N·m or N). The model's own
+/// algorithms ignore it (the paper's arm is frictionless); a plant that models joint
+/// friction reads it from [`Model::joint_dynamics`].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct JointDynamics {
+    /// Viscous coefficient.
+    pub damping: f64,
+    /// Coulomb (dry) friction magnitude.
+    pub friction: f64,
 }
 
 /// A mimic coupling `q[joint] = multiplier · q[mimicked] + offset` that the model does **not**
@@ -193,10 +218,45 @@ pub struct Model {
     gravity: Vector3<f64>,
     mimics: Vec<MimicCoupling>,
     warnings: Vec<String>,
+    dynamics: Vec<JointDynamics>,
     visuals: Vec<Visual>,
 }
 
 impl Model {
+    /// The joints' friction coefficients in coordinate order (URDF `<dynamics>`; zero for a
+    /// joint without it and for models built with [`ModelBuilder`]).
+    pub fn joint_dynamics(&self) -> &[JointDynamics] {
+        &self.dynamics
+    }
+
+    /// The same model with these joint friction coefficients (n entries, each finite and
+    /// `≥ 0`).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a wrong count, [`Error::InvalidParameter`] naming
+    /// the joint for a negative or non-finite coefficient.
+    pub fn with_joint_dynamics(mut self, dynamics: Vec<JointDynamics>) -> Result<Self> {
+        if dynamics.len() != self.dof() {
+            return Err(Error::DimensionMismatch {
+                what: "joint dynamics",
+                expected: self.dof(),
+                got: dynamics.len(),
+            });
+        }
+        for (j, d) in self.joints.iter().zip(&dynamics) {
+            for (what, v) in [("damping", d.damping), ("friction", d.friction)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::InvalidParameter {
+                        what: format!("joint '{}' dynamics {what}", j.name),
+                        reason: format!("is {v}, must be finite and ≥ 0"),
+                    });
+                }
+            }
+        }
+        self.dynamics = dynamics;
+        Ok(self)
+    }
+
     /// Robot name.
     pub fn name(&self) -> &str {
         &self.name
@@ -217,6 +277,22 @@ impl Model {
     /// The joints in coordinate order.
     pub fn joints(&self) -> &[Joint] {
         &self.joints
+    }
+
+    /// The joint of coordinate `i`, with the body it moves (its placement in the parent
+    /// body at `q = 0`, axis, kind, limits and the body's inertia in the joint frame: what
+    /// an exporter to another engine needs); `None` if `i ≥ dof`.
+    ///
+    /// ```
+    /// let arm = hfmc_core::robots::paper_arm();
+    /// let wrist = arm.joint(3).unwrap();
+    /// assert_eq!(wrist.kind.urdf_name(), "continuous");
+    /// assert_eq!(wrist.inertia.mass, 0.0); // the paper arm's link 4 has no mass
+    /// assert_eq!(wrist.parent, Some(2));
+    /// assert!(arm.joint(arm.dof()).is_none());
+    /// ```
+    pub fn joint(&self, i: usize) -> Option<&Joint> {
+        self.joints.get(i)
     }
 
     /// Joint names in coordinate order.
@@ -585,6 +661,11 @@ impl ModelBuilder {
         self.joints.is_empty()
     }
 
+    /// The names of the joints added so far, in coordinate order.
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
+    }
+
     /// Validates and freezes the model: at least one joint, finite gravity, and every joint
     /// moving some mass or inertia (`Sᵢᵀ I_subtree Sᵢ > 0`, else M is singular).
     pub fn build(self) -> Result<Model> {
@@ -642,6 +723,7 @@ impl ModelBuilder {
             gravity: self.gravity,
             mimics: self.mimics,
             warnings: self.warnings,
+            dynamics: vec![JointDynamics::default(); n],
             visuals: self.visuals,
         })
     }

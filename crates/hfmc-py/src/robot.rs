@@ -262,6 +262,76 @@ impl PyRobot {
         self.model.warnings().to_vec()
     }
 
+    /// The joints in coordinate order, each with the body it moves: what an exporter to
+    /// another engine (`hfmc.mujoco`) needs. A list of dicts with keys
+    ///
+    /// - `name` (str), `body` (str: the URDF child link the joint moves);
+    /// - `parent` (int or None): index of the parent body (its joint), None for the fixed
+    ///   base; parents come before their children;
+    /// - `type` ("revolute" | "continuous" | "prismatic");
+    /// - `placement` (4, 4): parent body frame ← joint frame at q = 0 (the body frame is the
+    ///   joint frame);
+    /// - `axis` (3,): unit axis in the joint frame;
+    /// - `limits`: None, or a dict with `lower`, `upper`, `effort`, `velocity`;
+    /// - `mass` [kg], `com` (3,) in the joint frame, `inertia` (3, 3) about the centre of
+    ///   mass in joint-frame axes [kg·m²]: the body's inertia with the links on fixed joints
+    ///   below it (and a tool of `with_tool`) merged in;
+    /// - `damping`, `friction`: the URDF `<dynamics>` coefficients (0 when absent), which
+    ///   the model's own dynamics ignore.
+    #[getter]
+    fn joints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for (j, dynamics) in self.model.joints().iter().zip(self.model.joint_dynamics()) {
+            let d = PyDict::new(py);
+            d.set_item("name", &j.name)?;
+            d.set_item("body", &j.body_name)?;
+            d.set_item("parent", j.parent)?;
+            d.set_item("type", j.kind.urdf_name())?;
+            d.set_item(
+                "placement",
+                matrix_out(py, &j.parent_from_joint.to_homogeneous()),
+            )?;
+            d.set_item("axis", vector_out(py, j.axis.as_slice()))?;
+            match &j.limits {
+                Some(l) => {
+                    let ld = PyDict::new(py);
+                    ld.set_item("lower", l.lower)?;
+                    ld.set_item("upper", l.upper)?;
+                    ld.set_item("effort", l.effort)?;
+                    ld.set_item("velocity", l.velocity)?;
+                    d.set_item("limits", ld)?;
+                }
+                None => d.set_item("limits", py.None())?,
+            }
+            d.set_item("mass", j.inertia.mass)?;
+            d.set_item("com", vector_out(py, j.inertia.com.as_slice()))?;
+            d.set_item("inertia", matrix_out(py, &j.inertia.inertia))?;
+            d.set_item("damping", dynamics.damping)?;
+            d.set_item("friction", dynamics.friction)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The frames, in the order of `frame_names`: a list of dicts with keys `name` (str),
+    /// `body` (int or None: the index of the body (joint) carrying it, None for the fixed
+    /// base) and `placement` (4, 4): body frame ← frame (world ← frame on the base).
+    #[getter]
+    fn frames<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for f in self.model.frames() {
+            let d = PyDict::new(py);
+            d.set_item("name", &f.name)?;
+            d.set_item("body", f.body)?;
+            d.set_item(
+                "placement",
+                matrix_out(py, &f.body_from_frame.to_homogeneous()),
+            )?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
     /// Inverse dynamics `M(q) a + C(q, v) v + N(q)`, (n,).
     fn rnea<'py>(
         &mut self,
@@ -394,6 +464,47 @@ impl PyRobot {
         let twist = algorithms::frame_velocity(&self.model, &mut self.data, &q, &v, id)
             .map_err(core_err)?;
         Ok(vector_out(py, twist.to_vector().as_slice()))
+    }
+
+    /// A copy with link masses, centres of mass and rotational inertias changed by relative
+    /// amounts (model error for a plant), every inertia kept physical (Rust
+    /// `hfmc_core::perturb`: the principal second moments of the mass distribution are
+    /// scaled, so the triangle inequality holds by construction).
+    ///
+    /// `mass`, `com`, `inertia`: one float for every body or one per body (n values, joint
+    /// order); `0.2` is +20 %. Without `seed` they are the amounts themselves: mass
+    /// `m(1 + δ)`, each centre-of-mass coordinate `c(1 + δ)`, the rotational inertia
+    /// `I(1 + δ)`. With an integer `seed` they are half-widths and each body's mass, its
+    /// three centre-of-mass coordinates and its three principal second moments are drawn
+    /// uniformly from `[−a, a]` (the same seed gives the same robot, bit for bit). `links`:
+    /// the bodies to perturb, by link or joint name (None: all); the others keep their
+    /// inertia bit for bit. A mass or inertia amount at or below −100 % (a half-width ≥ 1),
+    /// a non-finite amount, a wrong count or an unknown name raises `hfmc.InputError`.
+    #[pyo3(signature = (mass = None, com = None, inertia = None, seed = None, links = None))]
+    fn perturbed(
+        &self,
+        mass: Option<&Bound<'_, PyAny>>,
+        com: Option<&Bound<'_, PyAny>>,
+        inertia: Option<&Bound<'_, PyAny>>,
+        seed: Option<u64>,
+        links: Option<Vec<String>>,
+    ) -> PyResult<Self> {
+        let model = crate::perturbing::perturbed(&self.model, mass, com, inertia, seed, links)?;
+        Ok(Self::new(model))
+    }
+
+    /// Pickle support: the robot's model itself (every joint, body inertia, frame and the
+    /// loader's warnings), rebuilt bit for bit (see `crates/hfmc-py/src/pickling.rs`).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let state = crate::pickling::model_state(py, &self.model)?;
+        let args = pyo3::types::PyTuple::new(py, [state])?;
+        crate::pickling::reduce_class(py, "Robot", Some("_from_state"), args, None)
+    }
+
+    /// The robot of a pickle state (`__reduce__`); not for direct use.
+    #[staticmethod]
+    fn _from_state(state: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::new(crate::pickling::model_from_state(state)?))
     }
 
     fn __repr__(&self) -> String {

@@ -12,7 +12,9 @@ use hfmc_sim::paths::{
     TimeLaw, WaypointOptions,
 };
 use hfmc_sim::simulate::{IntegratorKind, SimOptions};
-use hfmc_sim::task::{ControllerOptions, MotionKind, Task, TaskReference, TaskWrench};
+use hfmc_sim::task::{
+    ControllerOptions, ForceKind, MotionKind, PiOptions, Task, TaskReference, TaskWrench,
+};
 use nalgebra::{Vector3, Vector6};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -21,7 +23,8 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::constraints::{PyConstrainedRobot, PyConstraint, PyPointOnSurface};
 use crate::control::PyHybridController;
 use crate::conversions::{finite_float, matrix_out, pose, twist, vector, vector_out, vector3};
-use crate::errors::{callback_failure, input_error, sim_err, with_note};
+use crate::errors::{callback_failure, input_error, run_failure_err, sim_err, with_note};
+use crate::plant::PyPlant;
 use crate::robot::PyRobot;
 use crate::scenarios::PySimResult;
 
@@ -35,6 +38,19 @@ use crate::scenarios::PySimResult;
 #[pyclass(name = "Path", module = "hfmc.paths", frozen)]
 pub struct PyPath {
     pub(crate) inner: Arc<dyn Path>,
+    /// The `hfmc.paths` function that made it and its arguments as read, for pickling
+    /// (`None`: not picklable).
+    pub(crate) made_by: Option<(&'static str, Py<PyTuple>)>,
+}
+
+impl PyPath {
+    /// A path made by `hfmc.paths.<function>(*args)`.
+    fn made(inner: Arc<dyn Path>, function: &'static str, args: Bound<'_, PyTuple>) -> Self {
+        Self {
+            inner,
+            made_by: Some((function, args.unbind())),
+        }
+    }
 }
 
 fn sample_dict<'py>(py: Python<'py>, s: &PoseSample) -> PyResult<Bound<'py, PyDict>> {
@@ -67,6 +83,24 @@ impl PyPath {
         let t = finite_float(t, "t")?;
         let s = self.inner.eval(t).map_err(sim_err)?;
         sample_dict(py, &s)
+    }
+
+    /// Pickle support: the `hfmc.paths` call that made the path, with its arguments as read
+    /// (a custom path's `fn` pickles as Python pickles it: cloudpickle for a lambda).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        match &self.made_by {
+            Some((function, args)) => crate::pickling::reduce(
+                py,
+                "hfmc.paths".into_pyobject(py)?.into_any(),
+                Some(function),
+                args.bind(py).clone(),
+                None,
+            ),
+            None => Err(crate::errors::new_err(
+                crate::errors::Kind::Hfmc,
+                "cannot pickle this Path: it was not made by an hfmc.paths function",
+            )),
+        }
     }
 
     fn __repr__(&self) -> String {
@@ -141,6 +175,11 @@ fn waypoint_options(
     })
 }
 
+/// Points as rows `[x, y, z]` (their pickled form).
+fn point_rows(points: &[Vector3<f64>]) -> Vec<(f64, f64, f64)> {
+    points.iter().map(|p| (p.x, p.y, p.z)).collect()
+}
+
 fn points(x: &Bound<'_, PyAny>) -> PyResult<Vec<Vector3<f64>>> {
     let (shape, data) = crate::conversions::float_array(x, "points")?;
     if shape.len() != 2 || shape[1] != 3 {
@@ -174,7 +213,18 @@ pub fn waypoints(
     let pts = self::points(points)?;
     let o = waypoint_options(speed, spin_rate, heading, time_law, dwell)?;
     let p = paths::waypoints(&c, &pts, &o).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    let py = constraint.py();
+    let args = (
+        constraint.clone(),
+        point_rows(&pts),
+        speed,
+        spin_rate,
+        heading.map(|_| (o.heading.x, o.heading.y, o.heading.z)),
+        time_law,
+        dwell,
+    )
+        .into_pyobject(py)?;
+    Ok(PyPath::made(Arc::new(p), "waypoints", args))
 }
 
 /// A raster on a plane (a DiscOnPlane): strokes of `length` along `along`, `spacing` apart
@@ -206,7 +256,22 @@ pub fn raster(
     };
     let o = waypoint_options(speed, spin_rate, heading, None, dwell)?;
     let p = paths::raster(&c, &pattern, &o).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    let v = |x: Vector3<f64>| (x.x, x.y, x.z);
+    let args = (
+        plane.clone(),
+        v(pattern.corner),
+        v(pattern.along),
+        v(pattern.across),
+        length,
+        width,
+        spacing,
+        speed,
+        spin_rate,
+        heading.map(|_| v(o.heading)),
+        dwell,
+    )
+        .into_pyobject(plane.py())?;
+    Ok(PyPath::made(Arc::new(p), "raster", args))
 }
 
 /// Great-circle arcs through `points` on a sphere (a DiscOnSphere), the orientation
@@ -222,6 +287,8 @@ pub fn great_circles(
     spin_rate: Option<f64>,
 ) -> PyResult<PyPath> {
     let c = task_constraint(sphere)?;
+    let py = sphere.py();
+    let mut read_points = None;
     let p = match points {
         None => {
             if arc_durations.is_some() || spin_rate.is_some() {
@@ -233,12 +300,14 @@ pub fn great_circles(
         }
         Some(pts) => {
             let pts = self::points(pts)?;
-            let durations = arc_durations.unwrap_or_else(|| vec![1.0]);
+            read_points = Some(point_rows(&pts));
+            let durations = arc_durations.clone().unwrap_or_else(|| vec![1.0]);
             paths::great_circles(&c, &pts, &durations, spin_rate.unwrap_or(0.0), None)
                 .map_err(sim_err)?
         }
     };
-    Ok(PyPath { inner: Arc::new(p) })
+    let args = (sphere.clone(), read_points, arc_durations, spin_rate).into_pyobject(py)?;
+    Ok(PyPath::made(Arc::new(p), "great_circles", args))
 }
 
 /// A path given by `fn(t) -> (pose (4, 4), twist (6,), twist_dot (6,))` on
@@ -249,6 +318,7 @@ pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> P
     if !fn_.is_callable() {
         return Err(input_error("custom needs a callable fn(t)"));
     }
+    let args = (fn_.clone(), duration, breakpoints.clone()).into_pyobject(fn_.py())?;
     let f = fn_.clone().unbind();
     let call = move |t: f64| -> hfmc_sim::Result<PoseSample> {
         Python::attach(|py| -> PyResult<PoseSample> {
@@ -281,7 +351,7 @@ pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> P
         })
     };
     let p = paths::custom(Arc::new(call), duration, &breakpoints).map_err(sim_err)?;
-    Ok(PyPath { inner: Arc::new(p) })
+    Ok(PyPath::made(Arc::new(p), "custom", args))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -297,6 +367,9 @@ pub struct PyTask {
     inner: Task,
     robot: Py<PyRobot>,
     constraint: Py<PyConstraint>,
+    /// The path object and the wrench as read (a (6,) tuple or the callable), for pickling.
+    path_object: Py<PyPath>,
+    wrench_arg: Py<PyAny>,
 }
 
 fn wrench_of(w: &Bound<'_, PyAny>) -> PyResult<TaskWrench> {
@@ -339,9 +412,17 @@ impl PyTask {
                 c.dim()
             )));
         }
+        let callable_wrench = wrench.filter(|w| w.is_callable()).cloned();
         let wrench = match wrench {
             Some(w) => wrench_of(w)?,
             None => TaskWrench::Constant(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0)),
+        };
+        let wrench_arg = match (&wrench, callable_wrench) {
+            (_, Some(f)) => f.unbind(),
+            (TaskWrench::Constant(w), None) => PyTuple::new(robot.py(), w.iter().copied())?
+                .into_any()
+                .unbind(),
+            (_, None) => robot.py().None(),
         };
         let mut task = Task::new(model, c, path.get().inner.clone(), frame, wrench);
         task.q_seed = q_seed.map(|q| vector(q, "q_seed", n)).transpose()?;
@@ -353,15 +434,27 @@ impl PyTask {
             inner: task,
             robot: robot.clone().unbind(),
             constraint: constraint.clone().unbind(),
+            path_object: path.clone().unbind(),
+            wrench_arg,
         })
     }
 
-    /// The path.
+    /// The path (the object the task was made with).
     #[getter]
-    fn path(&self) -> PyPath {
-        PyPath {
-            inner: self.inner.path.clone(),
-        }
+    fn path(&self, py: Python<'_>) -> Py<PyPath> {
+        self.path_object.clone_ref(py)
+    }
+
+    /// The robot (the object the task was made with; the task holds a copy of its model).
+    #[getter]
+    fn robot(&self, py: Python<'_>) -> Py<PyRobot> {
+        self.robot.clone_ref(py)
+    }
+
+    /// The constraint (the object the task was made with).
+    #[getter]
+    fn constraint(&self, py: Python<'_>) -> Py<PyConstraint> {
+        self.constraint.clone_ref(py)
     }
 
     /// The tool frame.
@@ -384,7 +477,12 @@ impl PyTask {
     /// The controller `hfmc.simulate` uses: an `hfmc.HybridController` with the partition
     /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
     /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
-    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report"))]
+    /// `force="pi"`: (38) with a PI loop on the measured force (`ctl.set_measured_wrench`),
+    /// gains `kf` (0.2), `ki` (50 /s), integral clamp `z_max` (1 N·s), stable at every
+    /// control period up to 10 ms with up to two samples of delay; `contact_loss` (True
+    /// or a dict) adds the approach mode. `friction_compensation` (μ or a dict): the
+    /// friction feedforward.
+    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
@@ -395,8 +493,21 @@ impl PyTask {
         kd: Option<f64>,
         partition_dt: Option<f64>,
         cone: &str,
+        kf: Option<f64>,
+        ki: Option<f64>,
+        z_max: Option<f64>,
+        contact_loss: Option<&Bound<'_, PyAny>>,
+        friction_compensation: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyHybridController> {
-        let options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        let mut options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        force_options(
+            &mut options,
+            kf,
+            ki,
+            z_max,
+            contact_loss,
+            friction_compensation,
+        )?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
         let sys = py
@@ -408,6 +519,24 @@ impl PyTask {
             ))?
             .cast_into::<PyConstrainedRobot>()?;
         PyHybridController::from_task(sys, ctl, cone)
+    }
+
+    /// Pickle support: `Task(robot, constraint, path, frame, wrench, q_seed, rest_posture)`
+    /// with each part pickled by its own `__reduce__` (a wrench `fn(t)` as Python pickles
+    /// it).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let t = &self.inner;
+        let args = (
+            self.robot.clone_ref(py),
+            self.constraint.clone_ref(py),
+            self.path_object.clone_ref(py),
+            t.frame.as_str(),
+            self.wrench_arg.clone_ref(py),
+            t.q_seed.clone(),
+            t.rest_posture.clone(),
+        )
+            .into_pyobject(py)?;
+        crate::pickling::reduce_class(py, "Task", None, args, None)
     }
 
     fn __repr__(&self) -> String {
@@ -430,12 +559,15 @@ fn controller_options(
     cone: &str,
 ) -> PyResult<ControllerOptions> {
     let d = ControllerOptions::default();
-    if force != "computed_torque" {
-        return Err(input_error(format!(
-            "force is '{force}': a task's controller supports 'computed_torque' (other force \
-             laws come with the plant issue)"
-        )));
-    }
+    let force = match force {
+        "computed_torque" => ForceKind::ComputedTorque,
+        "pi" => ForceKind::Pi(PiOptions::default()),
+        other => {
+            return Err(input_error(format!(
+                "force is '{other}', expected 'computed_torque' or 'pi'"
+            )));
+        }
+    };
     let cone = match cone {
         "report" => ConePolicy::Report,
         "project_exact" => ConePolicy::ProjectExact,
@@ -452,7 +584,41 @@ fn controller_options(
         kd,
         partition_dt: partition_dt.unwrap_or(d.partition_dt),
         cone,
+        force,
+        ..d
     })
+}
+
+/// The PI law's keywords and the friction feedforward, on top of [`controller_options`].
+fn force_options(
+    options: &mut ControllerOptions,
+    kf: Option<f64>,
+    ki: Option<f64>,
+    z_max: Option<f64>,
+    contact_loss: Option<&Bound<'_, PyAny>>,
+    friction_compensation: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    let contact_loss = crate::control::contact_loss_option(contact_loss)?;
+    match &mut options.force {
+        ForceKind::Pi(pi) => {
+            pi.kf = kf.unwrap_or(pi.kf);
+            pi.ki = ki.unwrap_or(pi.ki);
+            pi.z_max = z_max.unwrap_or(pi.z_max);
+            pi.contact_loss = contact_loss;
+            // the gains' checks, now rather than at the first step
+            pi.law(1).map_err(sim_err)?;
+        }
+        ForceKind::ComputedTorque => {
+            if kf.is_some() || ki.is_some() || z_max.is_some() || contact_loss.is_some() {
+                return Err(input_error(
+                    "kf, ki, z_max and contact_loss are options of force='pi', not of \
+                     force='computed_torque'",
+                ));
+            }
+        }
+    }
+    options.friction_compensation = crate::control::friction_option(friction_compensation)?;
+    Ok(())
 }
 
 /// The joint reference of a task: `eval(t) -> (q_d, q̇_d, q̈_d)`, `sigma_min() -> (t, σ)`.
@@ -497,11 +663,16 @@ impl PyJointReference {
     }
 }
 
-/// Simulates the task with the exact model (`plant=None`): `controller=None` is
-/// `task.controller()` with its defaults; `None` keywords take Rust's defaults (integrator
-/// "adams", rtol = atol = 1e-6, gamma 5, t_end the path's duration, output_dt 1e-3).
+/// Simulates the task: `controller=None` is `task.controller()` with its defaults; a
+/// `HybridController` returned by `task.controller(...)` is rebuilt from the same options
+/// (the same controller, from its state at t = 0), a dict gives `task.controller()`'s
+/// keywords. `plant=None` is the exact model (the paper's); an `hfmc.Plant` changes the
+/// plant. `control_rate` (Hz; `None`: continuous, the paper's) samples the controller with
+/// zero-order hold, its torque applied `delay` samples later. `None` keywords take Rust's
+/// defaults (integrator "adams", rtol = atol = 1e-6, gamma 5, t_end the path's duration,
+/// output_dt 1e-3). An exception raised by the plant's disturbance propagates unchanged.
 #[pyfunction]
-#[pyo3(signature = (task, controller=None, integrator=None, rtol=None, atol=None, gamma=None, t_end=None, output_dt=None, plant=None))]
+#[pyo3(signature = (task, controller=None, integrator=None, rtol=None, atol=None, gamma=None, t_end=None, output_dt=None, plant=None, control_rate=None, delay=0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     py: Python<'_>,
@@ -514,13 +685,19 @@ pub fn simulate(
     t_end: Option<f64>,
     output_dt: Option<f64>,
     plant: Option<&Bound<'_, PyAny>>,
+    control_rate: Option<f64>,
+    delay: usize,
 ) -> PyResult<PySimResult> {
-    if plant.is_some_and(|p| !p.is_none()) {
-        return Err(input_error(
-            "plant: only plant=None (the exact model) is supported so far; hfmc.Plant comes \
-             with the plant issue",
-        ));
-    }
+    let (plant, plant_errors) = match plant {
+        Some(p) if !p.is_none() => match p.cast::<PyPlant>() {
+            Ok(p) => {
+                let p = p.get();
+                (Some(p.inner.clone()), Some(p.errors.clone()))
+            }
+            Err(_) => return Err(input_error("plant: pass None or an hfmc.Plant")),
+        },
+        _ => (None, None),
+    };
     let d = SimOptions::default();
     let controller = match controller {
         None => d.controller.clone(),
@@ -542,30 +719,63 @@ pub fn simulate(
                 };
                 for key in kw.keys() {
                     let key: String = key.extract()?;
-                    if !["motion", "force", "kp", "kd", "partition_dt", "cone"]
-                        .contains(&key.as_str())
+                    if ![
+                        "motion",
+                        "force",
+                        "kp",
+                        "kd",
+                        "partition_dt",
+                        "cone",
+                        "kf",
+                        "ki",
+                        "z_max",
+                        "contact_loss",
+                        "friction_compensation",
+                    ]
+                    .contains(&key.as_str())
                     {
                         return Err(input_error(format!(
                             "controller options: unknown key '{key}'"
                         )));
                     }
                 }
-                controller_options(
+                let mut o = controller_options(
                     &s("motion", "computed_torque")?,
                     &s("force", "computed_torque")?,
                     f("kp")?,
                     f("kd")?,
                     f("partition_dt")?,
                     &s("cone", "report")?,
-                )?
+                )?;
+                force_options(
+                    &mut o,
+                    f("kf")?,
+                    f("ki")?,
+                    f("z_max")?,
+                    get("contact_loss")?.as_ref(),
+                    get("friction_compensation")?.as_ref(),
+                )?;
+                o
             }
-            Err(_) => {
-                return Err(input_error(
-                    "controller: pass None (task.controller() with its defaults) or a dict of \
-                     task.controller()'s keywords; a HybridController object cannot be handed \
-                     back to hfmc.simulate yet",
-                ));
-            }
+            Err(_) => match c.cast::<PyHybridController>() {
+                Ok(h) => match &h.borrow().task_options {
+                    Some(o) => o.clone(),
+                    None => {
+                        return Err(input_error(
+                            "controller: this HybridController was not made by \
+                             task.controller(); pass task.controller(...), a dict of its \
+                             keywords, or None",
+                        ));
+                    }
+                },
+                Err(_) => {
+                    return Err(input_error(
+                        "controller: pass None (task.controller() with its defaults), the \
+                         HybridController returned by task.controller(...), or a dict of \
+                         task.controller()'s keywords",
+                    ));
+                }
+            },
         },
     };
     let options = SimOptions {
@@ -579,27 +789,25 @@ pub fn simulate(
         gamma: gamma.unwrap_or(d.gamma),
         t_end,
         output_dt: output_dt.unwrap_or(d.output_dt),
+        plant,
+        control_rate,
+        delay,
         ..d
     };
     let task = &task.get().inner;
-    let r = py.detach(|| hfmc_sim::simulate(task, &options));
-    match r {
-        Ok(r) => Ok(PySimResult::from(r)),
-        Err(f) => {
-            let partial = f.partial;
-            let err = match f.error {
-                hfmc_sim::Error::Integration { reason } if !partial.is_empty() => {
-                    hfmc_sim::Error::RunAborted {
-                        t: partial.t.last().copied().unwrap_or(0.0),
-                        reason,
-                        partial,
-                    }
-                }
-                other => other,
-            };
-            Err(sim_err(err))
-        }
+    if let Some(slot) = &plant_errors
+        && let Ok(mut s) = slot.lock()
+    {
+        *s = None;
     }
+    let r = py.detach(|| hfmc_sim::simulate(task, &options));
+    if r.is_err()
+        && let Some(slot) = &plant_errors
+        && let Some(err) = slot.lock().ok().and_then(|mut s| s.take())
+    {
+        return Err(err);
+    }
+    r.map(PySimResult::from).map_err(run_failure_err)
 }
 
 /// The defaults Rust fills in for `None` keywords (so tests and stubs can check them).
@@ -617,6 +825,10 @@ pub fn task_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("kp", c.kp)?;
     d.set_item("kd", c.kd())?;
     d.set_item("partition_dt", c.partition_dt)?;
+    let pi = PiOptions::default();
+    d.set_item("kf", pi.kf)?;
+    d.set_item("ki", pi.ki)?;
+    d.set_item("z_max", pi.z_max)?;
     d.set_item("integrator", s.integrator.name())?;
     d.set_item("rtol", s.rtol)?;
     d.set_item("atol", s.atol)?;
