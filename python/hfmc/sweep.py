@@ -24,14 +24,11 @@ import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import _hfmc
-
-if TYPE_CHECKING:  # pragma: no cover
-    import pandas
 
 __all__ = [
     "CONTROLLER_KEYS",
@@ -45,7 +42,19 @@ __all__ = [
 ]
 
 #: Parameters that go to the task's controller (``hfmc.simulate(controller={...})``).
-CONTROLLER_KEYS = ("motion", "force", "kp", "kd", "partition_dt", "cone")
+CONTROLLER_KEYS = (
+    "motion",
+    "force",
+    "kp",
+    "kd",
+    "partition_dt",
+    "cone",
+    "kf",
+    "ki",
+    "z_max",
+    "contact_loss",
+    "friction_compensation",
+)
 #: Parameters that go to ``hfmc.simulate`` itself.
 SIMULATE_KEYS = ("integrator", "rtol", "atol", "gamma", "t_end", "output_dt")
 #: The metric columns of a study's table (see :func:`metrics`).
@@ -205,7 +214,8 @@ class Study:
     - ``uniform``: ``{parameter: (low, high)}``, a uniform draw per run from the run's seed
       (``numpy.random.default_rng(seed)``, keys in sorted order);
     - parameters are controller keywords (``CONTROLLER_KEYS``: kp, kd, partition_dt, motion,
-      cone) or ``hfmc.simulate`` keywords (``SIMULATE_KEYS``: integrator, rtol, atol, gamma,
+      cone, force and the PI force loop's kf, ki, z_max, contact_loss,
+      friction_compensation) or ``hfmc.simulate`` keywords (``SIMULATE_KEYS``: integrator, rtol, atol, gamma,
       t_end, output_dt); ``options`` fixes simulate keywords for every run (``controller``: a
       dict of controller keywords);
     - ``model_error``: half-widths ``{"mass": a, "com": a, "inertia": a, "links": [...]}``
@@ -277,7 +287,7 @@ class Study:
         client: Any = None,
         address: Optional[str] = None,
         workers: Optional[int] = None,
-    ) -> "pandas.DataFrame":
+    ) -> Any:
         """Runs every spec and returns the table (one row per run, in ``run`` order):
         ``run``, ``seed``, the parameters, :data:`METRICS`, ``wall_s`` (the worker's wall
         time of the run) and ``status`` ("ok" or the error of a failed run).
@@ -288,7 +298,7 @@ class Study:
         "ray" (``address`` for ``ray.init`` when Ray is not initialised yet; ``None``: a
         local Ray). ``study.replay(row)`` runs one row again alone.
         """
-        import pandas as pd
+        import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
         specs = self.specs()
         if backend == "threads":
@@ -311,7 +321,7 @@ class Study:
     def _dask(
         self, specs: List[RunSpec], client: Any, address: Optional[str]
     ) -> List[Dict[str, Any]]:
-        from dask.distributed import Client
+        from dask.distributed import Client  # type: ignore[import-untyped, unused-ignore]
 
         own = client is None
         if own:
@@ -328,7 +338,7 @@ class Study:
                 client.close()
 
     def _ray(self, specs: List[RunSpec], address: Optional[str]) -> List[Dict[str, Any]]:
-        import ray
+        import ray  # type: ignore[import-untyped, unused-ignore]
 
         if not ray.is_initialized():
             ray.init(address=address)
@@ -352,7 +362,7 @@ class Study:
         return _simulate(self.task, self.fixed, self.spec(row))
 
 
-def run(task: Any, backend: str = "threads", **kwargs: Any) -> "pandas.DataFrame":
+def run(task: Any, backend: str = "threads", **kwargs: Any) -> Any:
     """``Study(task, **study keywords).run(backend, client=, address=, workers=)``."""
     run_kw = {k: kwargs.pop(k) for k in ("client", "address", "workers") if k in kwargs}
     return Study(task, **kwargs).run(backend, **run_kw)

@@ -20,8 +20,11 @@
 //! lambdas and closures with `cloudpickle` (what Dask and Ray use).
 
 use hfmc_core::Model;
-use hfmc_core::model::{InertiaCheck, Joint, JointKind, JointLimits, MimicCoupling, ModelBuilder};
+use hfmc_core::model::{
+    InertiaCheck, Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, ModelBuilder,
+};
 use hfmc_core::spatial::{Inertia, Se3};
+use hfmc_sim::plant::{ConeCheck, EventKind, PlantEvent};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
@@ -161,7 +164,8 @@ type JointState = (
 type FrameState = (String, Option<usize>, Vec<f64>);
 /// One ignored mimic coupling: `(joint, mimicked, multiplier, offset)`.
 type MimicState = (String, String, f64, f64);
-/// A model: `(name, gravity (3), joints, frames, mimics, warnings)`.
+/// A model: `(name, gravity (3), joints, frames, mimics, warnings, joint dynamics
+/// [(damping, friction)])`.
 type ModelState = (
     String,
     Vec<f64>,
@@ -169,6 +173,7 @@ type ModelState = (
     Vec<FrameState>,
     Vec<MimicState>,
     Vec<String>,
+    Vec<(f64, f64)>,
 );
 
 fn state_of(model: &Model) -> ModelState {
@@ -206,11 +211,16 @@ fn state_of(model: &Model) -> ModelState {
         frames,
         mimics,
         model.warnings().to_vec(),
+        model
+            .joint_dynamics()
+            .iter()
+            .map(|d| (d.damping, d.friction))
+            .collect(),
     )
 }
 
 fn model_of(state: ModelState) -> PyResult<Model> {
-    let (name, gravity, joints, frames, mimics, warnings) = state;
+    let (name, gravity, joints, frames, mimics, warnings, dynamics) = state;
     if gravity.len() != 3 {
         return Err(bad_state("the model's gravity"));
     }
@@ -260,7 +270,13 @@ fn model_of(state: ModelState) -> PyResult<Model> {
     for w in warnings {
         b.add_warning(w);
     }
-    b.build().map_err(core_err)
+    let dynamics = dynamics
+        .into_iter()
+        .map(|(damping, friction)| JointDynamics { damping, friction })
+        .collect();
+    b.build()
+        .and_then(|m| m.with_joint_dynamics(dynamics))
+        .map_err(core_err)
 }
 
 /// The pickle state of `model`, checked to rebuild equal to it field for field.
@@ -312,6 +328,9 @@ macro_rules! sim_tables {
         $m!(ref_position);
         $m!(ref_rotation);
         $m!(ref_twist);
+        $m!(measured_wrench);
+        $m!(tau_applied);
+        $m!(friction_force);
     };
 }
 
@@ -331,6 +350,44 @@ pub fn sim_result_state<'py>(
     py: Python<'py>,
     r: &hfmc_sim::result::SimResult,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // every field named, no `..`: a field added to SimResult does not compile here until
+    // it is pickled too (a pickle that silently dropped it would not be bit for bit)
+    let hfmc_sim::result::SimResult {
+        model: _,
+        t: _,
+        q: _,
+        qd: _,
+        q_ref: _,
+        qd_ref: _,
+        qdd_ref: _,
+        tau: _,
+        tau_motion: _,
+        tau_force: _,
+        lam: _,
+        lam_ref: _,
+        force: _,
+        torque: _,
+        gap: _,
+        axis_angle: _,
+        cone_margin: _,
+        omega: _,
+        position: _,
+        e_u: _,
+        ed_u: _,
+        ref_position: _,
+        ref_rotation: _,
+        ref_twist: _,
+        solver: _,
+        partition_index: _,
+        contact_state: _,
+        measured_wrench: _,
+        tau_applied: _,
+        friction_force: _,
+        events: _,
+        cone_check: _,
+        stats: _,
+        metadata: _,
+    } = r;
     let d = PyDict::new(py);
     d.set_item("model", model_state(py, &r.model)?)?;
     macro_rules! table {
@@ -352,6 +409,25 @@ pub fn sim_result_state<'py>(
         .collect();
     d.set_item("solver", solver)?;
     d.set_item("partition_index", r.partition_index.clone())?;
+    d.set_item("contact_state", PyBytes::new(py, &r.contact_state))?;
+    let events: Vec<(f64, &str, f64, f64)> = r
+        .events
+        .iter()
+        .map(|e| {
+            (
+                e.t,
+                e.kind.name(),
+                e.normal_rate_before,
+                e.normal_rate_after,
+            )
+        })
+        .collect();
+    d.set_item("events", events)?;
+    let c = &r.cone_check;
+    d.set_item(
+        "cone_check",
+        (c.samples, c.outside, c.worst_margin, c.worst_t),
+    )?;
     let s = &r.stats;
     d.set_item(
         "stats",
@@ -407,6 +483,38 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.partition_index = item("partition_index")?
         .extract()
         .map_err(|_| bad_state("partition_index"))?;
+    r.contact_state = item("contact_state")?
+        .cast::<PyBytes>()
+        .map_err(|_| bad_state("contact_state"))?
+        .as_bytes()
+        .to_vec();
+    let events: Vec<(f64, String, f64, f64)> =
+        item("events")?.extract().map_err(|_| bad_state("events"))?;
+    r.events = events
+        .into_iter()
+        .map(|(t, kind, before, after)| {
+            let kind = match kind.as_str() {
+                "lift_off" => EventKind::LiftOff,
+                "touch_down" => EventKind::TouchDown,
+                _ => return Err(bad_state("an event kind")),
+            };
+            Ok(PlantEvent {
+                t,
+                kind,
+                normal_rate_before: before,
+                normal_rate_after: after,
+            })
+        })
+        .collect::<PyResult<_>>()?;
+    let (samples, outside, worst_margin, worst_t): (usize, usize, f64, f64) = item("cone_check")?
+        .extract()
+        .map_err(|_| bad_state("cone_check"))?;
+    r.cone_check = ConeCheck {
+        samples,
+        outside,
+        worst_margin,
+        worst_t,
+    };
     let (steps, rejected, rhs_evals, restarts, wall_s): (u64, u64, u64, u64, f64) =
         item("stats")?.extract().map_err(|_| bad_state("stats"))?;
     r.stats = hfmc_sim::result::RunStats {
