@@ -269,6 +269,7 @@ class ConstrainedRobot:
     ) -> tuple[_Vector, _Vector]: ...
     def split_torque(self, q: npt.ArrayLike, tau: npt.ArrayLike) -> tuple[_Vector, _Vector]: ...
     def lambda_desired(self, q: npt.ArrayLike, wrench: npt.ArrayLike) -> _Vector: ...
+    def lambda_from_wrench(self, q: npt.ArrayLike, wrench: npt.ArrayLike) -> _Vector: ...
     def mass_lambda(self, q: npt.ArrayLike) -> _Matrix: ...
     def projectors(self, q: npt.ArrayLike) -> tuple[_Matrix, _Matrix]: ...
     def c_lambda_qdot_plus_n_lambda(self, q: npt.ArrayLike, v: npt.ArrayLike) -> _Vector: ...
@@ -308,6 +309,9 @@ class _ForceContext(TypedDict):
     measured_wrench: Optional[_Vector]
     lambda_measured: Optional[_Vector]
     lambda_ref: _Vector
+    residual: _Vector
+    residual_rate: _Vector
+    normal_row: Optional[int]
     m_lambda: _Matrix
     c_lambda_q_dot_plus_n_lambda: _Vector
 
@@ -329,10 +333,15 @@ class _StepOutput(TypedDict):
     u_ddot_ref: _Vector
     c_lambda_q_dot_plus_n_lambda: _Vector
     partition_index: int
+    lambda_command: _Vector
+    tau_friction: _Vector
+    force_mode: Literal["contact", "approach"]
 
 _MotionLaw = Union[str, Callable[[_MotionContext], npt.ArrayLike]]
 _ForceLaw = Union[str, Callable[[_ForceContext], npt.ArrayLike]]
 _WrenchField = Union[npt.ArrayLike, Callable[[_Matrix], npt.ArrayLike]]
+_ContactLoss = Union[None, bool, Mapping[str, float]]
+_FrictionCompensation = Union[None, float, Mapping[str, float]]
 
 @final
 class HybridController:
@@ -349,6 +358,11 @@ class HybridController:
         wrench: Optional[_WrenchField] = (0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
         cone: str = "report",
         projector_options: Optional[dict[str, Any]] = None,
+        kf: Optional[float] = None,
+        ki: Optional[float] = None,
+        z_max: Optional[float] = None,
+        contact_loss: _ContactLoss = None,
+        friction_compensation: _FrictionCompensation = None,
     ) -> HybridController: ...
     @property
     def sys(self) -> ConstrainedRobot: ...
@@ -364,6 +378,11 @@ class HybridController:
     def kd(self) -> _Matrix: ...
     @property
     def partitions(self) -> Optional[list[tuple[float, _Matrix]]]: ...
+    def set_measured_wrench(self, wrench: Optional[npt.ArrayLike]) -> None: ...
+    @property
+    def measured_wrench(self) -> Optional[_Vector]: ...
+    @property
+    def force_mode(self) -> Literal["contact", "approach"]: ...
     def step(
         self,
         t: float,
@@ -401,6 +420,48 @@ class _RunStats(TypedDict):
     rhs_evals: int
     restarts: int
     wall_s: float
+
+class _PlantEvent(TypedDict):
+    t: float
+    kind: Literal["lift_off", "touch_down"]
+    normal_rate_before: float
+    normal_rate_after: float
+
+class _ConeCheck(TypedDict):
+    samples: int
+    outside: int
+    worst_margin: float
+    worst_t: float
+
+@final
+class Plant:
+    """A plant that differs from the controller's ideal (docs/tasks.md, "Plant")."""
+
+    def __new__(
+        cls,
+        robot: Optional[Robot] = None,
+        contact: Literal["bilateral", "unilateral"] = "bilateral",
+        restitution: float = 0.0,
+        friction: float = 0.0,
+        viscous_friction: float = 0.0,
+        joint_friction: bool = False,
+        torque_limits: bool = False,
+        ft_noise: Optional[Union[float, npt.ArrayLike]] = None,
+        ft_bias: Optional[npt.ArrayLike] = None,
+        ft_cutoff_hz: Optional[float] = None,
+        seed: int = 0,
+        disturbance: Optional[Callable[[float], npt.ArrayLike]] = None,
+    ) -> Plant: ...
+    @property
+    def contact(self) -> str: ...
+    @property
+    def restitution(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def viscous_friction(self) -> float: ...
+    @property
+    def sliding_velocity_scale(self) -> float: ...
 
 @final
 class SimResult:
@@ -459,6 +520,18 @@ class SimResult:
     def solver(self) -> _SolverTrace: ...
     @property
     def partition_index(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def contact_state(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def events(self) -> list[_PlantEvent]: ...
+    @property
+    def measured_wrench(self) -> _Matrix: ...
+    @property
+    def tau_applied(self) -> _Matrix: ...
+    @property
+    def friction_force(self) -> _Matrix: ...
+    @property
+    def cone_check(self) -> _ConeCheck: ...
     @property
     def stats(self) -> _RunStats: ...
     @property
@@ -671,17 +744,24 @@ class Task:
         kd: Optional[float] = None,
         partition_dt: Optional[float] = None,
         cone: str = "report",
+        kf: Optional[float] = None,
+        ki: Optional[float] = None,
+        z_max: Optional[float] = None,
+        contact_loss: _ContactLoss = None,
+        friction_compensation: _FrictionCompensation = None,
     ) -> HybridController: ...
 
 def simulate(
     task: Task,
-    controller: Optional[Mapping[str, Any]] = None,
+    controller: Optional[Union[HybridController, Mapping[str, Any]]] = None,
     integrator: Optional[str] = None,
     rtol: Optional[float] = None,
     atol: Optional[float] = None,
     gamma: Optional[float] = None,
     t_end: Optional[float] = None,
     output_dt: Optional[float] = None,
-    plant: None = None,
+    plant: Optional[Plant] = None,
+    control_rate: Optional[float] = None,
+    delay: int = 0,
 ) -> SimResult: ...
 def task_defaults() -> dict[str, Any]: ...
