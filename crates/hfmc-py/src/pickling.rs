@@ -387,6 +387,7 @@ pub fn sim_result_state<'py>(
         cone_check: _,
         stats: _,
         metadata: _,
+        scene: _,
     } = r;
     let d = PyDict::new(py);
     d.set_item("model", model_state(py, &r.model)?)?;
@@ -434,7 +435,67 @@ pub fn sim_result_state<'py>(
         (s.steps, s.rejected, s.rhs_evals, s.restarts, s.wall_s),
     )?;
     d.set_item("metadata", r.metadata.clone())?;
+    d.set_item("scene", scene_state(py, r.scene.as_ref())?)?;
     Ok(d)
+}
+
+/// The pickle state of a record's 3-D scene: `None`, or `(kind, parameters, tool_frame,
+/// tool_radius)` with kind `"plane"` (point, normal) or `"sphere"` (centre, radius). An
+/// implicit surface is a function (possibly Python's) with no state to rebuild it from:
+/// pickling such a record is a `TypeError` rather than a pickle that loses the surface.
+fn scene_state<'py>(
+    py: Python<'py>,
+    scene: Option<&hfmc_sim::log::scene::RunScene>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use hfmc_sim::paths::Surface;
+    let Some(sc) = scene else {
+        return Ok(py.None().into_bound(py));
+    };
+    let (kind, params): (&str, Vec<f64>) = match &sc.surface {
+        Surface::Plane { point, normal } => (
+            "plane",
+            point.iter().chain(normal.iter()).copied().collect(),
+        ),
+        Surface::Sphere { center, radius } => {
+            ("sphere", center.iter().copied().chain([*radius]).collect())
+        }
+        Surface::Implicit(_) => {
+            return Err(pyo3::exceptions::PyTypeError::new_err(
+                "cannot pickle a SimResult whose task surface is an implicit surface \
+                 (a function, not data): its 3-D scene could not be rebuilt",
+            ));
+        }
+    };
+    Ok((kind, params, sc.tool_frame.clone(), sc.tool_radius)
+        .into_pyobject(py)?
+        .into_any())
+}
+
+/// The record's scene from [`scene_state`].
+fn scene_from_state(s: &Bound<'_, PyAny>) -> PyResult<Option<hfmc_sim::log::scene::RunScene>> {
+    use hfmc_sim::paths::Surface;
+    use nalgebra::Vector3;
+    if s.is_none() {
+        return Ok(None);
+    }
+    let (kind, p, tool_frame, tool_radius): (String, Vec<f64>, String, Option<f64>) =
+        s.extract().map_err(|_| bad_state("scene"))?;
+    let surface = match (kind.as_str(), p.len()) {
+        ("plane", 6) => Surface::Plane {
+            point: Vector3::new(p[0], p[1], p[2]),
+            normal: Vector3::new(p[3], p[4], p[5]),
+        },
+        ("sphere", 4) => Surface::Sphere {
+            center: Vector3::new(p[0], p[1], p[2]),
+            radius: p[3],
+        },
+        _ => return Err(bad_state("scene")),
+    };
+    Ok(Some(hfmc_sim::log::scene::RunScene {
+        surface,
+        tool_frame,
+        tool_radius,
+    }))
 }
 
 /// The run record of a pickle state made by [`sim_result_state`].
@@ -527,5 +588,6 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.metadata = item("metadata")?
         .extract()
         .map_err(|_| bad_state("metadata"))?;
+    r.scene = scene_from_state(&item("scene")?)?;
     Ok(r)
 }
