@@ -69,7 +69,8 @@ def test_lift_off_and_touch_down_match_the_closed_form():
     assert abs(td["normal_rate_before"] - (v2 - a2 * s)) < 1e-6
     k = len(res)
     assert res.contact_state.shape == (k,)
-    flying = (res.t > lo["t"]) & (res.t < td["t"])
+    # an output on the lift-off sample is recorded after it
+    flying = (res.t >= lo["t"] - 1e-12) & (res.t < td["t"])
     assert np.all(res.contact_state[flying] == 0) and np.all(res.contact_state[~flying] == 1)
     assert res.measured_wrench.shape == (k, 6) and res.tau_applied.shape == (k, 3)
     assert res.friction_force.shape == (k, 3)

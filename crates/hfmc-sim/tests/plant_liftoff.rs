@@ -151,9 +151,11 @@ fn lift_off_flight_and_touch_down_match_the_closed_form() {
         };
         worst_z = worst_z.max((z - expected).abs());
         let in_contact = r.contact_state[i] == 1;
+        // recorded after the sample at which the tool lifts off (an output time within
+        // 1e-12 s of a sample counts as on it)
         assert_eq!(
             in_contact,
-            t <= lo.t || t >= td.t,
+            t < lo.t - 1e-12 || t >= td.t,
             "contact state at t = {t}"
         );
         if in_contact {

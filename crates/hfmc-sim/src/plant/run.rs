@@ -7,7 +7,9 @@
 //!   over the sample (zero-order hold). Each sample is a declared discontinuity: the
 //!   integrator runs from sample to sample and restarts at each. At `t = 0` the controller
 //!   steps once without a reading, the sensor then reads the wrench under that torque and
-//!   the controller steps again with it (a sensor that was on before the run).
+//!   the controller steps again with it (a sensor that was on before the run). An output
+//!   time on a sample is recorded after the sample (the new command, the new reading, and
+//!   the phase after an event at that instant).
 //! - **Continuous control** (`control_rate = None`, the paper's): the controller is
 //!   evaluated inside the right-hand side; it gets no sensor reading (the readings are
 //!   only recorded, at the output times).
@@ -42,6 +44,9 @@ use crate::integrators::{Adams, Dopri5, IntegrationError, OdeSystem, RhsError, S
 use crate::simulation::{JointReferenceSource, SolverSample};
 use crate::task::{BoxedController, TaskReference};
 
+/// Times closer than this (s) are one instant (a control sample `k·h` and a breakpoint
+/// or output time computed another way).
+const SAME_TIME: f64 = 1e-12;
 /// Width of the time bracket an event is located to (s).
 pub const EVENT_TIME_TOL: f64 = 1e-10;
 /// The most events between two consecutive stops (samples, discontinuities).
@@ -421,11 +426,11 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
     }
     stops.push((t_end, false));
     stops.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // merge stops closer than 1e-12 s (a sample on a breakpoint), keeping the sample flag
+    // merge stops closer than SAME_TIME (a sample on a breakpoint), keeping the sample flag
     let mut merged: Vec<(f64, bool)> = Vec::with_capacity(stops.len());
     for (t, s) in stops {
         match merged.last_mut() {
-            Some(last) if (t - last.0).abs() < 1e-12 => last.1 |= s,
+            Some(last) if (t - last.0).abs() < SAME_TIME => last.1 |= s,
             _ => merged.push((t, s)),
         }
     }
@@ -505,7 +510,16 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
                     }
                     _ => t_new,
                 };
-                while oi < outputs.len() && outputs[oi] <= t_stop {
+                // an output on a sample (to 1e-12 s: grids of rounded k·h) is recorded
+                // after that sample (below)
+                let on_sample = is_sample && t_stop >= b;
+                while oi < outputs.len()
+                    && if on_sample {
+                        outputs[oi] < b - SAME_TIME
+                    } else {
+                        outputs[oi] <= t_stop
+                    }
+                {
                     let to = outputs[oi];
                     if to == t_stop {
                         yprev.copy_from_slice(&ybuf);
@@ -547,6 +561,18 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
             lp.sample(t, &z)?;
         }
         check_phase(lp, t, &mut z, events)?;
+        while oi < outputs.len() && outputs[oi] <= t + SAME_TIME {
+            let stats = *integ.statistics();
+            rec.record(
+                lp,
+                OutputSample {
+                    t: outputs[oi],
+                    z: &z,
+                    solver: solver_sample(&stats),
+                },
+            )?;
+            oi += 1;
+        }
     }
     Ok(())
 }
