@@ -992,6 +992,10 @@ pub struct HybridController<ML: MotionLaw, FL: ForceLaw> {
     residual_rate: DVector<f64>,
     normal_row: Option<usize>,
     friction: Option<FrictionCompensation>,
+    motion_integral: Option<MotionIntegral>,
+    z_q: DVector<f64>,
+    z_last_t: Option<f64>,
+    tmp_f2: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_m2: DVector<f64>,
 }
@@ -1055,6 +1059,10 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             residual_rate: DVector::zeros(m),
             normal_row: normal_row(sys.constraint().cone()),
             friction: None,
+            motion_integral: None,
+            z_q: DVector::zeros(n),
+            z_last_t: None,
+            tmp_f2: DVector::zeros(f),
             tmp_m: DVector::zeros(m),
             tmp_m2: DVector::zeros(m),
         })
@@ -1132,6 +1140,31 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
     /// The friction feedforward, if set.
     pub fn friction_compensation(&self) -> Option<&FrictionCompensation> {
         self.friction.as_ref()
+    }
+
+    /// Adds (or, with `None`, removes) integral action on the motion error
+    /// ([`MotionIntegral`]); the integral restarts from zero.
+    ///
+    /// # Errors
+    /// [`MotionIntegral::validate`].
+    pub fn set_motion_integral(&mut self, integral: Option<MotionIntegral>) -> Result<()> {
+        if let Some(i) = &integral {
+            i.validate()?;
+        }
+        self.motion_integral = integral;
+        self.z_q.fill(0.0);
+        self.z_last_t = None;
+        Ok(())
+    }
+
+    /// The motion integral's options, if set.
+    pub fn motion_integral(&self) -> Option<&MotionIntegral> {
+        self.motion_integral.as_ref()
+    }
+
+    /// The motion integral's state `∫ (q − q_d) dt` (n).
+    pub fn motion_integral_state(&self) -> &DVector<f64> {
+        &self.z_q
     }
 
     /// The row of `λ` carrying the normal force ([`ForceContext::normal_row`]).
@@ -1265,6 +1298,29 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             },
         };
         self.motion.compute(&mctx, &mut out.tau_u)?;
+        if let Some(mi) = &self.motion_integral {
+            let dt = match self.z_last_t {
+                Some(t0) if t < t0 => {
+                    return Err(Error::Law {
+                        law: "motion integral".into(),
+                        reason: format!(
+                            "called at t = {t} after t = {t0}: the integral is advanced \
+                             between controller samples (sampled control only)"
+                        ),
+                    });
+                }
+                Some(t0) => t - t0,
+                None => 0.0,
+            };
+            self.z_last_t = Some(t);
+            for ((z, qi), qr) in self.z_q.iter_mut().zip(q).zip(reference.q) {
+                *z = (*z + dt * (qi - qr)).clamp(-mi.z_max, mi.z_max);
+            }
+            // τ_u −= k_i M_u A ∫ e_q dt (A ∫ e_q = ∫ e_u between partition switches)
+            a.mul_to(&self.z_q, &mut self.tmp_f);
+            self.pd.m_u.mul_to(&self.tmp_f, &mut self.tmp_f2);
+            out.tau_u.axpy(-mi.ki, &self.tmp_f2, 1.0);
+        }
         for (what, x) in [("tau_u", &out.tau_u), ("tau_lambda", &out.tau_lambda)] {
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(Error::Law {
@@ -1446,4 +1502,52 @@ fn friction_feedforward(
     cd.m_lambda()?.mul_to(tmp_m, tmp_m2);
     out.gemv_tr(-1.0, cd.e_q()?, tmp_m2, 1.0);
     Ok(())
+}
+
+/// Integral action on the motion error, added to the motion law's `τ_u` by
+/// [`HybridController`] ([`HybridController::set_motion_integral`]):
+///
+/// `τ_u ← τ_u − k_i M_u A z`, `z = ∫ (q − q_d) dt` (n, joint space),
+///
+/// so that with computed torque (37) the closed loop becomes
+/// `e⃛_u + K_D ë_u + K_P ė_u + k_i e_u = 0` (stable when `k_i < K_P K_D` for scalar gains,
+/// Routh) and a constant model error in the motion loop (a heavier arm's weight, the
+/// contact's friction) leaves no steady path error. The integral is kept in joint space
+/// and mapped by the partition in force, so a partition switch (a new `A`) does not
+/// reinterpret it. It is advanced by the time since the previous step (backward
+/// rectangle; meant for sampled control: a step at an earlier time is refused with
+/// [`Error::Law`]) and clamped to `|z_i| ≤ z_max` (anti-windup).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionIntegral {
+    /// `k_i`, 1/s³ (scaled by `M_u` like the gains of (37)).
+    pub ki: f64,
+    /// The clamp of each joint's integral, rad·s (or m·s).
+    pub z_max: f64,
+}
+
+impl MotionIntegral {
+    /// `k_i` with the clamp `z_max = 0.1` rad·s.
+    pub fn new(ki: f64) -> Self {
+        Self { ki, z_max: 0.1 }
+    }
+
+    /// Checks `ki ≥ 0` and `z_max > 0`, both finite.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.ki.is_finite() && self.ki >= 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "motion_ki".into(),
+                reason: format!("is {}, needs finite and ≥ 0 (1/s³)", self.ki),
+            });
+        }
+        if !(self.z_max.is_finite() && self.z_max > 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "motion integral z_max".into(),
+                reason: format!("is {}, needs finite and > 0", self.z_max),
+            });
+        }
+        Ok(())
+    }
 }

@@ -86,6 +86,9 @@ pub struct SimResult {
     pub partition_index: Vec<usize>,
     /// 1 in contact, 0 in flight (k; always 1 with bilateral contact).
     pub contact_state: Vec<u8>,
+    /// The force law's mode at each sample ([`hfmc_core::control::ForceMode::code`]: 0 the
+    /// hybrid law, 1 the approach mode of `force = "pi"` with contact loss; k).
+    pub force_mode: Vec<u8>,
     /// What the F/T sensor reported (k×6, tool frame; the last reading before the sample
     /// under sampled control; the true contact wrench for the ideal plant).
     pub measured_wrench: Table,
@@ -138,6 +141,7 @@ impl SimResult {
             solver: Vec::new(),
             partition_index: Vec::new(),
             contact_state: Vec::new(),
+            force_mode: Vec::new(),
             measured_wrench: Table::new(6),
             tau_applied: Table::new(n),
             friction_force: Table::new(3),

@@ -217,6 +217,7 @@ pub fn prepare(
 ) -> Result<PreparedSimulation> {
     check_options(options)?;
     task.validate()?;
+    crate::task::check_sampling(&options.controller, options.control_rate, options.delay)?;
     let duration = task.path.duration();
     let t_end = options.t_end.unwrap_or(duration);
     if t_end > duration * (1.0 + 1e-12) {
@@ -646,6 +647,7 @@ impl PreparedSimulation {
             r.e_u.push(out.e_u.as_slice());
             r.ed_u.push(out.e_u_dot.as_slice());
             r.partition_index.push(out.partition_index);
+            r.force_mode.push(out.force_mode.code());
             let cd = closed_loop.plant_data();
             r.lam.push(cd.lambda()?.as_slice());
             let w = closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
@@ -723,6 +725,7 @@ impl Recorder for PlantRecorder<'_> {
         r.e_u.push(out.e_u.as_slice());
         r.ed_u.push(out.e_u_dot.as_slice());
         r.partition_index.push(out.partition_index);
+        r.force_mode.push(out.force_mode.code());
         let plant = lp.plant();
         let cd = plant.data();
         let m = r.lam.width;

@@ -27,8 +27,8 @@ use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
     AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
-    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference, MotionLaw,
-    PickAndPlace, WrenchField,
+    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference,
+    MotionIntegral, MotionLaw, PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -320,6 +320,9 @@ pub struct ControllerOptions {
     pub force: ForceKind,
     /// A feedforward of the contact's friction ([`FrictionCompensation`]; `None`: off).
     pub friction_compensation: Option<FrictionCompensation>,
+    /// Integral action on the motion error ([`MotionIntegral`]; `None`: off). Sampled
+    /// control only.
+    pub motion_integral: Option<MotionIntegral>,
 }
 
 /// The default `kp` of [`ControllerOptions`].
@@ -342,6 +345,7 @@ impl Default for ControllerOptions {
             cone: ConePolicy::Report,
             force: ForceKind::ComputedTorque,
             friction_compensation: None,
+            motion_integral: None,
         }
     }
 }
@@ -351,6 +355,36 @@ impl ControllerOptions {
     pub fn kd(&self) -> f64 {
         self.kd.unwrap_or_else(|| critical_damping(self.kp))
     }
+}
+
+/// Checks the controller's options against the run's control rate (Hz, `None`:
+/// continuous) and delay (samples): the PI law's gains must give a stable sampled loop
+/// ([`ForcePi::check_sampled_stability`]) and the motion integral needs sampled control.
+///
+/// # Errors
+/// [`hfmc_core::Error::InvalidParameter`] naming the gain (`K_F`, `K_I`) or
+/// `motion_integral`.
+pub fn check_sampling(
+    options: &ControllerOptions,
+    control_rate: Option<f64>,
+    delay: usize,
+) -> Result<()> {
+    if let (ForceKind::Pi(pi), Some(rate)) = (&options.force, control_rate)
+        && rate.is_finite()
+        && rate > 0.0
+    {
+        pi.law(1)?.check_sampled_stability(1.0 / rate, delay)?;
+    }
+    if options.motion_integral.is_some() && control_rate.is_none() {
+        return Err(hfmc_core::Error::InvalidParameter {
+            what: "motion_integral".into(),
+            reason: "needs sampled control (a control_rate): its integral is advanced once \
+                     per controller sample"
+                .into(),
+        }
+        .into());
+    }
+    Ok(())
 }
 
 /// The boxed hybrid controller of a task.
@@ -572,6 +606,7 @@ impl Task {
             options.cone.clone(),
         )?;
         controller.set_friction_compensation(options.friction_compensation)?;
+        controller.set_motion_integral(options.motion_integral)?;
         Ok(TaskController {
             sys,
             controller,
