@@ -158,6 +158,34 @@ def _bodies(robot: Any, min_mass: Optional[float]) -> Tuple[List[List[int]], Lis
     return groups, parents
 
 
+#: MuJoCo's ``mjMINVAL``: the least mass and principal moment of a moving body it accepts.
+MJ_MINVAL = 1e-15
+
+
+def _check_for_mujoco(joint: Mapping[str, Any], mass: float, inertia: npt.NDArray[np.float64]) -> None:
+    """What MuJoCo's compiler refuses in a moving body's inertia, as a ModelError naming it
+    (hfmc accepts these: its algorithms need only M(q) > 0)."""
+    where = f"body '{joint['body']}' (joint '{joint['name']}')"
+    if mass < MJ_MINVAL:
+        raise ModelError(
+            f"{where} has rotational inertia but mass {mass} kg: MuJoCo refuses moving bodies "
+            "with less mass than 1e-15 kg"
+        )
+    moments = np.sort(np.linalg.eigvalsh(inertia))
+    if moments[0] < MJ_MINVAL:
+        raise ModelError(
+            f"{where} has principal moments {moments.tolist()} kg·m²: MuJoCo needs them all "
+            "positive (a point mass or a thin rod has a zero one)"
+        )
+    # MuJoCo's own test, with a relative slack for the round-off of rotated inertias
+    if moments[2] > moments[0] + moments[1] + 1e-12 * moments[2]:
+        raise ModelError(
+            f"{where} has principal moments {moments.tolist()} kg·m² that break the triangle "
+            "inequality (hfmc loads it with a warning): MuJoCo refuses it, and its "
+            "balanceinertia option would change the dynamics"
+        )
+
+
 def _contact_attrs(contact: Mapping[str, Any]) -> str:
     unknown = set(contact) - set(DEFAULT_CONTACT)
     if unknown:
@@ -265,6 +293,8 @@ def to_mjcf(
     cone: str = "pyramidal",
     contact: Optional[Mapping[str, Any]] = None,
     min_mass: Optional[float] = None,
+    joint_friction: bool = False,
+    torque_limits: bool = False,
     plane_size: float = 2.0,
     cylinder_length: float = 2.0,
 ) -> str:
@@ -297,6 +327,10 @@ def to_mjcf(
       ``<pair>`` contacts tool sphere ↔ surface exist (every geom has contype = conaffinity
       = 0), with the settings `contact` (keys of :data:`DEFAULT_CONTACT`: ``solref``,
       ``solimp``, ``condim``, ``friction``, ``margin``; MuJoCo's defaults when None).
+    - `joint_friction`: write the URDF ``<dynamics>`` coefficients as MuJoCo's joint
+      ``damping`` and ``frictionloss`` (off by default: hfmc's model has no joint friction,
+      as ``hfmc.Plant(joint_friction=False)``); `torque_limits`: limit each motor to
+      ± the URDF effort limit (``ctrlrange``; joints without one stay unlimited).
     - ``<option>``: the robot's gravity, `timestep` [s], `integrator` ("Euler" | "RK4" |
       "implicit" | "implicitfast"), `cone` ("pyramidal" | "elliptic").
     """
@@ -379,6 +413,7 @@ def to_mjcf(
         if _massless(last):
             assert min_mass is not None  # _bodies refused it otherwise
             mass, inertia, com = min_mass, np.eye(3) * min_mass * 1e-2, np.zeros(3)
+        _check_for_mujoco(last, mass, inertia)
         full = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
         out += f'{inner}<inertial pos="{_vec(com)}" mass="{_f(mass)}" fullinertia="{_vec(full)}"/>\n'
         # joint j's anchor and axis in the chain's last frame: Q_j⁻¹ with Q_j = P_{j+1}⋯P_k
@@ -396,9 +431,12 @@ def to_mjcf(
                 lo, hi = j["limits"]["lower"], j["limits"]["upper"]
                 if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
                     limits = f' limited="true" range="{_f(lo)} {_f(hi)}"'
+            friction = ""
+            if joint_friction and (j["damping"] > 0 or j["friction"] > 0):
+                friction = f' damping="{_f(j["damping"])}" frictionloss="{_f(j["friction"])}"'
             out += (
                 f'{inner}<joint name={quoteattr(j["name"])} type="{kind}" pos="{_vec(anchor)}" '
-                f'axis="{_vec(axis)}"{limits}/>\n'
+                f'axis="{_vec(axis)}"{limits}{friction}/>\n'
             )
         for name, fx in frames_of.get(gi, []):
             out += site(name, fx, inner)
@@ -428,7 +466,11 @@ def to_mjcf(
     xml += "  </worldbody>\n"
     xml += "  <actuator>\n"
     for j in joints:
-        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"/>\n'
+        limit = ""
+        effort = j["limits"]["effort"] if j["limits"] is not None else math.inf
+        if torque_limits and 0 < effort < math.inf:
+            limit = f' ctrllimited="true" ctrlrange="{_f(-effort)} {_f(effort)}"'
+        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"{limit}/>\n'
     xml += "  </actuator>\n"
     if points:
         xml += "  <contact>\n"
@@ -493,7 +535,10 @@ def load(robot: Any, task: Any = None, **options: Any) -> MujocoModel:
         sys = task.controller().sys  # once: it runs the task's IK
         options = {**options, "constraint": sys.constraint, "frame": sys.frame}
     xml = to_mjcf(robot, **options)
-    model = mujoco.MjModel.from_xml_string(xml)
+    try:
+        model = mujoco.MjModel.from_xml_string(xml)
+    except ValueError as e:  # how the bindings raise a compiler error
+        raise ModelError(f"MuJoCo refuses the exported model: {e}") from e
     data = mujoco.MjData(model)
     names = robot.joint_names
     qpos = np.array([model.joint(n).qposadr[0] for n in names], dtype=np.int64)

@@ -435,6 +435,29 @@ impl PreparedSimulation {
         }
     }
 
+    /// What the log draws of this run's task (surface, tool frame, disc radius).
+    fn run_scene(&self) -> crate::log::scene::RunScene {
+        let plant = match &self.engine {
+            Engine::Ideal(cl) => cl.plant(),
+            Engine::Plant(lp) => lp.plant().robot(),
+        };
+        let tool_radius = match self.constraint.kind() {
+            crate::paths::ContactKind::Disc => self
+                .constraint
+                .constraint()
+                .parameters()
+                .into_iter()
+                .find(|(k, _)| k == "rim_radius")
+                .and_then(|(_, v)| v.parse::<f64>().ok()),
+            _ => None,
+        };
+        crate::log::scene::RunScene {
+            surface: self.constraint.surface().clone(),
+            tool_frame: plant.model().frame(plant.frame()).name.clone(),
+            tool_radius,
+        }
+    }
+
     /// Replaces the run's metadata (a named instance such as the paper's keeps its own).
     pub fn set_metadata(&mut self, metadata: Vec<(String, String)>) {
         self.metadata = metadata;
@@ -506,6 +529,7 @@ impl PreparedSimulation {
         let wall_s = start.elapsed().as_secs_f64();
         let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
+        result.scene = Some(self.run_scene());
         result.stats = RunStats {
             steps: stats.steps,
             rejected: stats.rejected,
