@@ -104,12 +104,24 @@ build_pin() { # $1 = output, $2.. = extra flags
 build_pin "$OUT/pin-bench-baseline"
 [ $NATIVE = 1 ] && build_pin "$OUT/pin-bench-native" -march=native
 
-# hfmc's criterion benches (baseline: cargo's default x86-64 target)
+# hfmc's criterion benches (baseline: cargo's default x86-64 target), built once; the rounds
+# run these executables directly, so that an edit of the sources during the run cannot
+# rebuild hfmc between two benchmarks of one table
 BENCHES=(dynamics control simulate batch)
-cargo bench --no-run "${BENCHES[@]/#/--bench=}" >&2
+bench_exes() { # $1 = target dir; prints "name path" per bench; RUSTFLAGS from the caller
+  CARGO_TARGET_DIR=$1 cargo bench --no-run --message-format=json "${BENCHES[@]/#/--bench=}" |
+    "$VENV/bin/python" -c '
+import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and "bench" in m["target"]["kind"]:
+        print(m["target"]["name"], m["executable"])'
+}
+declare -A EXE
+while read -r name path; do EXE[baseline/$name]=$path; done < <(bench_exes "$TARGET")
 if [ $NATIVE = 1 ]; then
-  RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$TARGET/native \
-    cargo bench --no-run "${BENCHES[@]/#/--bench=}" >&2
+  while read -r name path; do EXE[native/$name]=$path; done \
+    < <(RUSTFLAGS="-C target-cpu=native" bench_exes "$TARGET/native")
 fi
 
 # criterion with shortened times: 0.3 s warm-up, 1 s of samples (2 s and 10 samples for
@@ -121,12 +133,8 @@ run_hfmc() { # $1 = variant, $2 = round, $3 = target dir
     case "$b" in
       simulate|batch) flags=(--warm-up-time 0.3 --measurement-time 2 --sample-size 10 --noplot) ;;
     esac
-    if [ "$variant" = native ]; then
-      RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$tdir \
-        cargo bench --bench "$b" -- "${flags[@]}" >&2
-    else
-      cargo bench --bench "$b" -- "${flags[@]}" >&2
-    fi
+    # as cargo bench runs it: from the package root, criterion's output under the target dir
+    CARGO_TARGET_DIR=$tdir "${EXE[$variant/$b]}" --bench "${flags[@]}" >&2
   done
   # criterion's median of each benchmark, in ns
   "$VENV/bin/python" - "$tdir/criterion" >"$OUT/hfmc-$variant-$round.txt" <<'PY'
