@@ -628,7 +628,7 @@ def tool_wrench(mj: MujocoModel) -> Tuple[npt.NDArray[np.float64], npt.NDArray[n
 
 def simulate(
     task: Any,
-    controller: Optional[Mapping[str, Any]] = None,
+    controller: Any = None,
     *,
     control_rate: float = 1000.0,
     t_end: Optional[float] = None,
@@ -637,9 +637,16 @@ def simulate(
     on_sample: Optional[Callable[[float, Dict[str, Any]], None]] = None,
     **options: Any,
 ) -> MujocoResult:
-    """Runs `task` in MuJoCo: the task's controller (``task.controller(**controller)``) and
-    joint reference (``task.joint_reference()``) sampled at `control_rate` [Hz], the torque
-    held (zero-order hold) over the ``mujoco.mj_step`` steps of each period.
+    """Runs `task` in MuJoCo: the task's controller and joint reference
+    (``task.joint_reference()``) sampled at `control_rate` [Hz], the torque held
+    (zero-order hold) over the ``mujoco.mj_step`` steps of each period. `controller` is an
+    :class:`hfmc.HybridController` (``task.controller(force="pi", contact_loss=True)``,
+    say), or a mapping of ``task.controller`` keywords, or None (its defaults).
+
+    The contact wrench MuJoCo reports is the controller's force/torque sensor: at each
+    instant it is handed to ``ctl.set_measured_wrench`` (force, torque in the tool frame),
+    which the PI force law and its contact-loss mode use and the computed-torque law
+    ignores.
 
     `options` go to :func:`to_mjcf` (``timestep`` — which must divide the control period —,
     ``integrator``, ``cone``, ``contact``, ...). The run starts at the reference
@@ -659,7 +666,16 @@ def simulate(
         raise InputError(f"t_end is {t_end}, expected a finite time ≥ 0 s or None")
     if "constraint" in options or "frame" in options:
         raise InputError("simulate takes the constraint and tool frame from the task")
-    ctl = task.controller(**dict(controller or {}))
+    if controller is not None and hasattr(controller, "tau"):
+        ctl = controller
+    elif controller is None or isinstance(controller, Mapping):
+        ctl = task.controller(**dict(controller or {}))
+    else:
+        raise InputError(
+            f"controller is {type(controller).__name__}: expected an hfmc.HybridController, "
+            "a mapping of task.controller keywords or None"
+        )
+    sensor = hasattr(ctl, "set_measured_wrench")
     ref = task.joint_reference()
     sys = ctl.sys
     robot = sys.robot
@@ -696,6 +712,8 @@ def simulate(
             on_sample(float(t[i]), {"q": q.copy(), "qd": qd.copy(), "force": f.copy(),
                                     "torque": l.copy(), "contacts": cnt})
         q_d, qd_d, qdd_d = ref.eval(min(t[i], task.path.duration))
+        if sensor:
+            ctl.set_measured_wrench(np.concatenate([f, l]))
         tau = ctl.tau(t[i], q, qd, q_d, qd_d, qdd_d)
         rec["q"][i], rec["qd"][i], rec["q_ref"][i], rec["tau"][i] = q, qd, q_d, tau
         force[i], torque[i], contacts[i] = f, l, cnt

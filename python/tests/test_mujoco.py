@@ -411,3 +411,19 @@ def test_joint_friction_and_torque_limits_are_exported_on_request() -> None:
     assert full.model.dof_damping[d] == 0.5 and full.model.dof_frictionloss[d] == 0.25
     a = full.ctrl_index[0]
     assert full.model.actuator_ctrllimited[a] and list(full.model.actuator_ctrlrange[a]) == [-7.0, 7.0]
+
+
+def test_mujocos_contact_force_is_the_pi_laws_sensor(paper_task: hfmc.Task) -> None:
+    """The measured wrench feeds `set_measured_wrench`: with the PI force law (plant issue)
+    and the recommended contact the force error shrinks below the computed-torque law's."""
+    ctl = paper_task.controller(force="pi", contact_loss=True)
+    res = hm.simulate(paper_task, ctl, t_end=1.0, contact=hm.RECOMMENDED_CONTACT)
+    # the controller holds the last reading the loop handed it
+    assert np.array_equal(ctl.measured_wrench, np.concatenate([res.force[-1], res.torque[-1]]))
+    err = res.normal_force[res.t >= 0.01] - 20.0
+    print(f"\nPI + contact_loss, recommended contact, [0.01, 1] s: max |F_n − 20| = "
+          f"{np.abs(err).max():.3f} N, RMS {np.sqrt(np.mean(err ** 2)):.4f} N")
+    assert res.first_lift_off() is None
+    assert np.sqrt(np.mean(err ** 2)) < 0.02  # computed torque over [0.01, 1] s: 0.055 N (docs/mujoco.md)
+    with pytest.raises(hfmc.InputError, match="controller"):
+        hm.simulate(paper_task, 3.0, t_end=0.01)
