@@ -27,7 +27,7 @@ class WriterUnavailableError(HfmcError, RuntimeError):
     __module__ = "hfmc.plot"
 
 
-def _writer(suffix: str, fps: float) -> Any:
+def _writer(suffix: str, fps: int) -> Any:
     from matplotlib import animation
 
     if suffix not in WRITERS:
@@ -137,7 +137,7 @@ def animate(
     path: PathLike,
     *,
     robot: Any = None,
-    fps: float = 20.0,
+    fps: int = 20,
     max_frames: int = 200,
     dpi: int = 80,
 ) -> Path:
@@ -155,7 +155,7 @@ def animate(
             the path of a run's MCAP log (its ``/tf`` gives them).
         path: the movie file (``.mp4`` or ``.gif``).
         robot: the ``hfmc.Robot`` for the link frames, when the source has none.
-        fps: frames per second of simulated time.
+        fps: frames per second of simulated time (and of the movie).
         max_frames: most frames.
         dpi: resolution of the 6.4 × 4.8 in frames.
 
@@ -163,7 +163,7 @@ def animate(
         The path written.
 
     Raises:
-        InputError: another suffix, ``fps`` or ``max_frames`` not positive.
+        InputError: another suffix, ``fps`` not a positive integer, ``max_frames`` < 2.
         WriterUnavailableError: ``.mp4`` without ffmpeg (or ``.gif`` without Pillow).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -172,7 +172,7 @@ def animate(
     from .plot import _equal_3d, _normalise
 
     out = Path(path)
-    if not (fps > 0 and max_frames >= 2):
+    if not (isinstance(fps, int) and fps > 0 and max_frames >= 2):
         raise InputError(f"fps must be > 0 and max_frames ≥ 2, got {fps} and {max_frames}")
     writer = _writer(out.suffix.lower(), fps)
     d = _normalise(res_or_mcap_path)

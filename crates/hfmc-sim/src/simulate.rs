@@ -187,6 +187,8 @@ pub struct PreparedSimulation {
     outputs: Vec<f64>,
     discontinuities: Vec<f64>,
     metadata: Vec<(String, String)>,
+    /// The task's tool frame (for the log's scene).
+    tool_frame: String,
 }
 
 fn check_options(o: &SimOptions) -> Result<()> {
@@ -335,6 +337,7 @@ pub fn prepare(
         outputs,
         discontinuities,
         metadata,
+        tool_frame: task.frame.clone(),
     })
 }
 
@@ -436,7 +439,6 @@ impl PreparedSimulation {
 
     /// What the log draws of this run's task (surface, tool frame, disc radius).
     fn run_scene(&self) -> crate::log::scene::RunScene {
-        let plant = self.closed_loop.plant();
         let tool_radius = match self.constraint.kind() {
             crate::paths::ContactKind::Disc => self
                 .constraint
@@ -449,7 +451,7 @@ impl PreparedSimulation {
         };
         crate::log::scene::RunScene {
             surface: self.constraint.surface().clone(),
-            tool_frame: plant.model().frame(plant.frame()).name.clone(),
+            tool_frame: self.tool_frame.clone(),
             tool_radius,
         }
     }
@@ -557,6 +559,7 @@ impl PreparedSimulation {
     fn run_plant(&mut self) -> std::result::Result<SimResult, RunFailure> {
         let mut result = SimResult::new(self.plant_model.clone(), self.m);
         result.metadata = self.metadata.clone();
+        result.scene = Some(self.run_scene());
         let Engine::Plant(lp) = &mut self.engine else {
             return Err(RunFailure {
                 error: Error::Integration {
