@@ -437,6 +437,7 @@ class _ConeCheck(TypedDict):
 class Plant:
     """A plant that differs from the controller's ideal (docs/tasks.md, "Plant")."""
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
     def __new__(
         cls,
         robot: Optional[Robot] = None,

@@ -56,7 +56,16 @@ CONTROLLER_KEYS = (
     "friction_compensation",
 )
 #: Parameters that go to ``hfmc.simulate`` itself.
-SIMULATE_KEYS = ("integrator", "rtol", "atol", "gamma", "t_end", "output_dt")
+SIMULATE_KEYS = (
+    "integrator",
+    "rtol",
+    "atol",
+    "gamma",
+    "t_end",
+    "output_dt",
+    "control_rate",
+    "delay",
+)
 #: The metric columns of a study's table (see :func:`metrics`).
 METRICS = (
     "rms_force_error",
@@ -215,12 +224,13 @@ class Study:
       (``numpy.random.default_rng(seed)``, keys in sorted order);
     - parameters are controller keywords (``CONTROLLER_KEYS``: kp, kd, partition_dt, motion,
       cone, force and the PI force loop's kf, ki, z_max, contact_loss,
-      friction_compensation) or ``hfmc.simulate`` keywords (``SIMULATE_KEYS``: integrator, rtol, atol, gamma,
-      t_end, output_dt); ``options`` fixes simulate keywords for every run (``controller``: a
+      friction_compensation) or ``hfmc.simulate`` keywords (``SIMULATE_KEYS``: integrator,
+      rtol, atol, gamma, t_end, output_dt, control_rate, delay); ``options`` fixes simulate keywords for every run (``controller``: a
       dict of controller keywords);
     - ``model_error``: half-widths ``{"mass": a, "com": a, "inertia": a, "links": [...]}``
-      of ``Robot.perturbed(seed=run seed)`` as the plant's robot, and ``plant``: keywords of
-      ``hfmc.Plant`` (its ``seed`` is the run's): both need ``hfmc.Plant``;
+      of ``task.robot.perturbed(seed=run seed)``, the plant's robot (the controller keeps
+      the task's model), and ``plant``: keywords of ``hfmc.Plant`` (contact, friction,
+      ft_noise, ...; its ``seed``, the sensor noise's, is the run's unless given);
     - run ``i``'s seed is ``base_seed + i`` unless ``seeds`` lists them (one per repeat).
     """
 
@@ -254,6 +264,8 @@ class Study:
             if runs < 1:
                 raise _hfmc_input_error(f"runs is {runs}, needs at least 1")
             seeds = [base_seed + i for i in range(runs)]
+        if any(int(s) < 0 for s in seeds):
+            raise _hfmc_input_error("seeds must be non-negative integers")
         self.task = task
         self.seeds = [int(s) for s in seeds]
         self.grid = {k: list(v) for k, v in (grid or {}).items()}

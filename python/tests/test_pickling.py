@@ -245,6 +245,27 @@ def test_task_pickles_and_simulates_bit_for_bit() -> None:
     assert sys2.__reduce__()[1][3] == sys.__reduce__()[1][3]
 
 
+def disturbance(t):
+    """A disturbance fn(t) at module level."""
+    return (0.0, 0.0, -2.0 * t, 0.0, 0.0, 0.0)
+
+
+def test_plant_pickles_and_simulates_bit_for_bit() -> None:
+    task = paper_task()
+    plant = hfmc.Plant(robot=hfmc.Robot.paper_arm().perturbed(mass=0.2, seed=4),
+                       contact="unilateral", friction=0.3, ft_noise=0.4, ft_bias=np.arange(6.0),
+                       ft_cutoff_hz=200.0, seed=9, disturbance=disturbance)
+    copy = roundtrip(plant)
+    assert repr(copy) == repr(plant)
+    opts = dict(t_end=0.04, output_dt=1e-2, control_rate=1000.0)
+    a = hfmc.simulate(task, plant=plant, **opts)
+    b = hfmc.simulate(task, plant=copy, **opts)
+    assert_results_identical(a, b)
+    # and the record of a plant run (events, measured wrench, ...) pickles whole
+    assert pickle.dumps(roundtrip(a)) == pickle.dumps(a)
+    assert_results_identical(a, roundtrip(a))
+
+
 def test_sim_result_pickles_bit_for_bit() -> None:
     res = hfmc.simulate(paper_task(), t_end=0.05, output_dt=1e-2)
     copy = roundtrip(res)

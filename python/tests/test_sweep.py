@@ -61,7 +61,7 @@ def test_local_table_has_the_metrics(local_table) -> None:
     assert (t["status"] == "ok").all(), t["status"].tolist()
     # the exact plant: the normal force follows λ_d closely, the contact stays on the sphere
     assert (t["max_force_error"] < 1.0).all() and (t["max_gap"] < 1e-3).all()
-    assert t["lift_offs"].isna().all()  # the exact (bilateral) model reports no events
+    assert (t["lift_offs"] == 0).all()  # the exact (bilateral) model never lifts off
     # different gains make different runs
     assert t["rms_path_error"].nunique() > 16
 
@@ -120,11 +120,42 @@ def test_failed_runs_are_rows_not_crashes() -> None:
     assert t.loc[2:, "rms_force_error"].isna().all()
 
 
-def test_model_error_needs_the_plant() -> None:
-    if hasattr(hfmc._hfmc, "Plant"):
-        pytest.skip("hfmc.Plant exists: covered by the plant study test")
-    t = sweep.run(paper_task(), runs=1, model_error={"mass": 0.2}, options=OPTIONS)
-    assert "hfmc.Plant" in t["status"][0]
-    # the helper it will use is there
-    assert np.isfinite(paper_task().robot.perturbed(mass=0.2, seed=0).mass_matrix(
-        np.zeros(6))).all()
+def plant_study(runs: int = 4) -> sweep.Study:
+    """Model error (±20 % masses and inertias), a unilateral contact with friction and a
+    noisy F/T sensor under the PI force loop at 1 kHz: everything seeded by the run."""
+    return sweep.Study(paper_task(), runs=runs, base_seed=7,
+                       model_error={"mass": 0.2, "inertia": 0.2},
+                       plant={"contact": "unilateral", "friction": 0.2, "ft_noise": 0.5},
+                       options={"t_end": 0.05, "output_dt": 1e-2, "control_rate": 1000.0,
+                                "controller": {"force": "pi"}})
+
+
+def test_plant_study_is_seeded_and_replays() -> None:
+    s = plant_study()
+    t = s.run("threads", workers=2)
+    assert (t["status"] == "ok").all(), t["status"].tolist()
+    # the model error and the sensor noise differ per seed: so do the force errors
+    assert t["rms_force_error"].nunique() == len(t)
+    assert (t["rms_force_error"] > 0).all() and (t["lift_offs"] >= 0).all()
+    again = s.run("threads", workers=1)
+    pd.testing.assert_frame_equal(comparable(t), comparable(again), check_exact=True)
+    res = s.replay(t.iloc[2])
+    assert sweep.metrics(res)["rms_force_error"] == t["rms_force_error"][2]
+    # the same seed's perturbed robot is the plant of that run: replaying it by hand agrees
+    spec = s.spec(2)
+    plant = hfmc.Plant(robot=s.task.robot.perturbed(seed=spec.seed, mass=0.2, inertia=0.2),
+                       contact="unilateral", friction=0.2, ft_noise=0.5, seed=spec.seed)
+    by_hand = hfmc.simulate(s.task, controller={"force": "pi"}, plant=plant,
+                            t_end=0.05, output_dt=1e-2, control_rate=1000.0)
+    assert by_hand.lam.tobytes() == res.lam.tobytes()
+
+
+def test_plant_study_on_dask_matches_threads() -> None:
+    distributed = pytest.importorskip("dask.distributed")
+    s = plant_study()
+    local = s.run("threads")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = s.run("dask", client=client)
+    pd.testing.assert_frame_equal(comparable(remote), comparable(local), check_exact=True)

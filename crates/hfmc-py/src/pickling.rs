@@ -19,11 +19,15 @@
 //! pickle as Python pickles them: module-level functions by reference with `pickle`,
 //! lambdas and closures with `cloudpickle` (what Dask and Ray use).
 
-use hfmc_core::Model;
+use std::path::PathBuf;
+
 use hfmc_core::model::{
     InertiaCheck, Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, ModelBuilder,
 };
 use hfmc_core::spatial::{Inertia, Se3};
+use hfmc_core::{Model, Visual, VisualGeometry};
+use hfmc_sim::log::scene::RunScene;
+use hfmc_sim::paths::Surface;
 use hfmc_sim::plant::{ConeCheck, EventKind, PlantEvent};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
@@ -164,8 +168,21 @@ type JointState = (
 type FrameState = (String, Option<usize>, Vec<f64>);
 /// One ignored mimic coupling: `(joint, mimicked, multiplier, offset)`.
 type MimicState = (String, String, f64, f64);
+/// One visual: `(link, body, placement (12), kind, numbers, mesh filename, mesh path,
+/// rgba)`; the numbers are a box's size (3), a cylinder's (radius, length), a sphere's
+/// radius or a mesh's scale (3).
+type VisualState = (
+    String,
+    Option<usize>,
+    Vec<f64>,
+    String,
+    Vec<f64>,
+    Option<String>,
+    Option<PathBuf>,
+    Option<Vec<f64>>,
+);
 /// A model: `(name, gravity (3), joints, frames, mimics, warnings, joint dynamics
-/// [(damping, friction)])`.
+/// [(damping, friction)], visuals)`.
 type ModelState = (
     String,
     Vec<f64>,
@@ -174,7 +191,64 @@ type ModelState = (
     Vec<MimicState>,
     Vec<String>,
     Vec<(f64, f64)>,
+    Vec<VisualState>,
 );
+
+fn visual_state(v: &Visual) -> VisualState {
+    let (kind, numbers, filename, path) = match &v.geometry {
+        VisualGeometry::Box { size } => ("box", size.to_vec(), None, None),
+        VisualGeometry::Cylinder { radius, length } => {
+            ("cylinder", vec![*radius, *length], None, None)
+        }
+        VisualGeometry::Sphere { radius } => ("sphere", vec![*radius], None, None),
+        VisualGeometry::Mesh {
+            filename,
+            path,
+            scale,
+        } => ("mesh", scale.to_vec(), Some(filename.clone()), path.clone()),
+    };
+    (
+        v.link.clone(),
+        v.body,
+        se3_values(&v.body_from_visual),
+        kind.to_string(),
+        numbers,
+        filename,
+        path,
+        v.color.map(|c| c.to_vec()),
+    )
+}
+
+fn visual_of(state: VisualState) -> PyResult<Visual> {
+    let (link, body, placement, kind, numbers, filename, path, color) = state;
+    let three = |v: &[f64]| -> PyResult<[f64; 3]> {
+        v.try_into().map_err(|_| bad_state("a visual's numbers"))
+    };
+    let geometry = match (kind.as_str(), numbers.as_slice(), filename) {
+        ("box", n, None) => VisualGeometry::Box { size: three(n)? },
+        ("cylinder", &[radius, length], None) => VisualGeometry::Cylinder { radius, length },
+        ("sphere", &[radius], None) => VisualGeometry::Sphere { radius },
+        ("mesh", n, Some(filename)) => VisualGeometry::Mesh {
+            filename,
+            path,
+            scale: three(n)?,
+        },
+        _ => return Err(bad_state("a visual's geometry")),
+    };
+    let color = match color {
+        None => None,
+        Some(c) => {
+            Some(<[f64; 4]>::try_from(c.as_slice()).map_err(|_| bad_state("a visual's colour"))?)
+        }
+    };
+    Ok(Visual {
+        link,
+        body,
+        body_from_visual: se3_from(&placement, "a visual placement")?,
+        geometry,
+        color,
+    })
+}
 
 fn state_of(model: &Model) -> ModelState {
     let joints = model
@@ -216,11 +290,12 @@ fn state_of(model: &Model) -> ModelState {
             .iter()
             .map(|d| (d.damping, d.friction))
             .collect(),
+        model.visuals().iter().map(visual_state).collect(),
     )
 }
 
 fn model_of(state: ModelState) -> PyResult<Model> {
-    let (name, gravity, joints, frames, mimics, warnings, dynamics) = state;
+    let (name, gravity, joints, frames, mimics, warnings, dynamics, visuals) = state;
     if gravity.len() != 3 {
         return Err(bad_state("the model's gravity"));
     }
@@ -269,6 +344,9 @@ fn model_of(state: ModelState) -> PyResult<Model> {
     }
     for w in warnings {
         b.add_warning(w);
+    }
+    for v in visuals {
+        b.add_visual(visual_of(v)?).map_err(core_err)?;
     }
     let dynamics = dynamics
         .into_iter()
@@ -387,6 +465,7 @@ pub fn sim_result_state<'py>(
         cone_check: _,
         stats: _,
         metadata: _,
+        scene: _,
     } = r;
     let d = PyDict::new(py);
     d.set_item("model", model_state(py, &r.model)?)?;
@@ -434,6 +513,7 @@ pub fn sim_result_state<'py>(
         (s.steps, s.rejected, s.rhs_evals, s.restarts, s.wall_s),
     )?;
     d.set_item("metadata", r.metadata.clone())?;
+    d.set_item("scene", r.scene.as_ref().and_then(scene_state))?;
     Ok(d)
 }
 
@@ -527,5 +607,53 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.metadata = item("metadata")?
         .extract()
         .map_err(|_| bad_state("metadata"))?;
+    let scene: Option<SceneState> = item("scene")?.extract().map_err(|_| bad_state("scene"))?;
+    r.scene = scene.map(scene_of).transpose()?;
     Ok(r)
+}
+
+/// The log's scene of a task: `(surface kind, numbers, tool frame, tool radius)`, a plane's
+/// (point, normal) or a sphere's (center, radius).
+type SceneState = (String, Vec<f64>, String, Option<f64>);
+
+/// The scene's state; `None` for an implicit surface (a Rust or Python object the record
+/// cannot carry: the unpickled record's log draws the paths, the robot and the force, not
+/// that surface).
+fn scene_state(s: &RunScene) -> Option<SceneState> {
+    let (kind, numbers) = match &s.surface {
+        Surface::Plane { point, normal } => (
+            "plane",
+            point.iter().chain(normal.iter()).copied().collect(),
+        ),
+        Surface::Sphere { center, radius } => {
+            ("sphere", center.iter().copied().chain([*radius]).collect())
+        }
+        Surface::Implicit(_) => return None,
+    };
+    Some((
+        kind.to_string(),
+        numbers,
+        s.tool_frame.clone(),
+        s.tool_radius,
+    ))
+}
+
+fn scene_of(state: SceneState) -> PyResult<RunScene> {
+    let (kind, n, tool_frame, tool_radius) = state;
+    let surface = match (kind.as_str(), n.as_slice()) {
+        ("plane", &[px, py, pz, nx, ny, nz]) => Surface::Plane {
+            point: Vector3::new(px, py, pz),
+            normal: Vector3::new(nx, ny, nz),
+        },
+        ("sphere", &[cx, cy, cz, radius]) => Surface::Sphere {
+            center: Vector3::new(cx, cy, cz),
+            radius,
+        },
+        _ => return Err(bad_state("the scene's surface")),
+    };
+    Ok(RunScene {
+        surface,
+        tool_frame,
+        tool_radius,
+    })
 }

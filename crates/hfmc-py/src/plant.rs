@@ -29,6 +29,8 @@ pub struct PyPlant {
     pub(crate) inner: Plant,
     pub(crate) errors: ErrorSlot,
     contact: String,
+    /// The `disturbance` callable as given, for pickling.
+    disturbance_object: Option<Py<PyAny>>,
 }
 
 fn six(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector6<f64>> {
@@ -62,6 +64,10 @@ impl PyPlant {
         disturbance: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let errors: ErrorSlot = Arc::new(Mutex::new(None));
+        let disturbance_object = disturbance
+            .as_ref()
+            .filter(|f| !f.is_none())
+            .map(|f| f.clone().unbind());
         let noise = match ft_noise {
             Some(x) if !x.is_none() => six(x, "ft_noise")?,
             _ => Vector6::zeros(),
@@ -122,6 +128,7 @@ impl PyPlant {
             inner,
             errors,
             contact: contact.to_string(),
+            disturbance_object,
         })
     }
 
@@ -153,6 +160,35 @@ impl PyPlant {
     #[getter]
     fn sliding_velocity_scale(&self) -> f64 {
         self.inner.sliding_velocity_scale
+    }
+
+    /// Pickle support: `Plant(...)` with every option as read (the robot pickled as its
+    /// model, a disturbance `fn(t)` as Python pickles it).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let p = &self.inner;
+        let robot = match &p.robot {
+            Some(m) => Some(Py::new(py, PyRobot::new(m.clone()))?),
+            None => None,
+        };
+        let six = |v: &Vector6<f64>| v.iter().copied().collect::<Vec<f64>>();
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("robot", robot)?;
+        kwargs.set_item("contact", &self.contact)?;
+        kwargs.set_item("restitution", p.restitution)?;
+        kwargs.set_item("friction", p.friction)?;
+        kwargs.set_item("viscous_friction", p.viscous_friction)?;
+        kwargs.set_item("joint_friction", p.joint_friction)?;
+        kwargs.set_item("torque_limits", p.torque_limits)?;
+        kwargs.set_item("ft_noise", six(&p.sensor.noise_std))?;
+        kwargs.set_item("ft_bias", six(&p.sensor.bias))?;
+        kwargs.set_item("ft_cutoff_hz", p.sensor.cutoff_hz)?;
+        kwargs.set_item("seed", p.sensor.seed)?;
+        kwargs.set_item(
+            "disturbance",
+            self.disturbance_object.as_ref().map(|d| d.clone_ref(py)),
+        )?;
+        let args = pyo3::types::PyTuple::empty(py);
+        crate::pickling::reduce_class(py, "Plant", None, args, Some(kwargs))
     }
 
     fn __repr__(&self) -> String {
