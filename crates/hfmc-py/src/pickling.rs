@@ -19,11 +19,15 @@
 //! pickle as Python pickles them: module-level functions by reference with `pickle`,
 //! lambdas and closures with `cloudpickle` (what Dask and Ray use).
 
-use hfmc_core::Model;
+use std::path::PathBuf;
+
 use hfmc_core::model::{
     InertiaCheck, Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, ModelBuilder,
 };
 use hfmc_core::spatial::{Inertia, Se3};
+use hfmc_core::{Model, Visual, VisualGeometry};
+use hfmc_sim::log::scene::RunScene;
+use hfmc_sim::paths::Surface;
 use hfmc_sim::plant::{ConeCheck, EventKind, PlantEvent};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
@@ -164,8 +168,21 @@ type JointState = (
 type FrameState = (String, Option<usize>, Vec<f64>);
 /// One ignored mimic coupling: `(joint, mimicked, multiplier, offset)`.
 type MimicState = (String, String, f64, f64);
+/// One visual: `(link, body, placement (12), kind, numbers, mesh filename, mesh path,
+/// rgba)`; the numbers are a box's size (3), a cylinder's (radius, length), a sphere's
+/// radius or a mesh's scale (3).
+type VisualState = (
+    String,
+    Option<usize>,
+    Vec<f64>,
+    String,
+    Vec<f64>,
+    Option<String>,
+    Option<PathBuf>,
+    Option<Vec<f64>>,
+);
 /// A model: `(name, gravity (3), joints, frames, mimics, warnings, joint dynamics
-/// [(damping, friction)])`.
+/// [(damping, friction)], visuals)`.
 type ModelState = (
     String,
     Vec<f64>,
@@ -174,7 +191,64 @@ type ModelState = (
     Vec<MimicState>,
     Vec<String>,
     Vec<(f64, f64)>,
+    Vec<VisualState>,
 );
+
+fn visual_state(v: &Visual) -> VisualState {
+    let (kind, numbers, filename, path) = match &v.geometry {
+        VisualGeometry::Box { size } => ("box", size.to_vec(), None, None),
+        VisualGeometry::Cylinder { radius, length } => {
+            ("cylinder", vec![*radius, *length], None, None)
+        }
+        VisualGeometry::Sphere { radius } => ("sphere", vec![*radius], None, None),
+        VisualGeometry::Mesh {
+            filename,
+            path,
+            scale,
+        } => ("mesh", scale.to_vec(), Some(filename.clone()), path.clone()),
+    };
+    (
+        v.link.clone(),
+        v.body,
+        se3_values(&v.body_from_visual),
+        kind.to_string(),
+        numbers,
+        filename,
+        path,
+        v.color.map(|c| c.to_vec()),
+    )
+}
+
+fn visual_of(state: VisualState) -> PyResult<Visual> {
+    let (link, body, placement, kind, numbers, filename, path, color) = state;
+    let three = |v: &[f64]| -> PyResult<[f64; 3]> {
+        v.try_into().map_err(|_| bad_state("a visual's numbers"))
+    };
+    let geometry = match (kind.as_str(), numbers.as_slice(), filename) {
+        ("box", n, None) => VisualGeometry::Box { size: three(n)? },
+        ("cylinder", &[radius, length], None) => VisualGeometry::Cylinder { radius, length },
+        ("sphere", &[radius], None) => VisualGeometry::Sphere { radius },
+        ("mesh", n, Some(filename)) => VisualGeometry::Mesh {
+            filename,
+            path,
+            scale: three(n)?,
+        },
+        _ => return Err(bad_state("a visual's geometry")),
+    };
+    let color = match color {
+        None => None,
+        Some(c) => {
+            Some(<[f64; 4]>::try_from(c.as_slice()).map_err(|_| bad_state("a visual's colour"))?)
+        }
+    };
+    Ok(Visual {
+        link,
+        body,
+        body_from_visual: se3_from(&placement, "a visual placement")?,
+        geometry,
+        color,
+    })
+}
 
 fn state_of(model: &Model) -> ModelState {
     let joints = model
@@ -216,11 +290,12 @@ fn state_of(model: &Model) -> ModelState {
             .iter()
             .map(|d| (d.damping, d.friction))
             .collect(),
+        model.visuals().iter().map(visual_state).collect(),
     )
 }
 
 fn model_of(state: ModelState) -> PyResult<Model> {
-    let (name, gravity, joints, frames, mimics, warnings, dynamics) = state;
+    let (name, gravity, joints, frames, mimics, warnings, dynamics, visuals) = state;
     if gravity.len() != 3 {
         return Err(bad_state("the model's gravity"));
     }
@@ -269,6 +344,9 @@ fn model_of(state: ModelState) -> PyResult<Model> {
     }
     for w in warnings {
         b.add_warning(w);
+    }
+    for v in visuals {
+        b.add_visual(visual_of(v)?).map_err(core_err)?;
     }
     let dynamics = dynamics
         .into_iter()
@@ -380,6 +458,7 @@ pub fn sim_result_state<'py>(
         solver: _,
         partition_index: _,
         contact_state: _,
+        force_mode: _,
         measured_wrench: _,
         tau_applied: _,
         friction_force: _,
@@ -411,6 +490,7 @@ pub fn sim_result_state<'py>(
     d.set_item("solver", solver)?;
     d.set_item("partition_index", r.partition_index.clone())?;
     d.set_item("contact_state", PyBytes::new(py, &r.contact_state))?;
+    d.set_item("force_mode", PyBytes::new(py, &r.force_mode))?;
     let events: Vec<(f64, &str, f64, f64)> = r
         .events
         .iter()
@@ -435,67 +515,8 @@ pub fn sim_result_state<'py>(
         (s.steps, s.rejected, s.rhs_evals, s.restarts, s.wall_s),
     )?;
     d.set_item("metadata", r.metadata.clone())?;
-    d.set_item("scene", scene_state(py, r.scene.as_ref())?)?;
+    d.set_item("scene", r.scene.as_ref().and_then(scene_state))?;
     Ok(d)
-}
-
-/// The pickle state of a record's 3-D scene: `None`, or `(kind, parameters, tool_frame,
-/// tool_radius)` with kind `"plane"` (point, normal) or `"sphere"` (centre, radius). An
-/// implicit surface is a function (possibly Python's) with no state to rebuild it from:
-/// pickling such a record is a `TypeError` rather than a pickle that loses the surface.
-fn scene_state<'py>(
-    py: Python<'py>,
-    scene: Option<&hfmc_sim::log::scene::RunScene>,
-) -> PyResult<Bound<'py, PyAny>> {
-    use hfmc_sim::paths::Surface;
-    let Some(sc) = scene else {
-        return Ok(py.None().into_bound(py));
-    };
-    let (kind, params): (&str, Vec<f64>) = match &sc.surface {
-        Surface::Plane { point, normal } => (
-            "plane",
-            point.iter().chain(normal.iter()).copied().collect(),
-        ),
-        Surface::Sphere { center, radius } => {
-            ("sphere", center.iter().copied().chain([*radius]).collect())
-        }
-        Surface::Implicit(_) => {
-            return Err(pyo3::exceptions::PyTypeError::new_err(
-                "cannot pickle a SimResult whose task surface is an implicit surface \
-                 (a function, not data): its 3-D scene could not be rebuilt",
-            ));
-        }
-    };
-    Ok((kind, params, sc.tool_frame.clone(), sc.tool_radius)
-        .into_pyobject(py)?
-        .into_any())
-}
-
-/// The record's scene from [`scene_state`].
-fn scene_from_state(s: &Bound<'_, PyAny>) -> PyResult<Option<hfmc_sim::log::scene::RunScene>> {
-    use hfmc_sim::paths::Surface;
-    use nalgebra::Vector3;
-    if s.is_none() {
-        return Ok(None);
-    }
-    let (kind, p, tool_frame, tool_radius): (String, Vec<f64>, String, Option<f64>) =
-        s.extract().map_err(|_| bad_state("scene"))?;
-    let surface = match (kind.as_str(), p.len()) {
-        ("plane", 6) => Surface::Plane {
-            point: Vector3::new(p[0], p[1], p[2]),
-            normal: Vector3::new(p[3], p[4], p[5]),
-        },
-        ("sphere", 4) => Surface::Sphere {
-            center: Vector3::new(p[0], p[1], p[2]),
-            radius: p[3],
-        },
-        _ => return Err(bad_state("scene")),
-    };
-    Ok(Some(hfmc_sim::log::scene::RunScene {
-        surface,
-        tool_frame,
-        tool_radius,
-    }))
 }
 
 /// The run record of a pickle state made by [`sim_result_state`].
@@ -549,6 +570,11 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
         .map_err(|_| bad_state("contact_state"))?
         .as_bytes()
         .to_vec();
+    r.force_mode = item("force_mode")?
+        .cast::<PyBytes>()
+        .map_err(|_| bad_state("force_mode"))?
+        .as_bytes()
+        .to_vec();
     let events: Vec<(f64, String, f64, f64)> =
         item("events")?.extract().map_err(|_| bad_state("events"))?;
     r.events = events
@@ -588,6 +614,53 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.metadata = item("metadata")?
         .extract()
         .map_err(|_| bad_state("metadata"))?;
-    r.scene = scene_from_state(&item("scene")?)?;
+    let scene: Option<SceneState> = item("scene")?.extract().map_err(|_| bad_state("scene"))?;
+    r.scene = scene.map(scene_of).transpose()?;
     Ok(r)
+}
+
+/// The log's scene of a task: `(surface kind, numbers, tool frame, tool radius)`, a plane's
+/// (point, normal) or a sphere's (center, radius).
+type SceneState = (String, Vec<f64>, String, Option<f64>);
+
+/// The scene's state; `None` for an implicit surface (a Rust or Python object the record
+/// cannot carry: the unpickled record's log draws the paths, the robot and the force, not
+/// that surface).
+fn scene_state(s: &RunScene) -> Option<SceneState> {
+    let (kind, numbers) = match &s.surface {
+        Surface::Plane { point, normal } => (
+            "plane",
+            point.iter().chain(normal.iter()).copied().collect(),
+        ),
+        Surface::Sphere { center, radius } => {
+            ("sphere", center.iter().copied().chain([*radius]).collect())
+        }
+        Surface::Implicit(_) => return None,
+    };
+    Some((
+        kind.to_string(),
+        numbers,
+        s.tool_frame.clone(),
+        s.tool_radius,
+    ))
+}
+
+fn scene_of(state: SceneState) -> PyResult<RunScene> {
+    let (kind, n, tool_frame, tool_radius) = state;
+    let surface = match (kind.as_str(), n.as_slice()) {
+        ("plane", &[px, py, pz, nx, ny, nz]) => Surface::Plane {
+            point: Vector3::new(px, py, pz),
+            normal: Vector3::new(nx, ny, nz),
+        },
+        ("sphere", &[cx, cy, cz, radius]) => Surface::Sphere {
+            center: Vector3::new(cx, cy, cz),
+            radius,
+        },
+        _ => return Err(bad_state("the scene's surface")),
+    };
+    Ok(RunScene {
+        surface,
+        tool_frame,
+        tool_radius,
+    })
 }
