@@ -97,7 +97,9 @@ def test_delay_shifts_the_applied_torque_by_whole_samples():
     task = cartesian_task()
     res = hfmc.simulate(task, plant=hfmc.Plant(), control_rate=1000.0, delay=2, t_end=0.1)
     # output_dt = 1 ms = one sample: the torque applied at sample k is the command of k − 2
-    assert np.allclose(res.tau_applied[10:], res.tau[8:-2], rtol=0, atol=1e-12)
+    # (t_end = 0.1 s itself is no sample: the last row repeats the one before)
+    assert np.allclose(res.tau_applied[10:-1], res.tau[8:-3], rtol=0, atol=1e-12)
+    assert np.array_equal(res.tau_applied[-1], res.tau_applied[-2])
 
 
 def test_sensor_noise_is_seeded_and_has_its_sigma():
@@ -115,14 +117,19 @@ def test_sensor_noise_is_seeded_and_has_its_sigma():
 def test_coulomb_friction_opposes_sliding_with_mu_lambda():
     task = cartesian_task()
     plant = hfmc.Plant(friction=0.3)
-    res = hfmc.simulate(task, plant=plant, control_rate=1000.0, t_end=1.0)
-    i = int(np.argmin(np.abs(res.t - 0.5)))  # mid-path: sliding at ~0.04 m/s ≫ 1e-4 m/s
-    f = res.friction_force[i]
-    lam_n = res.force[i, 2]
-    v = res.qd[i, :2]  # the tool frame is aligned with the world (a Cartesian robot)
-    assert abs(np.linalg.norm(f) - 0.3 * lam_n) < 1e-3 * lam_n
-    assert np.dot(f[:2], v) < 0 and abs(f[2]) < 1e-12
-    # the sensor sees the friction force too (a perfect sensor)
+    # stiff motion gains: with K_P = 10 the 6 N of friction would hold the tool (sticking)
+    res = hfmc.simulate(task, controller={"kp": 400.0, "kd": 40.0}, plant=plant,
+                        control_rate=1000.0, t_end=1.0)
+    speed = np.linalg.norm(res.qd[:, :2], axis=1)  # the tool frame is the world's (Cartesian)
+    sliding = np.flatnonzero(speed > 0.01)  # ≫ v_s = 1e-4 m/s: v/√(v² + v_s²) > 1 − 5e-5
+    assert len(sliding) > 200
+    for i in sliding:
+        f, lam_n, v = res.friction_force[i], res.force[i, 2], res.qd[i, :2]
+        assert abs(np.linalg.norm(f) - 0.3 * lam_n) < 1e-4 * lam_n
+        assert np.dot(f[:2], v) < 0 and abs(f[2]) < 1e-12
+    # a perfect sensor reads the whole contact force, friction included (under sampled
+    # control: the reading at the sample, recorded after it)
+    i = sliding[len(sliding) // 2]
     assert np.allclose(res.measured_wrench[i, :3], res.force[i], atol=1e-9)
 
 
