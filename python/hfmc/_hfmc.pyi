@@ -38,6 +38,7 @@ __all__ = [
     "ModelError",
     "ModelWarning",
     "Path",
+    "Plant",
     "PointOnSurface",
     "PolishSphere",
     "Robot",

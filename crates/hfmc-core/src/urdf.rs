@@ -285,10 +285,10 @@ fn resolve_mesh(
         }
         let mut dir = urdf_dir;
         while let Some(d) = dir {
-            if d.file_name().is_some_and(|n| n == pkg) {
-                if let Some(p) = existing(d.join(rel)) {
-                    return Some(p);
-                }
+            if d.file_name().is_some_and(|n| n == pkg)
+                && let Some(p) = existing(d.join(rel))
+            {
+                return Some(p);
             }
             dir = d.parent();
         }
@@ -804,10 +804,10 @@ fn named_materials(robot: roxmltree::Node<'_, '_>) -> Result<HashMap<String, [f6
             continue;
         };
         let element = format!("material '{name}'");
-        if let Some(c) = children(&m, "color").next() {
-            if let Some(rgba) = rgba(&c, &element)? {
-                out.insert(name.to_string(), rgba);
-            }
+        if let Some(c) = children(&m, "color").next()
+            && let Some(rgba) = rgba(&c, &element)?
+        {
+            out.insert(name.to_string(), rgba);
         }
     }
     Ok(out)

@@ -167,7 +167,7 @@ pub type TaskClosedLoop =
 /// What a prepared run integrates.
 enum Engine {
     /// The paper's ideal plant under continuous control.
-    Ideal(TaskClosedLoop),
+    Ideal(Box<TaskClosedLoop>),
     /// A [`Plant`] or sampled control ([`crate::plant::run`]).
     Plant(Box<PlantLoop>),
 }
@@ -312,7 +312,7 @@ pub fn prepare(
             .into());
         }
         let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
-        (Engine::Ideal(closed_loop), plant_model_used)
+        (Engine::Ideal(Box::new(closed_loop)), plant_model_used)
     };
     let (engine, plant_model_used) = engine;
     let steps = (t_end / options.output_dt).round() as usize;
@@ -455,6 +455,7 @@ impl PreparedSimulation {
                 reason: "internal: no closed loop".into(),
             }));
         };
+        let closed_loop: &mut TaskClosedLoop = closed_loop;
         let n = closed_loop.dof();
         let opts = Options::new(self.options.rtol, self.options.atol);
         let mut times: Vec<f64> = Vec::with_capacity(self.outputs.len());

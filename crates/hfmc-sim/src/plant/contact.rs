@@ -269,7 +269,7 @@ impl PlantSystem {
             let w_dir = Vector6::new(dir.x, dir.y, dir.z, 0.0, 0.0, 0.0);
             let lambda1 = self.robot.lambda_desired_from(&mut self.cd, &w_dir)?;
             let denom = 1.0 + self.c.dot(lambda1);
-            if !(denom > 1e-12) {
+            if denom.is_nan() || denom <= 1e-12 {
                 return Err(Error::Integration {
                     reason: format!(
                         "at t = {t} the contact friction (μ = {}) would drive the tool into \
