@@ -523,6 +523,8 @@ class SimResult:
     @property
     def contact_state(self) -> npt.NDArray[np.int64]: ...
     @property
+    def force_mode(self) -> npt.NDArray[np.int64]: ...
+    @property
     def events(self) -> list[_PlantEvent]: ...
     @property
     def measured_wrench(self) -> _Matrix: ...
@@ -749,6 +751,7 @@ class Task:
         z_max: Optional[float] = None,
         contact_loss: _ContactLoss = None,
         friction_compensation: _FrictionCompensation = None,
+        motion_ki: Optional[float] = None,
     ) -> HybridController: ...
 
 def simulate(

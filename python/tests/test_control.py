@@ -243,6 +243,9 @@ def test_python_force_law(robot) -> None:
             "measured_wrench",
             "lambda_measured",
             "lambda_ref",
+            "residual",
+            "residual_rate",
+            "normal_row",
             "m_lambda",
             "c_lambda_q_dot_plus_n_lambda",
         }

@@ -160,3 +160,38 @@ def test_task_controller_force_pi(task) -> None:
     res = hfmc.simulate(task, controller={"force": "pi"}, t_end=0.05)
     ref_run = hfmc.simulate(task, t_end=0.05)
     np.testing.assert_array_equal(res.tau, ref_run.tau)
+
+
+def test_simulate_records_the_force_mode_through_a_pull(task) -> None:
+    # a 20 ms pull of 60 N away from the sphere (the tool's z axis is the outward normal)
+    def pull(t: float):
+        return (0, 0, 60.0 if 0.5 <= t < 0.52 else 0.0, 0, 0, 0)
+
+    plant = hfmc.Plant(contact="unilateral", disturbance=pull)
+    ctl = task.controller(force="pi", kp=400.0, kd=40.0, contact_loss=True)
+    res = hfmc.simulate(task, controller=ctl, plant=plant, control_rate=1000.0, t_end=1.0)
+    kinds = [e["kind"] for e in res.events]
+    assert kinds[0] == "lift_off" and "touch_down" in kinds, res.events
+    mode = res.force_mode
+    assert mode.shape == res.t.shape and set(np.unique(mode)) == {0, 1}
+    # the approach mode only while the tool is off the surface or just touching down
+    t_app = res.t[mode == 1]
+    touch = max(e["t"] for e in res.events if e["kind"] == "touch_down")
+    assert 0.5 < t_app[0] < 0.52 + 1e-3 and t_app[-1] <= touch + 2e-3, (t_app[0], t_app[-1], touch)
+    # contact back within 0.2 s of the pull's end, no force spike above 2 λ_d afterwards
+    assert touch - 0.52 <= 0.2
+    after = res.t >= touch
+    assert res.lam[after, 0].max() <= 40.0
+    assert mode[-1] == 0 and res.contact_state[-1] == 1
+
+
+def test_motion_integral_needs_sampled_control(task) -> None:
+    with pytest.raises(hfmc.InputError, match="motion_ki"):
+        task.controller(motion_ki=-1.0)
+    with pytest.raises(hfmc.InputError, match="motion_integral"):
+        hfmc.simulate(task, controller={"motion_ki": 100.0}, t_end=0.01)
+    res = hfmc.simulate(task, controller={"motion_ki": 100.0}, control_rate=1000.0, t_end=0.05)
+    assert len(res.t) == 51
+    # the PI gains are checked against the rate: K_I h = 1.5 with two samples of delay
+    with pytest.raises(hfmc.InputError, match="K_I"):
+        hfmc.simulate(task, controller={"force": "pi"}, control_rate=100.0, delay=2, t_end=0.05)

@@ -380,6 +380,7 @@ pub fn sim_result_state<'py>(
         solver: _,
         partition_index: _,
         contact_state: _,
+        force_mode: _,
         measured_wrench: _,
         tau_applied: _,
         friction_force: _,
@@ -411,6 +412,7 @@ pub fn sim_result_state<'py>(
     d.set_item("solver", solver)?;
     d.set_item("partition_index", r.partition_index.clone())?;
     d.set_item("contact_state", PyBytes::new(py, &r.contact_state))?;
+    d.set_item("force_mode", PyBytes::new(py, &r.force_mode))?;
     let events: Vec<(f64, &str, f64, f64)> = r
         .events
         .iter()
@@ -547,6 +549,11 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.contact_state = item("contact_state")?
         .cast::<PyBytes>()
         .map_err(|_| bad_state("contact_state"))?
+        .as_bytes()
+        .to_vec();
+    r.force_mode = item("force_mode")?
+        .cast::<PyBytes>()
+        .map_err(|_| bad_state("force_mode"))?
         .as_bytes()
         .to_vec();
     let events: Vec<(f64, String, f64, f64)> =

@@ -628,6 +628,19 @@ impl PySimResult {
         v.to_pyarray(py)
     }
 
+    /// The force law's mode at each sample, an int64 array (k,): 0 the hybrid law, 1 the
+    /// approach mode of force="pi" with contact_loss (after a loss of contact).
+    #[getter]
+    fn force_mode<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        let v: Vec<i64> = self
+            .inner
+            .force_mode
+            .iter()
+            .map(|&c| i64::from(c))
+            .collect();
+        v.to_pyarray(py)
+    }
+
     /// Lift-offs and touch-downs: a list of dicts `{"t", "kind": "lift_off" | "touch_down",
     /// "normal_rate_before", "normal_rate_after"}` in time order.
     #[getter]

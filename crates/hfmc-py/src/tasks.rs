@@ -478,11 +478,12 @@ impl PyTask {
     /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
     /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
     /// `force="pi"`: (38) with a PI loop on the measured force (`ctl.set_measured_wrench`),
-    /// gains `kf` (0.2), `ki` (50 /s), integral clamp `z_max` (1 N·s), stable at every
-    /// control period up to 10 ms with up to two samples of delay; `contact_loss` (True
+    /// gains `kf` (0.2), `ki` (150 /s), integral clamp `z_max` (0.4 N·s), stable at every
+    /// control period up to 4 ms with up to two samples of delay; `contact_loss` (True
     /// or a dict) adds the approach mode. `friction_compensation` (μ or a dict): the
-    /// friction feedforward.
-    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None))]
+    /// friction feedforward. `motion_ki` (1/s³): integral action on the motion error
+    /// (sampled control only; stable for motion_ki < kp·kd).
+    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None, motion_ki=None))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
@@ -498,6 +499,7 @@ impl PyTask {
         z_max: Option<f64>,
         contact_loss: Option<&Bound<'_, PyAny>>,
         friction_compensation: Option<&Bound<'_, PyAny>>,
+        motion_ki: Option<f64>,
     ) -> PyResult<PyHybridController> {
         let mut options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
         force_options(
@@ -507,6 +509,7 @@ impl PyTask {
             z_max,
             contact_loss,
             friction_compensation,
+            motion_ki,
         )?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
@@ -589,7 +592,8 @@ fn controller_options(
     })
 }
 
-/// The PI law's keywords and the friction feedforward, on top of [`controller_options`].
+/// The PI law's keywords, the friction feedforward and the motion integral, on top of
+/// [`controller_options`].
 fn force_options(
     options: &mut ControllerOptions,
     kf: Option<f64>,
@@ -597,6 +601,7 @@ fn force_options(
     z_max: Option<f64>,
     contact_loss: Option<&Bound<'_, PyAny>>,
     friction_compensation: Option<&Bound<'_, PyAny>>,
+    motion_ki: Option<f64>,
 ) -> PyResult<()> {
     let contact_loss = crate::control::contact_loss_option(contact_loss)?;
     match &mut options.force {
@@ -618,6 +623,14 @@ fn force_options(
         }
     }
     options.friction_compensation = crate::control::friction_option(friction_compensation)?;
+    options.motion_integral = match motion_ki {
+        Some(k) => {
+            let mi = hfmc_core::control::MotionIntegral::new(k);
+            mi.validate().map_err(crate::errors::core_err)?;
+            Some(mi)
+        }
+        None => None,
+    };
     Ok(())
 }
 
@@ -731,6 +744,7 @@ pub fn simulate(
                         "z_max",
                         "contact_loss",
                         "friction_compensation",
+                        "motion_ki",
                     ]
                     .contains(&key.as_str())
                     {
@@ -754,6 +768,7 @@ pub fn simulate(
                     f("z_max")?,
                     get("contact_loss")?.as_ref(),
                     get("friction_compensation")?.as_ref(),
+                    f("motion_ki")?,
                 )?;
                 o
             }
