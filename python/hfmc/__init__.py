@@ -23,6 +23,7 @@ from ._hfmc import (
     SimResult,
     Task,
     __version__,
+    run_batch,
     simulate,
     solve_ivp,
 )
@@ -48,6 +49,7 @@ __all__ = [
     "__version__",
     "paths",
     "plot",
+    "run_batch",
     "scenarios",
     "simulate",
     "solve_ivp",

@@ -533,9 +533,11 @@ def polish_sphere(
 
 _Progress = Union[bool, Callable[[int, int], object]]
 
+_BatchItem = Union[PolishSphere, Task, tuple[Task, Mapping[str, Any]]]
+
 @overload
 def run_batch(
-    scenarios: Iterable[PolishSphere],
+    scenarios: Iterable[_BatchItem],
     *,
     threads: Optional[int] = None,
     progress: _Progress = True,
@@ -543,7 +545,7 @@ def run_batch(
 ) -> list[SimResult]: ...
 @overload
 def run_batch(
-    scenarios: Iterable[PolishSphere],
+    scenarios: Iterable[_BatchItem],
     *,
     threads: Optional[int] = None,
     progress: _Progress = True,
@@ -641,8 +643,8 @@ class Task:
     def joint_reference(self) -> JointReference: ...
     def controller(
         self,
-        motion: str = "computed_torque",
-        force: str = "computed_torque",
+        motion: Optional[_MotionLaw] = None,
+        force: Optional[_ForceLaw] = None,
         kp: Optional[float] = None,
         kd: Optional[float] = None,
         partition_dt: Optional[float] = None,

@@ -195,6 +195,49 @@ impl WrenchField for PyWrenchField {
     }
 }
 
+/// A task's motion law from a Python callable `law(ctx) -> tau_u` (the convention of
+/// `HybridController`'s callables): every controller built gets a fresh wrapper around the
+/// same callable.
+pub(crate) fn motion_law_factory(
+    f: &Bound<'_, PyAny>,
+) -> PyResult<hfmc_sim::task::LawFactory<dyn MotionLaw>> {
+    let name = callable_name(f);
+    let needs_c_u = match f.getattr_opt("needs_coriolis_matrix")? {
+        Some(flag) => flag.is_truthy()?,
+        None => false,
+    };
+    let func = f.clone().unbind();
+    let law_name = name.clone();
+    Ok(hfmc_sim::task::LawFactory {
+        name,
+        make: std::sync::Arc::new(move || {
+            let func = Python::attach(|py| func.clone_ref(py));
+            Box::new(PyMotionLaw {
+                func,
+                name: law_name.clone(),
+                needs_c_u,
+            }) as Box<dyn MotionLaw>
+        }),
+    })
+}
+
+/// A task's force law from a Python callable `law(ctx) -> tau_lambda`.
+pub(crate) fn force_law_factory(f: &Bound<'_, PyAny>) -> hfmc_sim::task::LawFactory<dyn ForceLaw> {
+    let name = callable_name(f);
+    let func = f.clone().unbind();
+    let law_name = name.clone();
+    hfmc_sim::task::LawFactory {
+        name,
+        make: std::sync::Arc::new(move || {
+            let func = Python::attach(|py| func.clone_ref(py));
+            Box::new(PyForceLaw {
+                func,
+                name: law_name.clone(),
+            }) as Box<dyn ForceLaw>
+        }),
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Options
 // ---------------------------------------------------------------------------------------
@@ -729,8 +772,8 @@ impl PyHybridController {
             sys,
             sys_object: sys_object.unbind(),
             state: Mutex::new(State::Ready(Box::new(controller))),
-            motion_name: options.motion.name().to_string(),
-            force_name: "computed_torque".into(),
+            motion_name: options.motion_name().to_string(),
+            force_name: options.force_name().to_string(),
             cone: cone.to_string(),
             kp: DMatrix::identity(f, f) * options.kp,
             kd: DMatrix::identity(f, f) * options.kd(),

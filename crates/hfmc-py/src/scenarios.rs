@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, mpsc};
 use std::time::{Duration, Instant};
 
-use hfmc_sim::batch::{BatchOptions, run_batch_until};
+use hfmc_sim::batch::{BatchItem, BatchOptions, run_items_until};
 use hfmc_sim::result::{SimResult, Table};
 use hfmc_sim::scenarios::{ControllerKind, IntegratorKind, PolishSphere, Recording};
 use numpy::ndarray::{ArrayView1, ArrayView2, ArrayView3};
@@ -739,7 +739,9 @@ fn draw_bar(py: Python<'_>, done: usize, total: usize, elapsed: f64) {
     })();
 }
 
-/// `hfmc.scenarios.run_batch(scenarios, *, threads=None, progress=True, errors="raise")`.
+/// `hfmc.run_batch(scenarios, *, threads=None, progress=True, errors="raise")` (also
+/// `hfmc.scenarios.run_batch`): `scenarios` holds `PolishSphere`s, `Task`s (run with
+/// `hfmc.simulate`'s defaults) and pairs `(task, dict of hfmc.simulate's keywords)`.
 #[pyfunction]
 #[pyo3(
     signature = (scenarios, *, threads = None, progress = Progress::Bar(true), errors = "raise"),
@@ -773,16 +775,25 @@ pub fn run_batch(
     let mut configs = Vec::new();
     for (i, item) in scenarios.try_iter()?.enumerate() {
         let item = item?;
-        let scn = item.cast::<PyPolishSphere>().map_err(|_| {
-            input_error(format!(
-                "scenarios[{i}] is a {}, expected an hfmc.scenarios.PolishSphere",
-                item.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_else(|_| "?".into())
-            ))
-        })?;
-        configs.push(scn.get().config.clone());
+        if let Ok(scn) = item.cast::<PyPolishSphere>() {
+            configs.push(BatchItem::Scenario(scn.get().config.clone()));
+            continue;
+        }
+        let task = crate::tasks::batch_task(&item)
+            .map_err(|e| with_note(py, e, format!("raised by scenarios[{i}] of hfmc.run_batch")))?;
+        match task {
+            Some(pair) => configs.push(BatchItem::Task(Box::new(pair))),
+            None => {
+                return Err(input_error(format!(
+                    "scenarios[{i}] is a {}, expected an hfmc.scenarios.PolishSphere, an \
+                     hfmc.Task or a pair (task, dict of hfmc.simulate's keywords)",
+                    item.get_type()
+                        .name()
+                        .map(|n| n.to_string())
+                        .unwrap_or_else(|_| "?".into())
+                )));
+            }
+        }
     }
     let total = configs.len();
     let (bar, callback) = match progress {
@@ -838,7 +849,7 @@ pub fn run_batch(
         let (tx, rx) = mpsc::channel::<()>();
         let (configs, options) = (&configs, &options);
         let worker = scope.spawn(move || {
-            let out = run_batch_until(configs, options, report);
+            let out = run_items_until(configs, options, report);
             let _ = tx.send(());
             out
         });

@@ -384,19 +384,25 @@ impl PyTask {
     /// The controller `hfmc.simulate` uses: an `hfmc.HybridController` with the partition
     /// recomputed along q_d every `partition_dt`, the gains and the task's wrench. `None`
     /// keywords take Rust's defaults: kp 10, kd 2√kp (critical), partition_dt 0.3.
-    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report"))]
+    /// `motion` and `force` may be Python callables (`law(ctx) -> tau_u (f,)`,
+    /// `law(ctx) -> tau_lambda (m,)`, `ctx` a dict: the convention of
+    /// `hfmc.HybridController`, `docs/tasks.md`).
+    #[pyo3(signature = (motion=None, force=None, kp=None, kd=None, partition_dt=None, cone="report"))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
         py: Python<'_>,
-        motion: &str,
-        force: &str,
+        motion: Option<&Bound<'_, PyAny>>,
+        force: Option<&Bound<'_, PyAny>>,
         kp: Option<f64>,
         kd: Option<f64>,
         partition_dt: Option<f64>,
         cone: &str,
     ) -> PyResult<PyHybridController> {
-        let options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        let (motion, motion_law) = law_keyword(motion, "motion")?;
+        let (force, force_law) = law_keyword(force, "force")?;
+        let mut options = controller_options(&motion, &force, kp, kd, partition_dt, cone)?;
+        set_laws(&mut options, motion_law, force_law)?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
         let sys = py
@@ -419,6 +425,41 @@ impl PyTask {
             self.inner.path.duration()
         )
     }
+}
+
+/// A `motion=` / `force=` keyword: a law's name, or a Python callable (returned apart, the
+/// name then the default's, which the callable replaces in [`set_laws`]).
+fn law_keyword<'py>(
+    x: Option<&Bound<'py, PyAny>>,
+    what: &str,
+) -> PyResult<(String, Option<Bound<'py, PyAny>>)> {
+    match x {
+        None => Ok(("computed_torque".into(), None)),
+        Some(v) if v.is_none() => Ok(("computed_torque".into(), None)),
+        Some(v) if v.is_callable() => Ok(("computed_torque".into(), Some(v.clone()))),
+        Some(v) => match v.extract::<String>() {
+            Ok(name) => Ok((name, None)),
+            Err(_) => Err(input_error(format!(
+                "{what} must be a law's name or a callable law(ctx), not {}",
+                crate::constraints::type_name(v)
+            ))),
+        },
+    }
+}
+
+/// Python callables as the controller's motion and force laws.
+fn set_laws(
+    options: &mut ControllerOptions,
+    motion: Option<Bound<'_, PyAny>>,
+    force: Option<Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    if let Some(m) = motion {
+        options.laws.motion = Some(crate::control::motion_law_factory(&m)?);
+    }
+    if let Some(f) = force {
+        options.laws.force = Some(crate::control::force_law_factory(&f));
+    }
+    Ok(())
 }
 
 fn controller_options(
@@ -452,6 +493,7 @@ fn controller_options(
         kd,
         partition_dt: partition_dt.unwrap_or(d.partition_dt),
         cone,
+        ..d
     })
 }
 
@@ -515,6 +557,26 @@ pub fn simulate(
     output_dt: Option<f64>,
     plant: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PySimResult> {
+    let options = simulate_options(
+        controller, integrator, rtol, atol, gamma, t_end, output_dt, plant,
+    )?;
+    let task = &task.get().inner;
+    let r = py.detach(|| hfmc_sim::simulate(task, &options));
+    r.map(PySimResult::from).map_err(run_failure_err)
+}
+
+/// The options of `hfmc.simulate`'s keywords (`hfmc.run_batch` reads them too).
+#[allow(clippy::too_many_arguments)]
+fn simulate_options(
+    controller: Option<&Bound<'_, PyAny>>,
+    integrator: Option<&str>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    gamma: Option<f64>,
+    t_end: Option<f64>,
+    output_dt: Option<f64>,
+    plant: Option<&Bound<'_, PyAny>>,
+) -> PyResult<SimOptions> {
     if plant.is_some_and(|p| !p.is_none()) {
         return Err(input_error(
             "plant: only plant=None (the exact model) is supported so far; hfmc.Plant comes \
@@ -550,14 +612,18 @@ pub fn simulate(
                         )));
                     }
                 }
-                controller_options(
-                    &s("motion", "computed_torque")?,
-                    &s("force", "computed_torque")?,
+                let (motion, motion_law) = law_keyword(get("motion")?.as_ref(), "motion")?;
+                let (force, force_law) = law_keyword(get("force")?.as_ref(), "force")?;
+                let mut o = controller_options(
+                    &motion,
+                    &force,
                     f("kp")?,
                     f("kd")?,
                     f("partition_dt")?,
                     &s("cone", "report")?,
-                )?
+                )?;
+                set_laws(&mut o, motion_law, force_law)?;
+                o
             }
             Err(_) => {
                 return Err(input_error(
@@ -581,9 +647,66 @@ pub fn simulate(
         output_dt: output_dt.unwrap_or(d.output_dt),
         ..d
     };
-    let task = &task.get().inner;
-    let r = py.detach(|| hfmc_sim::simulate(task, &options));
-    r.map(PySimResult::from).map_err(run_failure_err)
+    Ok(options)
+}
+
+/// A task of `hfmc.run_batch`: a `Task` (simulated with `hfmc.simulate`'s defaults) or a
+/// pair `(task, options)`, `options` a dict of `hfmc.simulate`'s keywords.
+pub(crate) fn batch_task(item: &Bound<'_, PyAny>) -> PyResult<Option<(Task, SimOptions)>> {
+    if let Ok(task) = item.cast::<PyTask>() {
+        return Ok(Some((
+            task.get().inner.clone(),
+            simulate_options(None, None, None, None, None, None, None, None)?,
+        )));
+    }
+    let Ok(pair) = item.cast::<PyTuple>() else {
+        return Ok(None);
+    };
+    if pair.len() != 2 {
+        return Ok(None);
+    }
+    let Ok(task) = pair.get_item(0)?.cast_into::<PyTask>() else {
+        return Ok(None);
+    };
+    let kw = pair.get_item(1)?;
+    let kw = kw.cast::<PyDict>().map_err(|_| {
+        input_error("a (task, options) pair needs a dict of hfmc.simulate's keywords")
+    })?;
+    const KEYS: [&str; 8] = [
+        "controller",
+        "integrator",
+        "rtol",
+        "atol",
+        "gamma",
+        "t_end",
+        "output_dt",
+        "plant",
+    ];
+    for key in kw.keys() {
+        let key: String = key.extract()?;
+        if !KEYS.contains(&key.as_str()) {
+            return Err(input_error(format!(
+                "'{key}' is not a keyword of hfmc.simulate (expected one of {})",
+                KEYS.join(", ")
+            )));
+        }
+    }
+    let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> {
+        Ok(kw.get_item(k)?.filter(|v| !v.is_none()))
+    };
+    let f = |k: &str| -> PyResult<Option<f64>> { get(k)?.map(|v| finite_float(&v, k)).transpose() };
+    let integrator: Option<String> = get("integrator")?.map(|v| v.extract()).transpose()?;
+    let options = simulate_options(
+        get("controller")?.as_ref(),
+        integrator.as_deref(),
+        f("rtol")?,
+        f("atol")?,
+        f("gamma")?,
+        f("t_end")?,
+        f("output_dt")?,
+        get("plant")?.as_ref(),
+    )?;
+    Ok(Some((task.get().inner.clone(), options)))
 }
 
 /// The defaults Rust fills in for `None` keywords (so tests and stubs can check them).

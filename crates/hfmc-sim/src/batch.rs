@@ -100,17 +100,57 @@ pub fn run_batch_until<P>(
 where
     P: Fn(usize, usize) -> ControlFlow<()> + Sync,
 {
-    let total = configs.len();
+    dispatch_until(configs, options, run_isolated, progress)
+}
+
+/// One run of a mixed batch ([`run_items_until`]): a paper run or a task with its options.
+#[derive(Clone, Debug)]
+pub enum BatchItem {
+    /// [`PolishSphere::run`].
+    Scenario(PolishSphere),
+    /// [`crate::simulate()`] of the task with these options.
+    Task(Box<(Task, SimOptions)>),
+}
+
+/// [`run_batch_until`] over [`BatchItem`]s: paper runs and tasks in one batch (Python's
+/// `hfmc.run_batch`), each outcome that of the item run alone.
+pub fn run_items_until<P>(
+    items: &[BatchItem],
+    options: &BatchOptions,
+    progress: P,
+) -> Vec<Option<RunOutcome>>
+where
+    P: Fn(usize, usize) -> ControlFlow<()> + Sync,
+{
+    let one = |item: &BatchItem| match item {
+        BatchItem::Scenario(config) => run_isolated(config),
+        BatchItem::Task(pair) => run_task_isolated(&pair.0, &pair.1),
+    };
+    dispatch_until(items, options, one, progress)
+}
+
+/// Runs `run` on every item on the pool, calling `progress(done, total)` after each (in
+/// order, never two at once); once it breaks, items not started yet are skipped (`None`).
+fn dispatch_until<T: Sync, P>(
+    items: &[T],
+    options: &BatchOptions,
+    run: impl Fn(&T) -> RunOutcome + Sync + Send,
+    progress: P,
+) -> Vec<Option<RunOutcome>>
+where
+    P: Fn(usize, usize) -> ControlFlow<()> + Sync,
+{
+    let total = items.len();
     if total == 0 {
         return Vec::new();
     }
     let done = Mutex::new(0usize);
     let stop = AtomicBool::new(false);
-    let one = |config: &PolishSphere| -> Option<RunOutcome> {
+    let one = |item: &T| -> Option<RunOutcome> {
         if stop.load(Ordering::Relaxed) {
             return None;
         }
-        let outcome = run_isolated(config);
+        let outcome = run(item);
         // serialise the calls so that `done` reaches the callback in order
         let mut count = done.lock().unwrap_or_else(|e| e.into_inner());
         *count += 1;
@@ -119,7 +159,7 @@ where
         }
         Some(outcome)
     };
-    map_on_pool(configs, options.thread_count(total), one)
+    map_on_pool(items, options.thread_count(total), one)
 }
 
 /// `items.map(one)` in input order on a pool of `threads` threads (in the caller's thread
@@ -191,23 +231,24 @@ pub fn run_task_batch<P>(
 where
     P: Fn(usize, usize) + Sync,
 {
-    let total = tasks.len();
-    if total == 0 {
-        return Vec::new();
-    }
-    let done = Mutex::new(0usize);
-    let one = |(task, opts): &(Task, SimOptions)| {
-        let outcome = catch_unwind(AssertUnwindSafe(|| crate::simulate::simulate(task, opts)))
-            .unwrap_or_else(|payload| {
-                let m = task.constraint.dim().min(task.model.dof());
-                Err(panicked(payload.as_ref(), &task.model, m))
-            });
-        let mut count = done.lock().unwrap_or_else(|e| e.into_inner());
-        *count += 1;
-        progress(*count, total);
-        outcome
-    };
-    map_on_pool(tasks, options.thread_count(total), one)
+    let run = |(task, opts): &(Task, SimOptions)| run_task_isolated(task, opts);
+    dispatch_until(tasks, options, run, |done, total| {
+        progress(done, total);
+        ControlFlow::Continue(())
+    })
+    .into_iter()
+    .map(|r| r.expect("no task is skipped without a ControlFlow::Break"))
+    .collect()
+}
+
+/// [`crate::simulate()`], with a panic turned into an error.
+fn run_task_isolated(task: &Task, opts: &SimOptions) -> RunOutcome {
+    catch_unwind(AssertUnwindSafe(|| crate::simulate::simulate(task, opts))).unwrap_or_else(
+        |payload| {
+            let m = task.constraint.dim().min(task.model.dof());
+            Err(panicked(payload.as_ref(), &task.model, m))
+        },
+    )
 }
 
 /// One variant of `base` per value, `set(&mut variant, value)` applied to a copy of `base`:

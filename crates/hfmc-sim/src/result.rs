@@ -127,6 +127,44 @@ impl SimResult {
         }
     }
 
+    /// Makes room for `rows` more samples in every column (`full`: all of them, else the
+    /// states and solver figures only), so that recording a run grows no vector.
+    pub fn reserve(&mut self, rows: usize, full: bool) {
+        self.t.reserve(rows);
+        self.solver.reserve(rows);
+        for table in [&mut self.q, &mut self.qd] {
+            table.data.reserve(rows * table.width);
+        }
+        if !full {
+            return;
+        }
+        for table in [
+            &mut self.q_ref,
+            &mut self.qd_ref,
+            &mut self.qdd_ref,
+            &mut self.tau,
+            &mut self.tau_motion,
+            &mut self.tau_force,
+            &mut self.lam,
+            &mut self.lam_ref,
+            &mut self.force,
+            &mut self.torque,
+            &mut self.omega,
+            &mut self.position,
+            &mut self.e_u,
+            &mut self.ed_u,
+            &mut self.ref_position,
+            &mut self.ref_rotation,
+            &mut self.ref_twist,
+        ] {
+            table.data.reserve(rows * table.width);
+        }
+        for column in [&mut self.gap, &mut self.axis_angle, &mut self.cone_margin] {
+            column.reserve(rows);
+        }
+        self.partition_index.reserve(rows);
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()

@@ -223,6 +223,7 @@ impl PolishSphere {
                 kd: Some(self.kd),
                 partition_dt: self.partition_dt,
                 cone: ConePolicy::Report,
+                laws: Default::default(),
             },
             integrator: self.integrator,
             rtol: self.rtol,

@@ -288,9 +288,9 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
     v.extend([
         (
             "controller".to_string(),
-            o.controller.motion.name().to_string(),
+            o.controller.motion_name().to_string(),
         ),
-        ("force_law".into(), "computed_torque".into()),
+        ("force_law".into(), o.controller.force_name().into()),
         ("kp".into(), o.controller.kp.to_string()),
         ("kd".into(), o.controller.kd().to_string()),
         ("partition_dt".into(), o.controller.partition_dt.to_string()),
@@ -451,6 +451,7 @@ impl PreparedSimulation {
     ) -> Result<()> {
         let n = self.closed_loop.dof();
         let full = self.options.recording == Recording::Full;
+        r.reserve(times.len(), full);
         for (i, &t) in times.iter().enumerate() {
             let z = &states[i * 2 * n..(i + 1) * 2 * n];
             r.t.push(t);

@@ -223,6 +223,51 @@ impl MotionKind {
     }
 }
 
+/// A law of the user's own making, given by a name and a factory: every controller built
+/// ([`Task::controller_with`]) gets a fresh law from `make` (a law keeps state, e.g. an
+/// integral). Two factories are equal when they are the same `Arc` under the same name.
+pub struct LawFactory<L: ?Sized> {
+    /// The law's name (the log's `controller` / `force_law` entry).
+    pub name: String,
+    /// Makes a fresh law.
+    pub make: Arc<dyn Fn() -> Box<L> + Send + Sync>,
+}
+
+impl<L: ?Sized> Clone for LawFactory<L> {
+    fn clone(&self) -> Self {
+        Self {
+            name: self.name.clone(),
+            make: self.make.clone(),
+        }
+    }
+}
+
+impl<L: ?Sized> PartialEq for LawFactory<L> {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name && Arc::ptr_eq(&self.make, &other.make)
+    }
+}
+
+impl<L: ?Sized> std::fmt::Debug for LawFactory<L> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LawFactory")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Laws that replace the built-in ones of [`ControllerOptions`] (`task.controller(motion=
+/// callable, force=callable)` in Python): `motion` in place of
+/// [`ControllerOptions::motion`] (the gains `kp`, `kd` are then unused), `force` in place
+/// of the force law (38).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CustomLaws {
+    /// The motion law (`τ_u` from a [`hfmc_core::control::MotionContext`]).
+    pub motion: Option<LawFactory<dyn MotionLaw>>,
+    /// The force law (`τ_λ` from a [`hfmc_core::control::ForceContext`]).
+    pub force: Option<LawFactory<dyn ForceLaw>>,
+}
+
 /// Options of [`Task::controller`]; the defaults are those of `docs/tasks.md` (and the
 /// Python signature's).
 #[derive(Clone, Debug, PartialEq)]
@@ -237,6 +282,8 @@ pub struct ControllerOptions {
     pub partition_dt: f64,
     /// What to do with a `λ_d` outside the wrench cone (report).
     pub cone: ConePolicy,
+    /// Laws of the user's own in place of the built-in ones (none).
+    pub laws: CustomLaws,
 }
 
 /// The default `kp` of [`ControllerOptions`].
@@ -257,6 +304,7 @@ impl Default for ControllerOptions {
             kd: None,
             partition_dt: DEFAULT_PARTITION_DT,
             cone: ConePolicy::Report,
+            laws: CustomLaws::default(),
         }
     }
 }
@@ -265,6 +313,22 @@ impl ControllerOptions {
     /// `kd`, or the critical damping of `kp`.
     pub fn kd(&self) -> f64 {
         self.kd.unwrap_or_else(|| critical_damping(self.kp))
+    }
+
+    /// The motion law's name: the custom law's, else [`MotionKind::name`].
+    pub fn motion_name(&self) -> &str {
+        match &self.laws.motion {
+            Some(l) => &l.name,
+            None => self.motion.name(),
+        }
+    }
+
+    /// The force law's name: the custom law's, else `"computed_torque"` (38).
+    pub fn force_name(&self) -> &str {
+        match &self.laws.force {
+            Some(l) => &l.name,
+            None => "computed_torque",
+        }
     }
 }
 
@@ -458,15 +522,20 @@ impl Task {
         }
         let schedule = self.partition_schedule(&sys, reference, options.partition_dt, t_end)?;
         let gains = Gains::diagonal(sys.free_dof(), options.kp, kd)?;
-        let motion: Box<dyn MotionLaw> = match options.motion {
-            MotionKind::ComputedTorque => Box::new(ComputedTorque::new(gains)),
-            MotionKind::AugmentedPd => Box::new(AugmentedPd::new(gains)),
-            MotionKind::PickAndPlace => Box::new(PickAndPlace::new(gains)),
+        let motion: Box<dyn MotionLaw> = match (&options.laws.motion, options.motion) {
+            (Some(custom), _) => (custom.make)(),
+            (None, MotionKind::ComputedTorque) => Box::new(ComputedTorque::new(gains)),
+            (None, MotionKind::AugmentedPd) => Box::new(AugmentedPd::new(gains)),
+            (None, MotionKind::PickAndPlace) => Box::new(PickAndPlace::new(gains)),
+        };
+        let force: Box<dyn ForceLaw> = match &options.laws.force {
+            Some(custom) => (custom.make)(),
+            None => Box::new(ForceComputedTorque),
         };
         let controller = HybridController::new(
             &sys,
             motion,
-            Box::new(ForceComputedTorque) as Box<dyn ForceLaw>,
+            force,
             schedule,
             Box::new(self.wrench.clone()),
             options.cone.clone(),

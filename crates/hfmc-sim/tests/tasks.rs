@@ -7,53 +7,23 @@ mod common;
 
 use std::sync::Arc;
 
-use hfmc_core::constraints::{DiscOnPlane, DiscOnSphere};
-use hfmc_core::control::JointReference;
-use hfmc_sim::paths::{Path, RasterOptions, TaskConstraint, WaypointOptions, raster, waypoints};
+use hfmc_core::constraints::{DiscOnPlane, PointOnSurface};
+use hfmc_core::control::{ComputedTorque, ForceLaw, Gains, JointReference, MotionLaw};
+use hfmc_sim::paths::{
+    ContactKind, Path, RasterOptions, Surface, TaskConstraint, WaypointOptions, raster, waypoints,
+};
 use hfmc_sim::result::SimResult;
 use hfmc_sim::simulate::SimOptions;
-use hfmc_sim::task::{ControllerOptions, Task, TaskWrench};
+use hfmc_sim::task::{ControllerOptions, LawFactory, Task, TaskWrench};
 use hfmc_sim::{Error, simulate};
 use nalgebra::{Vector3, Vector6};
 
-use common::robots::{panda_with_disc, ur5_with_disc, ur5_with_tip};
-use common::surfaces::Cylinder;
+use common::robots::{gantry, ur5_with_tip};
+use common::surfaces::{Cylinder, Plane};
+use common::tasks::{UR5_SEED, panda_sphere_task, ur5_raster_task};
 
 fn max_abs(x: impl Iterator<Item = f64>) -> f64 {
     x.fold(0.0, |a, v| a.max(v.abs()))
-}
-
-/// UR5 "tool down" configuration near the table.
-const UR5_SEED: [f64; 6] = [0.0, -1.9, 1.9, -1.57, -1.57, 0.0];
-
-fn ur5_raster_task() -> Option<Task> {
-    let model = ur5_with_disc()?;
-    let table = TaskConstraint::disc_on_plane(
-        DiscOnPlane::new(Vector3::new(0.0, 0.0, 0.1), Vector3::z(), 0.05).unwrap(),
-    );
-    let pattern = RasterOptions {
-        corner: Vector3::new(0.35, -0.05, 0.1),
-        along: Vector3::x(),
-        across: Vector3::y(),
-        length: 0.15,
-        width: 0.1,
-        spacing: 0.05,
-    };
-    let opts = WaypointOptions {
-        speed: 0.1,
-        ..WaypointOptions::default()
-    };
-    let path = raster(&table, &pattern, &opts).unwrap();
-    let mut task = Task::new(
-        model,
-        table,
-        Arc::new(path),
-        "disc",
-        TaskWrench::Constant(Vector6::new(0.0, 0.0, 15.0, 0.0, 0.0, 0.0)),
-    );
-    task.q_seed = Some(UR5_SEED.to_vec());
-    task.name = "ur5_raster".into();
-    Some(task)
 }
 
 /// The checks of the issue on a full run.
@@ -142,29 +112,11 @@ fn ur5_rasters_a_table_at_15_newtons() {
 
 #[test]
 fn panda_disc_on_a_sphere_with_a_rest_posture() {
-    let Some(model) = panda_with_disc() else {
+    let ramp = TaskWrench::ramp(Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0), 0.0, 0.5).unwrap();
+    let Some(task) = panda_sphere_task(ramp) else {
         return;
     };
-    assert_eq!(model.dof(), 7);
-    let sphere = DiscOnSphere::new(Vector3::new(0.5, 0.0, 0.1), 0.2, 0.01).unwrap();
-    let c = TaskConstraint::disc_on_sphere(sphere);
-    let a0 = Vector3::new(0.5, 0.0, 0.1);
-    let pts = [
-        a0 + Vector3::new(0.0, 0.0, 0.2),
-        a0 + Vector3::new(0.08, 0.05, 0.17),
-        a0 + Vector3::new(-0.05, 0.1, 0.16),
-    ];
-    let path = waypoints(&c, &pts, &WaypointOptions::default()).unwrap();
-    let rest = vec![0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785];
-    let mut task = Task::new(
-        model,
-        c,
-        Arc::new(path),
-        "disc",
-        TaskWrench::ramp(Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0), 0.0, 0.5).unwrap(),
-    );
-    task.q_seed = Some(rest.clone());
-    task.rest_posture = Some(rest.clone());
+    assert_eq!(task.model.dof(), 7);
     let r = simulate(&task, &SimOptions::default()).unwrap();
     check_run("panda sphere", &task, &r, 1e-5);
     // the ramp: λ_d(0) = 0, the full 10 N after 0.5 s
@@ -229,4 +181,162 @@ fn a_path_out_of_reach_is_refused_with_its_time() {
         Err(e) => panic!("expected a refusal naming the time, got {e}"),
         Ok(_) => panic!("a path 1.5 m out is not reachable by a UR5"),
     }
+}
+
+/// The gantry's tip pressing 10 N on a table at z = 0.1 along a raster (three 0.2 m
+/// strokes 5 cm apart at 0.1 m/s peak).
+fn gantry_raster_task() -> Task {
+    let model = gantry();
+    assert_eq!(model.dof(), 3);
+    let (point, normal) = (Vector3::new(0.0, 0.0, 0.1), Vector3::z());
+    let plane = Arc::new(Plane { point, normal });
+    let table = TaskConstraint::with_surface(
+        Arc::new(PointOnSurface::new(plane)),
+        Surface::Plane { point, normal },
+        ContactKind::Point,
+    );
+    let pattern = RasterOptions {
+        corner: Vector3::new(0.2, -0.1, 0.1),
+        along: Vector3::x(),
+        across: Vector3::y(),
+        length: 0.2,
+        width: 0.1,
+        spacing: 0.05,
+    };
+    let opts = WaypointOptions {
+        speed: 0.1,
+        ..WaypointOptions::default()
+    };
+    let path = raster(&table, &pattern, &opts).unwrap();
+    let mut task = Task::new(
+        model,
+        table,
+        Arc::new(path),
+        "tip",
+        TaskWrench::Constant(Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0)),
+    );
+    task.q_seed = Some(vec![0.2, -0.1, -0.25]);
+    task.name = "gantry_raster".into();
+    task
+}
+
+#[test]
+fn a_three_axis_gantry_rasters_a_table_with_a_point_tool() {
+    // n = 3 < 6: the tool's orientation is fixed (the world's axes), and the path's (z the
+    // table's normal, x the heading, no spin) is that orientation, so the least-squares
+    // joint reference follows it exactly
+    let task = gantry_raster_task();
+    // the joint reference: q_d is the tip's position less the fixed offsets, exactly
+    let mut reference = task.joint_reference().unwrap();
+    let d = task.path.duration();
+    for k in 0..=40 {
+        let t = d * k as f64 / 40.0;
+        let (q, qd, _) = reference.eval(t, 3).unwrap();
+        let g = task.path.eval(t).unwrap();
+        let a = g.pose.trans;
+        // a = (q_x, q_y, 0.5 + q_z − 0.15); interpolation error O(h⁶) ≈ 1e-13 m
+        let e = max_abs([q[0] - a.x, q[1] - a.y, q[2] + 0.35 - a.z].into_iter());
+        assert!(e <= 1e-10, "t = {t}: |q_d − IK(g_d)| = {e:e}");
+        // q̇_d is the tip's linear velocity (the body twist's, axes the world's)
+        let v = g.twist.to_vector();
+        let ev = max_abs(qd.iter().zip(&v.as_slice()[..3]).map(|(a, b)| a - b));
+        assert!(ev <= 1e-9, "t = {t}: |q̇_d − v_d| = {ev:e}");
+    }
+    let r = simulate(&task, &SimOptions::default()).unwrap();
+    assert!((r.t.last().unwrap() - d).abs() < 1e-12);
+    check_run("gantry raster", &task, &r, 1e-5);
+    for i in 0..r.len() {
+        assert!((r.force.row(i)[2] - 10.0).abs() < 1e-8);
+    }
+}
+
+/// A law that delegates to another and counts its calls.
+struct Counting<L> {
+    inner: L,
+    calls: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl<L: MotionLaw> MotionLaw for Counting<L> {
+    fn name(&self) -> &str {
+        "counting_ct"
+    }
+    fn compute(
+        &mut self,
+        ctx: &hfmc_core::control::MotionContext<'_>,
+        tau_u: &mut nalgebra::DVector<f64>,
+    ) -> hfmc_core::Result<()> {
+        self.calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.inner.compute(ctx, tau_u)
+    }
+}
+
+/// `τ_λ = C_λ q̇ + N_λ − 2 λ_d`: (38) asking for twice the force.
+struct Double;
+
+impl ForceLaw for Double {
+    fn name(&self) -> &str {
+        "double"
+    }
+    fn compute(
+        &mut self,
+        ctx: &hfmc_core::control::ForceContext<'_>,
+        tau_lambda: &mut nalgebra::DVector<f64>,
+    ) -> hfmc_core::Result<()> {
+        tau_lambda.copy_from(ctx.c_lambda_q_dot_plus_n_lambda);
+        *tau_lambda -= ctx.lambda_ref * 2.0;
+        Ok(())
+    }
+}
+
+#[test]
+fn custom_laws_replace_the_built_in_ones() {
+    let task = gantry_raster_task();
+    let base = SimOptions {
+        t_end: Some(1.0),
+        ..SimOptions::default()
+    };
+    let builtin = simulate(&task, &base).unwrap();
+    // a custom motion law re-implementing (37): the same run, bit for bit
+    let calls = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let c = calls.clone();
+    let mut o = base.clone();
+    o.controller.laws.motion = Some(LawFactory {
+        name: "counting_ct".into(),
+        make: Arc::new(move || {
+            let gains = Gains::diagonal(2, 10.0, 2.0 * 10f64.sqrt()).unwrap();
+            Box::new(Counting {
+                inner: ComputedTorque::new(gains),
+                calls: c.clone(),
+            }) as Box<dyn MotionLaw>
+        }),
+    });
+    let custom = simulate(&task, &o).unwrap();
+    assert!(calls.load(std::sync::atomic::Ordering::Relaxed) >= custom.stats.rhs_evals as usize);
+    assert_eq!(custom.q, builtin.q);
+    assert_eq!(custom.tau, builtin.tau);
+    let meta = |r: &SimResult, k: &str| {
+        r.metadata
+            .iter()
+            .find(|(key, _)| key == k)
+            .unwrap()
+            .1
+            .clone()
+    };
+    assert_eq!(meta(&custom, "controller"), "counting_ct");
+    assert_eq!(meta(&custom, "force_law"), "computed_torque");
+    // a custom force law: (38) asking for 2 λ_d gives λ = 2 λ_d on the exact model
+    let mut o = base.clone();
+    o.controller.laws.force = Some(LawFactory {
+        name: "double".into(),
+        make: Arc::new(|| Box::new(Double) as Box<dyn ForceLaw>),
+    });
+    let doubled = simulate(&task, &o).unwrap();
+    assert_eq!(meta(&doubled, "force_law"), "double");
+    for i in 0..doubled.len() {
+        assert!((doubled.force.row(i)[2] - 20.0).abs() < 1e-8);
+    }
+    // the controller handed out uses the same laws
+    let ctl = task.controller(&o.controller).unwrap();
+    assert_eq!(ctl.controller().force_law().name(), "double");
 }

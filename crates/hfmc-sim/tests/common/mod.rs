@@ -1,2 +1,3 @@
 pub mod robots;
 pub mod surfaces;
+pub mod tasks;

@@ -75,3 +75,23 @@ impl ImplicitSurface for Torus {
         Ok(m / self.small)
     }
 }
+
+/// The plane through `point` with unit normal `normal` as an implicit surface
+/// `ψ = n·(a − p)` (for a point tool: `PointOnSurface` on a table).
+#[derive(Clone, Debug)]
+pub struct Plane {
+    pub point: Vector3<f64>,
+    pub normal: Vector3<f64>,
+}
+
+impl ImplicitSurface for Plane {
+    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
+        Ok(self.normal.dot(&(a - self.point)))
+    }
+    fn gradient(&self, _a: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
+        Ok(self.normal)
+    }
+    fn hessian(&self, _a: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
+        Ok(Matrix3::zeros())
+    }
+}
