@@ -356,7 +356,9 @@ impl PathJointReference {
                     x.iter().zip(d).map(|(a, b)| a + c * b).collect()
                 };
                 let k1v = qd.clone();
-                let k1a = f(&mut dynamics, t0, false, &q, &qd)?;
+                // the stage at t0 is the q̈ just stored with the knot at t0 (the same path
+                // sample, right limit, and the same projected (q, q̇)): reuse it
+                let k1a = DVector::from_column_slice(&out.qdd[out.qdd.len() - nn..]);
                 let q2 = add(&q, &k1v, 0.5 * h);
                 let v2 = add(&qd, k1a.as_slice(), 0.5 * h);
                 let k2a = f(&mut dynamics, t0 + 0.5 * h, false, &q2, &v2)?;
