@@ -14,7 +14,9 @@
   :class:`hfmc.SimResult`. If the integrator gives up part way it raises
   :class:`hfmc.SolverError` whose attribute ``partial`` is the ``SimResult`` recorded up to
   the failure (``err.partial.save_mcap(path)`` still works).
-- :func:`run_batch` runs many configurations in parallel (a local thread pool,
+- :func:`run_batch` (also ``hfmc.run_batch``) runs many configurations in parallel — paper
+  runs, and tasks (``hfmc.Task``) or ``(task, dict of hfmc.simulate's keywords)`` pairs
+  (``docs/tasks.md``) — (a local thread pool,
   ``threads=None`` for one thread per core, the GIL released) and returns their results in
   input order, each bit for bit equal to the same configuration run alone.
   ``progress=True`` draws a text bar on ``sys.stderr``, ``False`` none, and a callable is

@@ -638,6 +638,13 @@ impl IkSolver {
         Ok(self.sigma_min_of_jac())
     }
 
+    /// `σ_min` of a Jacobian `j` (6×n) of this solver's frame, computed as
+    /// [`sigma_min`](Self::sigma_min) does at the `q` where `j` was evaluated.
+    pub fn sigma_min_of(&mut self, j: &nalgebra::DMatrix<f64>) -> f64 {
+        self.jac.copy_from(j);
+        self.sigma_min_of_jac()
+    }
+
     fn sigma_min_of_jac(&self) -> f64 {
         let n = self.n;
         let j = &self.jac;

@@ -82,6 +82,9 @@ struct Dynamics<'a> {
     rest: Option<DVector<f64>>,
     kp: f64,
     kd: f64,
+    /// `(q, J(q), J_W⁺(q))` of the last [`Self::jacobian_pinv`]: a knot asks for them at
+    /// the same `q` three times (velocity projection, `q̈`, `σ_min`).
+    cache: Option<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)>,
 }
 
 impl Dynamics<'_> {
@@ -89,6 +92,20 @@ impl Dynamics<'_> {
     fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>> {
         let j = frame_jacobian(self.model, &mut self.data, q, self.frame)?;
         Ok(DMatrix::from_iterator(6, self.n, j.iter().copied()))
+    }
+
+    /// `(J, J_W⁺)` at `q`, from the cache when `q` is the last one asked for (the same
+    /// values: both are functions of `q` alone).
+    fn jacobian_pinv(&mut self, q: &[f64], t: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+        if let Some((cq, j, p)) = &self.cache
+            && cq.as_slice() == q
+        {
+            return Ok((j.clone(), p.clone()));
+        }
+        let j = self.jacobian(q)?;
+        let p = self.pinv(&j, t)?;
+        self.cache = Some((q.to_vec(), j.clone(), p.clone()));
+        Ok((j, p))
     }
 
     /// `J_W⁺` (n×6).
@@ -119,8 +136,7 @@ impl Dynamics<'_> {
     /// `q̈` of the reference dynamics at `(q, q̇)` for the path sample `s`.
     fn qdd(&mut self, t: f64, s: &PoseSample, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
         let n = self.n;
-        let j = self.jacobian(q)?;
-        let p = self.pinv(&j, t)?;
+        let (j, p) = self.jacobian_pinv(q, t)?;
         let jdqd = frame_jdot_qdot(self.model, &mut self.data, q, qd, self.frame)?;
         let b: Vector6<f64> = s.twist_dot.to_vector() - jdqd;
         let mut a = &p * DVector::from_column_slice(b.as_slice());
@@ -147,8 +163,7 @@ impl Dynamics<'_> {
         q: &[f64],
         qd: &mut [f64],
     ) -> Result<()> {
-        let j = self.jacobian(q)?;
-        let p = self.pinv(&j, t)?;
+        let (j, p) = self.jacobian_pinv(q, t)?;
         let v = DVector::from_column_slice(s.twist.to_vector().as_slice());
         let qdv = DVector::from_column_slice(qd);
         let r = &v - &j * &qdv;
@@ -192,6 +207,24 @@ impl PathJointReference {
         rest: Option<&[f64]>,
         options: &ReferenceOptions,
     ) -> Result<Self> {
+        Self::new_until(model, frame, path, q_seed, rest, options, path.duration())
+    }
+
+    /// [`new`](Self::new) over `[0, t_stop]` only: the knots are those of the whole
+    /// path's reference up to the first knot at or after `t_stop` (so on `[0, t_stop]` it
+    /// equals the whole path's reference bit for bit); beyond the last knot it is that
+    /// knot's Taylor polynomial. A simulation to `t_end` builds no more than it uses.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new_until(
+        model: &Model,
+        frame: FrameId,
+        path: &dyn Path,
+        q_seed: &[f64],
+        rest: Option<&[f64]>,
+        options: &ReferenceOptions,
+        t_stop: f64,
+    ) -> Result<Self> {
+        hfmc_core::error::check_finite("t_stop", &[t_stop])?;
         let n = model.dof();
         hfmc_core::error::check_vector("q_seed", q_seed, n)?;
         crate::paths::check_positive("grid_step", options.grid_step)?;
@@ -259,6 +292,7 @@ impl PathJointReference {
             rest,
             kp: options.null_kp,
             kd,
+            cache: None,
         };
         // q(0): damped Newton from the seed, then (n > 6) drawn to the rest posture
         let s0 = path.eval(0.0)?;
@@ -314,7 +348,9 @@ impl PathJointReference {
          -> Result<()> {
             let s = sample(path, t, left)?;
             let a = dyn_.qdd(t, &s, q, qd)?;
-            let sigma = ik.sigma_min(q)?;
+            // J(q) of the q̈ just computed
+            let (j, _) = dyn_.jacobian_pinv(q, t)?;
+            let sigma = ik.sigma_min_of(&j);
             if sigma < options.min_sigma {
                 return Err(Error::SingularPath {
                     t,
@@ -331,7 +367,7 @@ impl PathJointReference {
         };
         push(&mut out, &mut dynamics, &mut ik, 0.0, false, &q, &qd)?;
         let nn = n;
-        for (pi, w) in pieces.windows(2).enumerate() {
+        'pieces: for (pi, w) in pieces.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
             let steps = (((b - a) / options.grid_step) - 1e-9).ceil().max(1.0) as usize;
             for k in 1..=steps {
@@ -381,6 +417,9 @@ impl PathJointReference {
                 if last_of_piece {
                     // the right limit at the breakpoint
                     push(&mut out, &mut dynamics, &mut ik, t1, false, &q, &qd)?;
+                }
+                if t1 >= t_stop {
+                    break 'pieces;
                 }
             }
         }

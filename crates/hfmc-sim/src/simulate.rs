@@ -209,7 +209,7 @@ pub fn prepare(
         }
         .into());
     }
-    let mut reference = task.joint_reference()?;
+    let mut reference = task.joint_reference_until(t_end)?;
     let ctl = task.controller_with(&mut reference, &options.controller, t_end)?;
     let mut discontinuities: Vec<f64> = ctl
         .controller()

@@ -443,19 +443,27 @@ impl Task {
     /// or the task's own. Checks that the path stays on the constraint manifold
     /// (`|Ψ(g_d)| ≤ 1e-9` at the knots; a custom path may not).
     pub fn joint_reference(&self) -> Result<TaskReference> {
+        self.joint_reference_until(self.path.duration())
+    }
+
+    /// [`joint_reference`](Self::joint_reference) built over `[0, t_end]` only (see
+    /// [`PathJointReference::new_until`]: equal to the whole one there, bit for bit); a
+    /// custom reference is the task's own.
+    pub fn joint_reference_until(&self, t_end: f64) -> Result<TaskReference> {
         self.validate()?;
         if let Some(f) = &self.joint_reference_factory {
             return Ok(TaskReference::Custom(f(self)?));
         }
         let n = self.model.dof();
         let seed = self.q_seed.clone().unwrap_or_else(|| vec![0.0; n]);
-        let r = PathJointReference::new(
+        let r = PathJointReference::new_until(
             &self.model,
             self.frame_id()?,
             self.path.as_ref(),
             &seed,
             self.rest_posture.as_deref(),
             &self.reference_options,
+            t_end,
         )?;
         let c = self.constraint.constraint();
         let mut psi = vec![0.0; c.dim()];

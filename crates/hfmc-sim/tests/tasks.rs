@@ -242,6 +242,16 @@ fn a_three_axis_gantry_rasters_a_table_with_a_point_tool() {
         let ev = max_abs(qd.iter().zip(&v.as_slice()[..3]).map(|(a, b)| a - b));
         assert!(ev <= 1e-9, "t = {t}: |q̇_d − v_d| = {ev:e}");
     }
+    // the reference a shorter run builds is the whole one on its span, bit for bit
+    let mut part = task.joint_reference_until(2.0).unwrap();
+    for k in 0..=50 {
+        let t = 2.0 * k as f64 / 50.0;
+        assert_eq!(
+            part.eval(t, 3).unwrap(),
+            reference.eval(t, 3).unwrap(),
+            "t = {t}"
+        );
+    }
     let r = simulate(&task, &SimOptions::default()).unwrap();
     assert!((r.t.last().unwrap() - d).abs() < 1e-12);
     check_run("gantry raster", &task, &r, 1e-5);
