@@ -18,6 +18,7 @@ from ._hfmc import (
     ModelWarning,
     JointReference,
     Path,
+    Plant,
     PointOnSurface,
     Robot,
     SimResult,
@@ -27,7 +28,7 @@ from ._hfmc import (
     simulate,
     solve_ivp,
 )
-from . import paths, plot, scenarios
+from . import paths, plot, scenarios, sweep
 
 __all__ = [
     "ConstrainedRobot",
@@ -41,6 +42,7 @@ __all__ = [
     "ModelError",
     "ModelWarning",
     "Path",
+    "Plant",
     "PointOnSurface",
     "Robot",
     "SimResult",
@@ -53,4 +55,5 @@ __all__ = [
     "scenarios",
     "simulate",
     "solve_ivp",
+    "sweep",
 ]

@@ -6,6 +6,9 @@ mod control;
 mod conversions;
 mod errors;
 mod integrators;
+mod perturbing;
+mod pickling;
+mod plant;
 mod robot;
 mod scenarios;
 mod tasks;
@@ -38,5 +41,6 @@ fn _hfmc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tasks::custom, m)?)?;
     m.add_function(wrap_pyfunction!(tasks::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(tasks::task_defaults, m)?)?;
+    m.add_class::<plant::PyPlant>()?;
     Ok(())
 }

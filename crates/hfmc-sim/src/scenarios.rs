@@ -223,7 +223,7 @@ impl PolishSphere {
                 kd: Some(self.kd),
                 partition_dt: self.partition_dt,
                 cone: ConePolicy::Report,
-                laws: Default::default(),
+                ..ControllerOptions::default()
             },
             integrator: self.integrator,
             rtol: self.rtol,
@@ -235,6 +235,9 @@ impl PolishSphere {
             q0: None,
             // q̇(0) = 0: everything on the reference but the disc's spin
             qd0: Some(vec![0.0; 6]),
+            plant: None,
+            control_rate: None,
+            delay: 0,
         };
         Ok((task, options))
     }

@@ -26,8 +26,9 @@ use nalgebra::{DVector, Vector6};
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
-    AugmentedPd, ComputedTorque, ConePolicy, ControlOutput, ForceComputedTorque, ForceLaw, Gains,
-    HybridController, JointReference, MotionLaw, PickAndPlace, WrenchField,
+    AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
+    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference, MotionLaw,
+    PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -223,6 +224,84 @@ impl MotionKind {
     }
 }
 
+/// The PI force law's options ([`ForcePi`] with scalar gains on every row).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PiOptions {
+    /// `K_F = kf·I` ([`hfmc_core::control::DEFAULT_KF`] = 0.2).
+    pub kf: f64,
+    /// `K_I = ki·I`, 1/s ([`hfmc_core::control::DEFAULT_KI`] = 50).
+    pub ki: f64,
+    /// The integral's clamp on every row, N·s ([`hfmc_core::control::DEFAULT_Z_MAX`] = 1).
+    pub z_max: f64,
+    /// The contact-loss option ([`ContactLoss`]; `None`: off).
+    pub contact_loss: Option<ContactLoss>,
+}
+
+impl Default for PiOptions {
+    fn default() -> Self {
+        Self {
+            kf: hfmc_core::control::DEFAULT_KF,
+            ki: hfmc_core::control::DEFAULT_KI,
+            z_max: hfmc_core::control::DEFAULT_Z_MAX,
+            contact_loss: None,
+        }
+    }
+}
+
+impl PiOptions {
+    /// The law for `m` rows. Checks the gains against what no sampling period makes
+    /// stable: `|kf| < 1` and `ki ≥ 0` (see [`ForcePi`]); the bound on `ki h` needs the
+    /// period: [`ForcePi::check_sampled_stability`].
+    ///
+    /// # Errors
+    /// [`hfmc_core::Error::InvalidParameter`] naming `kf`, `ki`, `z_max` or the
+    /// contact-loss field.
+    pub fn law(&self, m: usize) -> Result<ForcePi> {
+        if !(self.kf.is_finite() && self.kf.abs() < 1.0) {
+            return Err(hfmc_core::Error::InvalidParameter {
+                what: "kf".into(),
+                reason: format!(
+                    "is {}, needs |kf| < 1 (the sampled force loop is unstable otherwise at                      any control rate)",
+                    self.kf
+                ),
+            }
+            .into());
+        }
+        if !(self.ki.is_finite() && self.ki >= 0.0) {
+            return Err(hfmc_core::Error::InvalidParameter {
+                what: "ki".into(),
+                reason: format!("is {}, needs finite and ≥ 0 (1/s)", self.ki),
+            }
+            .into());
+        }
+        let law = ForcePi::diagonal(m, self.kf, self.ki, self.z_max)?;
+        Ok(match self.contact_loss {
+            Some(cl) => law.with_contact_loss(cl)?,
+            None => law,
+        })
+    }
+}
+
+/// The force law of a task's controller.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ForceKind {
+    /// Computed torque (38), feedforward only (the paper's; the default).
+    #[default]
+    ComputedTorque,
+    /// (38) with a PI loop on the measured force ([`ForcePi`]).
+    Pi(PiOptions),
+}
+
+impl ForceKind {
+    /// `"computed_torque"` or `"pi"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::ComputedTorque => "computed_torque",
+            Self::Pi(_) => "pi",
+        }
+    }
+}
+
 /// A law of the user's own making, given by a name and a factory: every controller built
 /// ([`Task::controller_with`]) gets a fresh law from `make` (a law keeps state, e.g. an
 /// integral). Two factories are equal when they are the same `Arc` under the same name.
@@ -282,6 +361,10 @@ pub struct ControllerOptions {
     pub partition_dt: f64,
     /// What to do with a `λ_d` outside the wrench cone (report).
     pub cone: ConePolicy,
+    /// The force law (computed torque (38)).
+    pub force: ForceKind,
+    /// A feedforward of the contact's friction ([`FrictionCompensation`]; `None`: off).
+    pub friction_compensation: Option<FrictionCompensation>,
     /// Laws of the user's own in place of the built-in ones (none).
     pub laws: CustomLaws,
 }
@@ -304,6 +387,8 @@ impl Default for ControllerOptions {
             kd: None,
             partition_dt: DEFAULT_PARTITION_DT,
             cone: ConePolicy::Report,
+            force: ForceKind::ComputedTorque,
+            friction_compensation: None,
             laws: CustomLaws::default(),
         }
     }
@@ -323,11 +408,11 @@ impl ControllerOptions {
         }
     }
 
-    /// The force law's name: the custom law's, else `"computed_torque"` (38).
+    /// The force law's name: the custom law's, else [`ForceKind::name`].
     pub fn force_name(&self) -> &str {
         match &self.laws.force {
             Some(l) => &l.name,
-            None => "computed_torque",
+            None => self.force.name(),
         }
     }
 }
@@ -375,6 +460,17 @@ impl TaskController {
     /// The hybrid controller.
     pub fn controller(&self) -> &BoxedController {
         &self.controller
+    }
+
+    /// The hybrid controller, mutable (to set its measured wrench or friction feedforward).
+    pub fn controller_mut(&mut self) -> &mut BoxedController {
+        &mut self.controller
+    }
+
+    /// The force/torque sensor's latest reading for the following steps
+    /// ([`HybridController::set_measured_wrench`]; the PI law's `λ_meas`).
+    pub fn set_measured_wrench(&mut self, wrench: Option<Vector6<f64>>) {
+        self.controller.set_measured_wrench(wrench);
     }
 
     /// The options it was built with.
@@ -536,11 +632,12 @@ impl Task {
             (None, MotionKind::AugmentedPd) => Box::new(AugmentedPd::new(gains)),
             (None, MotionKind::PickAndPlace) => Box::new(PickAndPlace::new(gains)),
         };
-        let force: Box<dyn ForceLaw> = match &options.laws.force {
-            Some(custom) => (custom.make)(),
-            None => Box::new(ForceComputedTorque),
+        let force: Box<dyn ForceLaw> = match (&options.laws.force, &options.force) {
+            (Some(custom), _) => (custom.make)(),
+            (None, ForceKind::ComputedTorque) => Box::new(ForceComputedTorque),
+            (None, ForceKind::Pi(pi)) => Box::new(pi.law(sys.dim())?),
         };
-        let controller = HybridController::new(
+        let mut controller = HybridController::new(
             &sys,
             motion,
             force,
@@ -548,6 +645,7 @@ impl Task {
             Box::new(self.wrench.clone()),
             options.cone.clone(),
         )?;
+        controller.set_friction_compensation(options.friction_compensation)?;
         Ok(TaskController {
             sys,
             controller,
