@@ -483,13 +483,16 @@ impl PyTask {
     /// or a dict) adds the approach mode. `friction_compensation` (μ or a dict): the
     /// friction feedforward. `motion_ki` (1/s³): integral action on the motion error
     /// (sampled control only; stable for motion_ki < kp·kd).
-    #[pyo3(signature = (motion="computed_torque", force="computed_torque", kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None, motion_ki=None))]
+    /// `motion` and `force` may be Python callables (`law(ctx) -> tau_u (f,)`,
+    /// `law(ctx) -> tau_lambda (m,)`, `ctx` a dict: the convention of
+    /// `hfmc.HybridController`, `docs/tasks.md`).
+    #[pyo3(signature = (motion=None, force=None, kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None, motion_ki=None))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
         py: Python<'_>,
-        motion: &str,
-        force: &str,
+        motion: Option<&Bound<'_, PyAny>>,
+        force: Option<&Bound<'_, PyAny>>,
         kp: Option<f64>,
         kd: Option<f64>,
         partition_dt: Option<f64>,
@@ -501,7 +504,10 @@ impl PyTask {
         friction_compensation: Option<&Bound<'_, PyAny>>,
         motion_ki: Option<f64>,
     ) -> PyResult<PyHybridController> {
-        let mut options = controller_options(motion, force, kp, kd, partition_dt, cone)?;
+        let (motion, motion_law) = law_keyword(motion, "motion")?;
+        let (force, force_law) = law_keyword(force, "force")?;
+        let mut options = controller_options(&motion, &force, kp, kd, partition_dt, cone)?;
+        set_laws(&mut options, motion_law, force_law)?;
         force_options(
             &mut options,
             kf,
@@ -551,6 +557,41 @@ impl PyTask {
             self.inner.path.duration()
         )
     }
+}
+
+/// A `motion=` / `force=` keyword: a law's name, or a Python callable (returned apart, the
+/// name then the default's, which the callable replaces in [`set_laws`]).
+fn law_keyword<'py>(
+    x: Option<&Bound<'py, PyAny>>,
+    what: &str,
+) -> PyResult<(String, Option<Bound<'py, PyAny>>)> {
+    match x {
+        None => Ok(("computed_torque".into(), None)),
+        Some(v) if v.is_none() => Ok(("computed_torque".into(), None)),
+        Some(v) if v.is_callable() => Ok(("computed_torque".into(), Some(v.clone()))),
+        Some(v) => match v.extract::<String>() {
+            Ok(name) => Ok((name, None)),
+            Err(_) => Err(input_error(format!(
+                "{what} must be a law's name or a callable law(ctx), not {}",
+                crate::constraints::type_name(v)
+            ))),
+        },
+    }
+}
+
+/// Python callables as the controller's motion and force laws.
+fn set_laws(
+    options: &mut ControllerOptions,
+    motion: Option<Bound<'_, PyAny>>,
+    force: Option<Bound<'_, PyAny>>,
+) -> PyResult<()> {
+    if let Some(m) = motion {
+        options.laws.motion = Some(crate::control::motion_law_factory(&m)?);
+    }
+    if let Some(f) = force {
+        options.laws.force = Some(crate::control::force_law_factory(&f));
+    }
+    Ok(())
 }
 
 fn controller_options(
@@ -701,6 +742,49 @@ pub fn simulate(
     control_rate: Option<f64>,
     delay: usize,
 ) -> PyResult<PySimResult> {
+    let (options, plant_errors) = simulate_options(
+        controller,
+        integrator,
+        rtol,
+        atol,
+        gamma,
+        t_end,
+        output_dt,
+        plant,
+        control_rate,
+        delay,
+    )?;
+    let task = &task.get().inner;
+    if let Some(slot) = &plant_errors
+        && let Ok(mut s) = slot.lock()
+    {
+        *s = None;
+    }
+    let r = py.detach(|| hfmc_sim::simulate(task, &options));
+    if r.is_err()
+        && let Some(slot) = &plant_errors
+        && let Some(err) = slot.lock().ok().and_then(|mut s| s.take())
+    {
+        return Err(err);
+    }
+    r.map(PySimResult::from).map_err(run_failure_err)
+}
+
+/// The options of `hfmc.simulate`'s keywords (`hfmc.run_batch` reads them too), and the
+/// plant's slot for the exception of a Python callback.
+#[allow(clippy::too_many_arguments)]
+fn simulate_options(
+    controller: Option<&Bound<'_, PyAny>>,
+    integrator: Option<&str>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    gamma: Option<f64>,
+    t_end: Option<f64>,
+    output_dt: Option<f64>,
+    plant: Option<&Bound<'_, PyAny>>,
+    control_rate: Option<f64>,
+    delay: usize,
+) -> PyResult<(SimOptions, Option<crate::plant::ErrorSlot>)> {
     let (plant, plant_errors) = match plant {
         Some(p) if !p.is_none() => match p.cast::<PyPlant>() {
             Ok(p) => {
@@ -753,14 +837,17 @@ pub fn simulate(
                         )));
                     }
                 }
+                let (motion, motion_law) = law_keyword(get("motion")?.as_ref(), "motion")?;
+                let (force, force_law) = law_keyword(get("force")?.as_ref(), "force")?;
                 let mut o = controller_options(
-                    &s("motion", "computed_torque")?,
-                    &s("force", "computed_torque")?,
+                    &motion,
+                    &force,
                     f("kp")?,
                     f("kd")?,
                     f("partition_dt")?,
                     &s("cone", "report")?,
                 )?;
+                set_laws(&mut o, motion_law, force_law)?;
                 force_options(
                     &mut o,
                     f("kf")?,
@@ -809,20 +896,74 @@ pub fn simulate(
         delay,
         ..d
     };
-    let task = &task.get().inner;
-    if let Some(slot) = &plant_errors
-        && let Ok(mut s) = slot.lock()
-    {
-        *s = None;
+    Ok((options, plant_errors))
+}
+
+/// A task of `hfmc.run_batch`: a `Task` (simulated with `hfmc.simulate`'s defaults) or a
+/// pair `(task, options)`, `options` a dict of `hfmc.simulate`'s keywords.
+pub(crate) fn batch_task(item: &Bound<'_, PyAny>) -> PyResult<Option<(Task, SimOptions)>> {
+    if let Ok(task) = item.cast::<PyTask>() {
+        return Ok(Some((
+            task.get().inner.clone(),
+            simulate_options(None, None, None, None, None, None, None, None, None, 0)?.0,
+        )));
     }
-    let r = py.detach(|| hfmc_sim::simulate(task, &options));
-    if r.is_err()
-        && let Some(slot) = &plant_errors
-        && let Some(err) = slot.lock().ok().and_then(|mut s| s.take())
-    {
-        return Err(err);
+    let Ok(pair) = item.cast::<PyTuple>() else {
+        return Ok(None);
+    };
+    if pair.len() != 2 {
+        return Ok(None);
     }
-    r.map(PySimResult::from).map_err(run_failure_err)
+    let Ok(task) = pair.get_item(0)?.cast_into::<PyTask>() else {
+        return Ok(None);
+    };
+    let kw = pair.get_item(1)?;
+    let kw = kw.cast::<PyDict>().map_err(|_| {
+        input_error("a (task, options) pair needs a dict of hfmc.simulate's keywords")
+    })?;
+    const KEYS: [&str; 10] = [
+        "controller",
+        "integrator",
+        "rtol",
+        "atol",
+        "gamma",
+        "t_end",
+        "output_dt",
+        "plant",
+        "control_rate",
+        "delay",
+    ];
+    for key in kw.keys() {
+        let key: String = key.extract()?;
+        if !KEYS.contains(&key.as_str()) {
+            return Err(input_error(format!(
+                "'{key}' is not a keyword of hfmc.simulate (expected one of {})",
+                KEYS.join(", ")
+            )));
+        }
+    }
+    let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> {
+        Ok(kw.get_item(k)?.filter(|v| !v.is_none()))
+    };
+    let f = |k: &str| -> PyResult<Option<f64>> { get(k)?.map(|v| finite_float(&v, k)).transpose() };
+    let integrator: Option<String> = get("integrator")?.map(|v| v.extract()).transpose()?;
+    let options = simulate_options(
+        get("controller")?.as_ref(),
+        integrator.as_deref(),
+        f("rtol")?,
+        f("atol")?,
+        f("gamma")?,
+        f("t_end")?,
+        f("output_dt")?,
+        get("plant")?.as_ref(),
+        f("control_rate")?,
+        get("delay")?
+            .map(|v| v.extract::<usize>())
+            .transpose()?
+            .unwrap_or(0),
+    )?
+    .0;
+    Ok(Some((task.get().inner.clone(), options)))
 }
 
 /// The defaults Rust fills in for `None` keywords (so tests and stubs can check them).

@@ -236,7 +236,7 @@ pub fn prepare(
         }
         .into());
     }
-    let mut reference = task.joint_reference()?;
+    let mut reference = task.joint_reference_until(t_end)?;
     let ctl = task.controller_with(&mut reference, &options.controller, t_end)?;
     let mut discontinuities: Vec<f64> = ctl
         .controller()
@@ -358,9 +358,9 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
     v.extend([
         (
             "controller".to_string(),
-            o.controller.motion.name().to_string(),
+            o.controller.motion_name().to_string(),
         ),
-        ("force_law".into(), o.controller.force.name().into()),
+        ("force_law".into(), o.controller.force_name().into()),
         ("kp".into(), o.controller.kp.to_string()),
         ("kd".into(), o.controller.kd().to_string()),
         ("partition_dt".into(), o.controller.partition_dt.to_string()),
@@ -650,6 +650,7 @@ impl PreparedSimulation {
         };
         let n = closed_loop.dof();
         let full = self.options.recording == Recording::Full;
+        r.reserve(times.len(), full);
         for (i, &t) in times.iter().enumerate() {
             let z = &states[i * 2 * n..(i + 1) * 2 * n];
             r.t.push(t);

@@ -116,3 +116,15 @@ pub fn panda_with_disc() -> Option<Model> {
         &[("panda_finger_joint1", 0.02), ("panda_finger_joint2", 0.02)],
     ))
 }
+
+/// `tests/data/gantry.urdf` (also read by `python/tests/test_task_laws.py`): a 3-axis
+/// Cartesian gantry (prismatic x, y, z, 0.6 m of travel each; carriages of 8, 5
+/// and 2 kg) with a stylus whose `tip` frame sits 0.15 m below the z carriage, its axes
+/// those of the world (z up: the outward normal of a horizontal table), so the tool's
+/// orientation is fixed and matches a path on a horizontal plane with heading x.
+pub const GANTRY_URDF: &str = include_str!("../data/gantry.urdf");
+
+/// The gantry of [`GANTRY_URDF`] (3 DOF, frame `tip`).
+pub fn gantry() -> Model {
+    load(GANTRY_URDF, &[])
+}
