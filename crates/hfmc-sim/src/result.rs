@@ -9,7 +9,8 @@ use hfmc_core::spatial::Se3;
 use crate::error::Result;
 use crate::log::scene::{self, RunScene, SceneFrame, SceneSurface};
 use crate::log::{
-    ContactSample, FramePose, LogSample, McapLogger, ReferenceSample, RunMetadata,
+    ContactSample, FramePose, LogEvent, LogEventKind, LogOptions, LogSample, McapLogger,
+    PlantSample, ReferenceSample, RunMetadata,
     SCHEMA_JOINT_STATES, SCHEMA_SCENE_UPDATE, SolverSample as LogSolverSample, TorqueSample,
     TrackingSample,
 };
@@ -230,7 +231,11 @@ impl SimResult {
             });
         }
         let meta: RunMetadata = self.metadata.iter().cloned().collect();
-        let mut logger = McapLogger::create(path.as_ref(), &meta)?;
+        let plant = self.has_plant_record();
+        let mut logger =
+            McapLogger::create_with_options(path.as_ref(), &meta, LogOptions::default().plant(plant))?;
+        let events = if plant { self.log_events() } else { Vec::new() };
+        let mut next_event = 0;
         let mut data = hfmc_core::Data::new(&self.model);
         let plan = tf_plan(&self.model);
         let mut poses: Vec<FramePose> = Vec::with_capacity(plan.len());
@@ -291,11 +296,88 @@ impl SimResult {
                 },
                 frames: &poses,
             };
-            logger.log(&sample)?;
+            if plant {
+                // the events up to this sample go before it (time order in the file)
+                while next_event < events.len() && events[next_event].t <= self.t[i] {
+                    logger.log_event(&events[next_event])?;
+                    next_event += 1;
+                }
+                let w = self.measured_wrench.row(i);
+                let plant_sample = PlantSample {
+                    contact_state: self.contact_state[i],
+                    force_mode: self.force_mode[i],
+                    measured_wrench: arr6(w),
+                    tau_applied: self.tau_applied.row(i),
+                    friction: arr3(self.friction_force.row(i)),
+                };
+                logger.log_with_plant(&sample, Some(&plant_sample))?;
+            } else {
+                logger.log(&sample)?;
+            }
             scene_log.write(self, &mut logger, &data, i)?;
+        }
+        for e in &events[next_event..] {
+            logger.log_event(e)?;
         }
         logger.finish()?;
         Ok(())
+    }
+
+    /// Whether the plant's columns say something the ideal ones do not, so that the log gets
+    /// the plant's fields and `/hfmc/events` (`docs/mcap-log.md`): they are full and there
+    /// is an event, a sample in flight or in approach mode, a sensor reading other than the
+    /// true wrench, applied torques other than τ, or friction. The ideal plant records
+    /// exactly the ideal values (always in contact, a perfect sensor, τ applied, no
+    /// friction), so its log keeps the seven channels unchanged.
+    pub fn has_plant_record(&self) -> bool {
+        let k = self.len();
+        let full = self.contact_state.len() == k
+            && self.force_mode.len() == k
+            && self.measured_wrench.rows() == k
+            && self.tau_applied.rows() == k
+            && self.friction_force.rows() == k
+            && self.force.rows() == k
+            && self.torque.rows() == k;
+        if !full || k == 0 {
+            return false;
+        }
+        !self.events.is_empty()
+            || self.contact_state.iter().any(|&c| c != 1)
+            || self.force_mode.iter().any(|&m| m != 0)
+            || self.friction_force.data.iter().any(|&f| f != 0.0)
+            || self.tau_applied.data != self.tau.data
+            || (0..k).any(|i| {
+                let (w, f, l) = (self.measured_wrench.row(i), self.force.row(i), self.torque.row(i));
+                w[..3] != f[..3] || w[3..] != l[..3]
+            })
+    }
+
+    /// The events of `/hfmc/events` in time order: the plant's lift-offs and touch-downs,
+    /// and a `mode` event at the first output sample in a new force mode.
+    pub fn log_events(&self) -> Vec<LogEvent> {
+        let mut events: Vec<LogEvent> = self.events.iter().map(LogEvent::from).collect();
+        for i in 1..self.force_mode.len().min(self.len()) {
+            let (a, b) = (self.force_mode[i - 1], self.force_mode[i]);
+            if a != b {
+                let mode = |c: u8| {
+                    if c == 0 {
+                        hfmc_core::control::ForceMode::Contact
+                    } else {
+                        hfmc_core::control::ForceMode::Approach
+                    }
+                };
+                events.push(LogEvent {
+                    t: self.t[i],
+                    kind: LogEventKind::Mode {
+                        from: mode(a),
+                        to: mode(b),
+                    },
+                });
+            }
+        }
+        // stable: at equal times the plant's event comes before the mode change it caused
+        events.sort_by(|x, y| x.t.total_cmp(&y.t));
+        events
     }
 }
 

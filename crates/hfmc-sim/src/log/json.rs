@@ -53,6 +53,23 @@ impl<'b> Json<'b> {
         })
     }
 
+    /// `x`, or `null` when `null` is set (a value that does not exist, such as the cone
+    /// margin in flight).
+    pub(super) fn number_or_null(&mut self, key: &'static str, x: f64, null: bool) -> Result<()> {
+        if null {
+            self.key(key);
+            self.buf.extend_from_slice(b"null");
+            Ok(())
+        } else {
+            self.number(key, x)
+        }
+    }
+
+    pub(super) fn string(&mut self, key: &'static str, s: &str) {
+        self.key(key);
+        write_json_string(self.buf, s);
+    }
+
     pub(super) fn integer(&mut self, key: &'static str, x: u64) {
         self.key(key);
         write_u64(self.buf, x);

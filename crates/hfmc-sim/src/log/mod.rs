@@ -19,6 +19,24 @@
 //! (0, 1, …). The run's parameters go into the metadata record [`METADATA_NAME`]
 //! (`hfmc.run`), written before any message.
 //!
+//! # A run with a plant
+//!
+//! A log created with [`LogOptions::plant`] holds what the plant records too: its samples
+//! are written with [`McapLogger::log_with_plant`], and
+//!
+//! * `/hfmc/torque` (schema [`SCHEMA_TORQUE_PLANT`]) gains `applied` (n): the motor torques
+//!   acting on the plant;
+//! * `/hfmc/contact` (schema [`SCHEMA_CONTACT_PLANT`]) gains `state` (1 contact, 0 flight),
+//!   `force_mode` (0 the hybrid law, 1 approach), `measured_wrench` (6) and `friction` (3),
+//!   after the fields above; its `cone_margin` is `null` in flight;
+//! * an eighth channel `/hfmc/events` (`hfmc.Event`, [`SCHEMA_EVENT`]) gets one message per
+//!   event ([`McapLogger::log_event`]) at the event's own time: `t`, `kind`
+//!   (`"lift_off"`, `"touch_down"`: then `normal_rate_before`, `normal_rate_after`;
+//!   `"mode"`: then `from`, `to`, each `"contact"` or `"approach"`), `sequence` the event's
+//!   index.
+//!
+//! A log without the option is exactly the seven channels above.
+//!
 //! # Numbers
 //!
 //! Floats are written in Rust's shortest round-trip form (`0.1`, `-2.5`, `1e-7`), so a
@@ -71,12 +89,13 @@ mod schemas;
 mod writer;
 
 pub use records::{
-    ContactSample, FramePose, LogSample, ReferenceSample, RunMetadata, SolverSample, TorqueSample,
-    TrackingSample,
+    ContactSample, FramePose, LogEvent, LogEventKind, LogSample, PlantSample, ReferenceSample,
+    RunMetadata, SolverSample, TorqueSample, TrackingSample,
 };
 pub use schemas::{
-    SCHEMA_CONTACT, SCHEMA_FRAME_TRANSFORMS, SCHEMA_JOINT_STATES, SCHEMA_REFERENCE,
-    SCHEMA_SCENE_UPDATE, SCHEMA_SOLVER, SCHEMA_STATE, SCHEMA_TORQUE, SCHEMA_TRACKING,
+    SCHEMA_CONTACT, SCHEMA_CONTACT_PLANT, SCHEMA_EVENT, SCHEMA_FRAME_TRANSFORMS,
+    SCHEMA_JOINT_STATES, SCHEMA_REFERENCE, SCHEMA_SCENE_UPDATE, SCHEMA_SOLVER, SCHEMA_STATE,
+    SCHEMA_TORQUE, SCHEMA_TORQUE_PLANT, SCHEMA_TRACKING,
 };
 pub use writer::{LogOptions, McapLogger};
 
@@ -92,6 +111,9 @@ pub const TOPIC_CONTACT: &str = "/hfmc/contact";
 pub const TOPIC_TRACKING: &str = "/hfmc/tracking";
 /// Topic of the integrator's counters.
 pub const TOPIC_SOLVER: &str = "/hfmc/solver";
+/// Topic of the plant's events (lift-off, touch-down, force-mode change), in logs with a
+/// plant ([`LogOptions::plant`]).
+pub const TOPIC_EVENTS: &str = "/hfmc/events";
 /// Topic of the frame poses (Foxglove's transform tree).
 pub const TOPIC_TF: &str = "/tf";
 

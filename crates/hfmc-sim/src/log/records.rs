@@ -219,3 +219,74 @@ impl<'a> FramePose<'a> {
         }
     }
 }
+
+/// What a run with a plant records beyond [`LogSample`] at one output sample
+/// ([`McapLogger::log_with_plant`], logs created with [`super::LogOptions::plant`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSample<'a> {
+    /// 1 in contact, 0 in flight (`/hfmc/contact` `state`).
+    pub contact_state: u8,
+    /// The force law's mode ([`hfmc_core::control::ForceMode::code`]: 0 the hybrid law,
+    /// 1 the approach mode; `/hfmc/contact` `force_mode`).
+    pub force_mode: u8,
+    /// What the F/T sensor reported, tool frame (force, torque; `/hfmc/contact`
+    /// `measured_wrench`).
+    pub measured_wrench: [f64; 6],
+    /// The motor torques acting on the plant (n; `/hfmc/torque` `applied`).
+    pub tau_applied: &'a [f64],
+    /// The tangential (friction) force of the contact on the tool, tool frame
+    /// (`/hfmc/contact` `friction`).
+    pub friction: [f64; 3],
+}
+
+/// What happened at a [`LogEvent`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LogEventKind {
+    /// The tool left the surface (`"lift_off"`).
+    LiftOff {
+        /// Normal rate just before (m/s).
+        normal_rate_before: f64,
+        /// Normal rate just after (m/s).
+        normal_rate_after: f64,
+    },
+    /// The tool hit the surface (`"touch_down"`).
+    TouchDown {
+        /// Normal rate just before: the impact speed (m/s).
+        normal_rate_before: f64,
+        /// Normal rate after the impact map (m/s).
+        normal_rate_after: f64,
+    },
+    /// The force law changed mode (`"mode"`).
+    Mode {
+        /// The mode before (written by its [`ForceMode::name`](hfmc_core::control::ForceMode::name)).
+        from: hfmc_core::control::ForceMode,
+        /// The mode after.
+        to: hfmc_core::control::ForceMode,
+    },
+}
+
+/// One message of `/hfmc/events` ([`McapLogger::log_event`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogEvent {
+    /// Its time (s), finite and ≥ 0: the message's log and publish time in ns.
+    pub t: f64,
+    /// What happened.
+    pub kind: LogEventKind,
+}
+
+impl From<&crate::plant::PlantEvent> for LogEvent {
+    fn from(e: &crate::plant::PlantEvent) -> Self {
+        let (normal_rate_before, normal_rate_after) = (e.normal_rate_before, e.normal_rate_after);
+        let kind = match e.kind {
+            crate::plant::EventKind::LiftOff => LogEventKind::LiftOff {
+                normal_rate_before,
+                normal_rate_after,
+            },
+            crate::plant::EventKind::TouchDown => LogEventKind::TouchDown {
+                normal_rate_before,
+                normal_rate_after,
+            },
+        };
+        Self { t: e.t, kind }
+    }
+}

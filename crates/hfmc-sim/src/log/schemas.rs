@@ -180,3 +180,76 @@ pub const SCHEMA_SCENE_UPDATE: &str = include_str!("foxglove/SceneUpdate.json");
 /// JSON Schema of `foxglove.JointStates` (`/joint_states`), derived like
 /// [`SCHEMA_SCENE_UPDATE`].
 pub const SCHEMA_JOINT_STATES: &str = include_str!("foxglove/JointStates.json");
+
+/// JSON Schema of `hfmc.Torque` in a log with a plant ([`super::LogOptions::plant`]): the
+/// fields of [`SCHEMA_TORQUE`] and `applied`, the motor torques acting on the plant.
+pub const SCHEMA_TORQUE_PLANT: &str = r#"{
+  "$schema": "https://json-schema.org/draft/2020-12/schema",
+  "title": "hfmc.Torque",
+  "description": "Joint torques of the hybrid controller at one output sample: total = motion + force; applied = what acts on the plant.",
+  "type": "object",
+  "properties": {
+    "t": { "type": "number", "description": "Simulated time (s)" },
+    "total": { "type": "array", "items": { "type": "number" }, "description": "Controller joint torques tau [n] (N m or N)" },
+    "motion": { "type": "array", "items": { "type": "number" }, "description": "Motion part tau_motion [n]" },
+    "force": { "type": "array", "items": { "type": "number" }, "description": "Force part tau_force [n]" },
+    "applied": { "type": "array", "items": { "type": "number" }, "description": "Motor torques acting on the plant [n]: tau delayed and held under sampled control, saturated with torque limits" }
+  },
+  "required": ["t", "total", "motion", "force", "applied"],
+  "additionalProperties": false
+}
+"#;
+
+/// JSON Schema of `hfmc.Contact` in a log with a plant ([`super::LogOptions::plant`]): the
+/// fields of [`SCHEMA_CONTACT`] (`cone_margin` null in flight, where there is no cone),
+/// then `state`, `force_mode`, `measured_wrench` and `friction`.
+pub const SCHEMA_CONTACT_PLANT: &str = r#"{
+  "$schema": "https://json-schema.org/draft/2020-12/schema",
+  "title": "hfmc.Contact",
+  "description": "The contact at one output sample (m constraint rows), with the plant's contact state, force mode, sensor reading and friction.",
+  "type": "object",
+  "properties": {
+    "t": { "type": "number", "description": "Simulated time (s)" },
+    "lambda": { "type": "array", "items": { "type": "number" }, "description": "Constraint forces lambda [m] (0 in flight)" },
+    "lambda_ref": { "type": "array", "items": { "type": "number" }, "description": "Desired constraint forces lambda_d [m]" },
+    "force": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3, "description": "Contact force rho in the end-effector frame (N)" },
+    "torque": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3, "description": "Contact torque l in the end-effector frame (N m)" },
+    "gap": { "type": "number", "description": "Drift-off |a - a0| - r (m); in flight the gap to the surface" },
+    "axis_angle": { "type": "number", "description": "Angle between the end-effector z axis and the surface normal (rad)" },
+    "cone_margin": { "type": ["number", "null"], "description": "Margin of lambda in the contact's wrench cone (>= 0 inside); null in flight" },
+    "state": { "type": "integer", "enum": [0, 1], "description": "1 in contact, 0 in flight" },
+    "force_mode": { "type": "integer", "enum": [0, 1], "description": "The force law's mode: 0 the hybrid law (contact), 1 the approach mode of the PI law with contact loss" },
+    "measured_wrench": { "type": "array", "items": { "type": "number" }, "minItems": 6, "maxItems": 6, "description": "What the F/T sensor reported (force N, torque N m), end-effector frame" },
+    "friction": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3, "description": "Tangential (friction) force of the contact on the tool, end-effector frame (N)" }
+  },
+  "required": ["t", "lambda", "lambda_ref", "force", "torque", "gap", "axis_angle", "cone_margin", "state", "force_mode", "measured_wrench", "friction"],
+  "additionalProperties": false
+}
+"#;
+
+/// JSON Schema of `hfmc.Event` (`/hfmc/events`): one message per lift-off, touch-down or
+/// change of the force law's mode, at its own time.
+pub const SCHEMA_EVENT: &str = r#"{
+  "$schema": "https://json-schema.org/draft/2020-12/schema",
+  "title": "hfmc.Event",
+  "description": "A contact event (lift-off, touch-down) or a change of the force law's mode.",
+  "type": "object",
+  "properties": {
+    "t": { "type": "number", "description": "Time of the event (s): located on the integrator's dense output for lift-off and touch-down; the first output sample in the new mode for a mode change" },
+    "kind": { "type": "string", "enum": ["lift_off", "touch_down", "mode"], "description": "What happened" },
+    "normal_rate_before": { "type": "number", "description": "Normal rate (E_q qd)_1 just before (m/s; at a touch-down the impact speed)" },
+    "normal_rate_after": { "type": "number", "description": "Normal rate just after (after the impact map at a touch-down)" },
+    "from": { "type": "string", "enum": ["contact", "approach"], "description": "Force mode before: contact (the hybrid law) or approach" },
+    "to": { "type": "string", "enum": ["contact", "approach"], "description": "Force mode after" }
+  },
+  "required": ["t", "kind"],
+  "allOf": [
+    {
+      "if": { "properties": { "kind": { "const": "mode" } } },
+      "then": { "required": ["from", "to"], "not": { "anyOf": [{ "required": ["normal_rate_before"] }, { "required": ["normal_rate_after"] }] } },
+      "else": { "required": ["normal_rate_before", "normal_rate_after"], "not": { "anyOf": [{ "required": ["from"] }, { "required": ["to"] }] } }
+    }
+  ],
+  "additionalProperties": false
+}
+"#;

@@ -10,10 +10,11 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{McapError, WriteOptions, Writer};
 
 use super::json::{Json, write_frame_transforms};
-use super::records::{LogSample, RunMetadata};
+use super::records::{LogEvent, LogEventKind, LogSample, PlantSample, RunMetadata};
 use super::{
-    CHANNELS, MESSAGE_ENCODING, METADATA_NAME, SCHEMA_ENCODING, TOPIC_CONTACT, TOPIC_REFERENCE,
-    TOPIC_SOLVER, TOPIC_STATE, TOPIC_TORQUE, TOPIC_TRACKING,
+    CHANNELS, MESSAGE_ENCODING, METADATA_NAME, SCHEMA_CONTACT_PLANT, SCHEMA_ENCODING,
+    SCHEMA_EVENT, SCHEMA_TORQUE_PLANT, TOPIC_CONTACT, TOPIC_EVENTS, TOPIC_REFERENCE, TOPIC_SOLVER,
+    TOPIC_STATE, TOPIC_TORQUE, TOPIC_TRACKING,
 };
 use crate::error::{Error, Result};
 
@@ -25,12 +26,18 @@ pub struct LogOptions {
     /// closed and the file flushed to the OS, so a killed run loses at most that many
     /// samples. Default 1.
     pub samples_per_chunk: u32,
+    /// A run with a plant (see the [module docs](super#a-run-with-a-plant)): `/hfmc/torque`
+    /// and `/hfmc/contact` get the plant's fields, `/hfmc/events` is added, and every
+    /// sample must be logged with [`McapLogger::log_with_plant`]. Default `false`: the
+    /// seven channels only.
+    pub plant: bool,
 }
 
 impl Default for LogOptions {
     fn default() -> Self {
         Self {
             samples_per_chunk: 1,
+            plant: false,
         }
     }
 }
@@ -39,6 +46,12 @@ impl LogOptions {
     /// Sets [`samples_per_chunk`](Self::samples_per_chunk).
     pub fn samples_per_chunk(mut self, samples: u32) -> Self {
         self.samples_per_chunk = samples;
+        self
+    }
+
+    /// Sets [`plant`](Self::plant).
+    pub fn plant(mut self, plant: bool) -> Self {
+        self.plant = plant;
         self
     }
 }
@@ -59,6 +72,9 @@ pub struct McapLogger {
     samples_in_chunk: u32,
     samples_per_chunk: u32,
     dims: Option<Dims>,
+    /// `/hfmc/events` and its buffer, in a log with a plant.
+    events: Option<(u16, Vec<u8>)>,
+    events_logged: u32,
 }
 
 impl fmt::Debug for McapLogger {
@@ -114,6 +130,11 @@ impl McapLogger {
         let mut channel_ids = [0u16; 7];
         let no_metadata = BTreeMap::new();
         for (id, (topic, schema_name, schema)) in channel_ids.iter_mut().zip(CHANNELS) {
+            let schema = match topic {
+                TOPIC_TORQUE if options.plant => SCHEMA_TORQUE_PLANT,
+                TOPIC_CONTACT if options.plant => SCHEMA_CONTACT_PLANT,
+                _ => schema,
+            };
             let schema_id = writer
                 .add_schema(schema_name, SCHEMA_ENCODING, schema.as_bytes())
                 .map_err(|e| mcap_error(&path, e))?;
@@ -121,6 +142,17 @@ impl McapLogger {
                 .add_channel(schema_id, topic, MESSAGE_ENCODING, &no_metadata)
                 .map_err(|e| mcap_error(&path, e))?;
         }
+        let events = if options.plant {
+            let schema_id = writer
+                .add_schema("hfmc.Event", SCHEMA_ENCODING, SCHEMA_EVENT.as_bytes())
+                .map_err(|e| mcap_error(&path, e))?;
+            let id = writer
+                .add_channel(schema_id, TOPIC_EVENTS, MESSAGE_ENCODING, &no_metadata)
+                .map_err(|e| mcap_error(&path, e))?;
+            Some((id, Vec::new()))
+        } else {
+            None
+        };
         // Close the chunk holding schemas and channels, so that even a run killed before its
         // first sample leaves them readable.
         writer.flush().map_err(|e| mcap_error(&path, e))?;
@@ -134,6 +166,8 @@ impl McapLogger {
             samples_in_chunk: 0,
             samples_per_chunk: options.samples_per_chunk.max(1),
             dims: None,
+            events,
+            events_logged: 0,
         })
     }
 
@@ -154,7 +188,32 @@ impl McapLogger {
     /// non-finite or past `u64` ns), [`Error::LogShape`] (an array of the wrong length),
     /// [`Error::LogNonFinite`] (a NaN or infinity). [`Error::Log`] if writing failed; the
     /// file then holds the samples before.
+    ///
+    /// In a log with a plant ([`LogOptions::plant`]) use [`log_with_plant`](Self::log_with_plant).
     pub fn log(&mut self, sample: &LogSample<'_>) -> Result<()> {
+        self.log_with_plant(sample, None)
+    }
+
+    /// [`log`](Self::log) with the plant's part of the sample: `plant` must be `Some` in a
+    /// log created with [`LogOptions::plant`] and `None` otherwise ([`Error::Log`] if not,
+    /// writing nothing). [`Error::LogShape`] if `tau_applied` is not n long.
+    pub fn log_with_plant(
+        &mut self,
+        sample: &LogSample<'_>,
+        plant: Option<&PlantSample<'_>>,
+    ) -> Result<()> {
+        if self.events.is_some() != plant.is_some() {
+            return Err(Error::Log {
+                path: self.path.display().to_string(),
+                reason: if plant.is_some() {
+                    "a plant sample given to a log created without LogOptions::plant".into()
+                } else {
+                    "a log created with LogOptions::plant needs the plant sample of every \
+                     sample (McapLogger::log_with_plant)"
+                        .into()
+                },
+            });
+        }
         if self.writer.is_none() {
             return Err(Error::Log {
                 path: self.path.display().to_string(),
@@ -175,7 +234,10 @@ impl McapLogger {
             },
         };
         check_shapes(sample, dims)?;
-        self.serialize(sample, time_ns)?;
+        if let Some(p) = plant {
+            check_len(TOPIC_TORQUE, "applied", p.tau_applied, dims.n)?;
+        }
+        self.serialize(sample, plant, time_ns)?;
         self.dims = Some(dims);
 
         let sequence = self.samples as u32;
@@ -198,6 +260,84 @@ impl McapLogger {
             writer.flush().map_err(|e| mcap_error(&self.path, e))?;
         }
         Ok(())
+    }
+
+    /// Writes one message on `/hfmc/events` (log created with [`LogOptions::plant`]) with
+    /// `log_time = publish_time = round(t·10⁹)` ns and `sequence` the event's index. It goes
+    /// into the chunk of the next [`log`](Self::log)ged sample; log an event before the
+    /// first sample at or after its time, so the file stays in time order.
+    ///
+    /// Errors: [`Error::Log`] (no plant in this log, or finished), [`Error::LogTime`],
+    /// [`Error::LogNonFinite`] (a non-finite normal rate).
+    pub fn log_event(&mut self, event: &LogEvent) -> Result<()> {
+        let path = self.path.clone();
+        let Some((channel_id, buf)) = self.events.as_mut() else {
+            return Err(Error::Log {
+                path: path.display().to_string(),
+                reason: "an event given to a log created without LogOptions::plant".into(),
+            });
+        };
+        let t = event.t;
+        let ns = t * 1e9;
+        if !(t >= 0.0 && ns.round() < u64::MAX as f64) {
+            return Err(Error::LogTime { t });
+        }
+        let time_ns = ns.round() as u64;
+        let mut j = Json::new(buf, TOPIC_EVENTS);
+        j.open_with_t(t)?;
+        match event.kind {
+            LogEventKind::LiftOff {
+                normal_rate_before,
+                normal_rate_after,
+            }
+            | LogEventKind::TouchDown {
+                normal_rate_before,
+                normal_rate_after,
+            } => {
+                let kind = if matches!(event.kind, LogEventKind::LiftOff { .. }) {
+                    "lift_off"
+                } else {
+                    "touch_down"
+                };
+                j.string("kind", kind);
+                j.number("normal_rate_before", normal_rate_before)?;
+                j.number("normal_rate_after", normal_rate_after)?;
+            }
+            LogEventKind::Mode { from, to } => {
+                j.string("kind", "mode");
+                j.string("from", from.name());
+                j.string("to", to.name());
+            }
+        }
+        j.close();
+        let channel_id = *channel_id;
+        let sequence = self.events_logged;
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        let (_, buf) = self.events.as_ref().expect("checked above");
+        let writer = match self.writer.as_mut() {
+            Some(w) => w,
+            None => {
+                return Err(Error::Log {
+                    path: path.display().to_string(),
+                    reason: "the logger was already finished".into(),
+                });
+            }
+        };
+        writer
+            .write_to_known_channel(&header, buf)
+            .map_err(|e| mcap_error(&path, e))?;
+        self.events_logged += 1;
+        Ok(())
+    }
+
+    /// Events logged so far.
+    pub fn events(&self) -> u32 {
+        self.events_logged
     }
 
     /// Registers a further JSON channel (`topic`, schema `schema_name` with the JSON Schema
@@ -264,7 +404,12 @@ impl McapLogger {
     }
 
     /// Serializes the seven messages of `s` into `self.bufs` (all or error).
-    fn serialize(&mut self, s: &LogSample<'_>, time_ns: u64) -> Result<()> {
+    fn serialize(
+        &mut self,
+        s: &LogSample<'_>,
+        plant: Option<&PlantSample<'_>>,
+        time_ns: u64,
+    ) -> Result<()> {
         let t = s.t;
         let [state, reference, torque, contact, tracking, solver, tf] = &mut self.bufs;
 
@@ -291,6 +436,9 @@ impl McapLogger {
         j.array("total", tq.total)?;
         j.array("motion", tq.motion)?;
         j.array("force", tq.force)?;
+        if let Some(p) = plant {
+            j.array("applied", p.tau_applied)?;
+        }
         j.close();
 
         let c = &s.contact;
@@ -302,7 +450,17 @@ impl McapLogger {
         j.array("torque", &c.torque)?;
         j.number("gap", c.gap)?;
         j.number("axis_angle", c.axis_angle)?;
-        j.number("cone_margin", c.cone_margin)?;
+        match plant {
+            Some(p) => {
+                // In flight there is no contact and no cone: the margin is null there.
+                j.number_or_null("cone_margin", c.cone_margin, p.contact_state == 0)?;
+                j.integer("state", u64::from(p.contact_state));
+                j.integer("force_mode", u64::from(p.force_mode));
+                j.array("measured_wrench", &p.measured_wrench)?;
+                j.array("friction", &p.friction)?;
+            }
+            None => j.number("cone_margin", c.cone_margin)?,
+        }
         j.close();
 
         let tr = &s.tracking;
