@@ -10,9 +10,8 @@ use crate::error::Result;
 use crate::log::scene::{self, RunScene, SceneFrame, SceneSurface};
 use crate::log::{
     ContactSample, FramePose, LogEvent, LogEventKind, LogOptions, LogSample, McapLogger,
-    PlantSample, ReferenceSample, RunMetadata,
-    SCHEMA_JOINT_STATES, SCHEMA_SCENE_UPDATE, SolverSample as LogSolverSample, TorqueSample,
-    TrackingSample,
+    PlantSample, ReferenceSample, RunMetadata, SCHEMA_JOINT_STATES, SCHEMA_SCENE_UPDATE,
+    SolverSample as LogSolverSample, TorqueSample, TrackingSample,
 };
 pub use crate::simulation::{SolverSample, Table};
 
@@ -232,8 +231,11 @@ impl SimResult {
         }
         let meta: RunMetadata = self.metadata.iter().cloned().collect();
         let plant = self.has_plant_record();
-        let mut logger =
-            McapLogger::create_with_options(path.as_ref(), &meta, LogOptions::default().plant(plant))?;
+        let mut logger = McapLogger::create_with_options(
+            path.as_ref(),
+            &meta,
+            LogOptions::default().plant(plant),
+        )?;
         let events = if plant { self.log_events() } else { Vec::new() };
         let mut next_event = 0;
         let mut data = hfmc_core::Data::new(&self.model);
@@ -347,7 +349,11 @@ impl SimResult {
             || self.friction_force.data.iter().any(|&f| f != 0.0)
             || self.tau_applied.data != self.tau.data
             || (0..k).any(|i| {
-                let (w, f, l) = (self.measured_wrench.row(i), self.force.row(i), self.torque.row(i));
+                let (w, f, l) = (
+                    self.measured_wrench.row(i),
+                    self.force.row(i),
+                    self.torque.row(i),
+                );
                 w[..3] != f[..3] || w[3..] != l[..3]
             })
     }
