@@ -28,6 +28,7 @@ import numpy.typing as npt
 __all__ = [
     "METADATA_NAME",
     "ConstraintInfo",
+    "LogEvent",
     "RunMetadata",
     "load_mcap",
     "parse_value",
@@ -93,6 +94,35 @@ def _vec3(x: Any) -> Optional[_Array]:
     if isinstance(x, (list, tuple)) and len(x) == 3 and all(_float(v) is not None for v in x):
         return np.array([float(v) for v in x])
     return None
+
+
+@dataclass(frozen=True)
+class LogEvent:
+    """One message of ``/hfmc/events`` (a run with a plant, ``docs/mcap-log.md``).
+
+    ``kind`` is ``"lift_off"``, ``"touch_down"`` (with ``normal_rate_before`` and
+    ``normal_rate_after``, m/s) or ``"mode"`` (a change of the force law's mode, with
+    ``from_mode`` and ``to_mode``: ``"contact"`` or ``"approach"``); ``t`` in s.
+    """
+
+    t: float
+    kind: str
+    normal_rate_before: Optional[float] = None
+    normal_rate_after: Optional[float] = None
+    from_mode: Optional[str] = None
+    to_mode: Optional[str] = None
+
+    @classmethod
+    def from_message(cls, msg: Mapping[str, Any]) -> "LogEvent":
+        """From the decoded JSON of one ``/hfmc/events`` message."""
+        return cls(
+            t=float(msg["t"]),
+            kind=str(msg["kind"]),
+            normal_rate_before=_float(msg.get("normal_rate_before")),
+            normal_rate_after=_float(msg.get("normal_rate_after")),
+            from_mode=msg.get("from"),
+            to_mode=msg.get("to"),
+        )
 
 
 @dataclass(frozen=True)
@@ -339,7 +369,10 @@ def load_mcap(path: PathLike) -> SimpleNamespace:
     ``twist_ref`` (k, 6); ``gap``, ``axis_angle``, ``cone_margin`` (k,); ``e_u``, ``ed_u``
     (k, f); ``step``, ``order``, ``rhs_evals``, ``rejected`` (k,); ``stats`` (dict: steps,
     rejected, rhs_evals) — and besides: ``frames`` (dict: frame name → (k, 4, 4) world ←
-    frame transforms from ``/tf``), ``metadata`` (the ``hfmc.run`` record as written,
+    frame transforms from ``/tf``), for a run with a plant ``contact_state``, ``force_mode``
+    (k,) uint8, ``measured_wrench`` (k, 6), ``tau_applied`` (k, n), ``friction_force``
+    (k, 3) (None without them) and ``events`` (a list of :class:`LogEvent`, in time order;
+    empty without ``/hfmc/events``), ``metadata`` (the ``hfmc.run`` record as written,
     {key: text}), ``run`` (the same as a :class:`RunMetadata`) and ``sphere_center``,
     ``sphere_radius``, ``rim_radius`` when the run's contact is on a sphere. A channel the
     log lacks is None.
@@ -350,7 +383,12 @@ def load_mcap(path: PathLike) -> SimpleNamespace:
     """
     path = Path(path)
     by_topic: Dict[str, Dict[int, Dict[str, Any]]] = {}
+    events: List[LogEvent] = []
     for topic, log_time, data in _iter_json_messages(path):
+        if topic == "/hfmc/events":
+            # several events may share a time: kept as a list, in file order
+            events.append(LogEvent.from_message(data))
+            continue
         by_topic.setdefault(topic, {})[log_time] = data
     state = by_topic.get("/hfmc/state", {})
     if not state:
@@ -362,14 +400,15 @@ def load_mcap(path: PathLike) -> SimpleNamespace:
 
     def column(topic: str, name: str, shape: Tuple[int, ...] = ()) -> Optional[_Array]:
         msgs = by_topic.get(topic, {})
-        first = next((m[name] for m in msgs.values() if name in m), None)
+        # null (the cone margin in flight) reads as NaN
+        first = next((m[name] for m in msgs.values() if m.get(name) is not None), None)
         if first is None:
             return None
         width = np.asarray(first, dtype=float).shape
         out = np.full((k,) + width, np.nan)
         for i, lt in enumerate(times):
             m = msgs.get(lt)
-            if m is not None and name in m:
+            if m is not None and m.get(name) is not None:
                 out[i] = np.asarray(m[name], dtype=float)
         if shape:
             out = out.reshape((k,) + shape)
@@ -401,6 +440,21 @@ def load_mcap(path: PathLike) -> SimpleNamespace:
     ns.ed_u = column("/hfmc/tracking", "ed_u")
     ns.position = column("/hfmc/tracking", "position")
     ns.omega = column("/hfmc/tracking", "omega")
+    # a run with a plant: None in a log without them
+    ns.tau_applied = column("/hfmc/torque", "applied")
+    ns.measured_wrench = column("/hfmc/contact", "measured_wrench")
+    ns.friction_force = column("/hfmc/contact", "friction")
+
+    def codes(name: str) -> Optional[npt.NDArray[np.uint8]]:
+        col = column("/hfmc/contact", name)
+        if col is None or not np.isfinite(col).all():
+            return None
+        return col.astype(np.uint8)
+
+    ns.contact_state = codes("state")
+    ns.force_mode = codes("force_mode")
+    events.sort(key=lambda e: e.t)
+    ns.events = events
     ns.step = column("/hfmc/solver", "step")
     ns.order = column("/hfmc/solver", "order")
     ns.rhs_evals = column("/hfmc/solver", "rhs_evals")
