@@ -185,8 +185,18 @@ def _normalise(src: Source) -> SimpleNamespace:
         ("position", ("position", "ee_position")),
         ("position_ref", ("position_ref", "ref_position")),
         ("twist_ref", ("twist_ref", "ref_twist")),
+        ("contact_state", ("contact_state",)),
+        ("force_mode", ("force_mode",)),
+        ("measured_wrench", ("measured_wrench",)),
     ):
         d.__dict__[name] = _get(raw, *alts)
+    # lift-offs and touch-downs: dicts of a SimResult, hfmc.log.LogEvent of a log
+    d.events = []
+    for e in getattr(raw, "events", None) or []:
+        kind = e.get("kind") if isinstance(e, Mapping) else getattr(e, "kind", None)
+        te = e.get("t") if isinstance(e, Mapping) else getattr(e, "t", None)
+        if kind in ("lift_off", "touch_down") and te is not None:
+            d.events.append((float(te), str(kind)))
     center = _get(raw, "sphere_center")
     radius = _get(raw, "sphere_radius")
     rim = _get(raw, "rim_radius")
@@ -284,6 +294,42 @@ def _corners(ax: "Axes", t: _Array) -> None:
     for tc in _ARC_CORNERS:
         if t[0] < tc < t[-1]:
             ax.axvline(tc, color="0.75", lw=0.8, ls=":", zorder=0)
+
+
+def _spans(t: _Array, mask: _Array) -> List[Tuple[float, float]]:
+    """The time spans where ``mask`` holds, sample to sample."""
+    out: List[Tuple[float, float]] = []
+    i, k = 0, len(mask)
+    while i < k:
+        if mask[i]:
+            j = i
+            while j + 1 < k and mask[j + 1]:
+                j += 1
+            out.append((float(t[i]), float(t[min(j + 1, k - 1)])))
+            i = j + 1
+        else:
+            i += 1
+    return out
+
+
+def _mark_plant(ax: "Axes", d: SimpleNamespace) -> None:
+    """A run with a plant: lift-offs (red) and touch-downs (green) as vertical lines,
+    flight (``contact_state`` 0) shaded orange, the approach mode (``force_mode`` 1)
+    hatched blue. The artists carry the gids ``lift_off``, ``touch_down``, ``flight``,
+    ``approach``."""
+    t = d.t
+    state = _series(d, "contact_state")
+    if state is not None:
+        for a, b in _spans(t, state.reshape(len(t), -1)[:, 0] == 0):
+            ax.axvspan(a, b, color="tab:orange", alpha=0.15, lw=0, zorder=0, gid="flight")
+    mode = _series(d, "force_mode")
+    if mode is not None:
+        for a, b in _spans(t, mode.reshape(len(t), -1)[:, 0] == 1):
+            ax.axvspan(a, b, facecolor="none", edgecolor="tab:blue", hatch="//", alpha=0.3,
+                       lw=0, zorder=0, gid="approach")
+    for te, kind in d.events:
+        ax.axvline(te, color="tab:red" if kind == "lift_off" else "tab:green", lw=0.9,
+                   ls="--", zorder=1, gid=kind)
 
 
 def _time_axis(ax: "Axes", t: _Array, last: bool = True) -> None:
@@ -424,6 +470,7 @@ def _plot_wrench(d: SimpleNamespace, path: Path) -> Path:
         else:
             _note(ax, f"no contact {'force' if unit == 'N' else 'torque'} in this result")
         ax.set_title(title)
+        _mark_plant(ax, d)
         _time_axis(ax, t, last=ax is ax2)
     return _save(fig, path)
 
@@ -451,6 +498,7 @@ def _plot_joints(d: SimpleNamespace, path: Path, joints: Sequence[int], fig_no: 
         else:
             _note(ax, f"no {sym} for joints {label} in this result")
         ax.set_title(title)
+        _mark_plant(ax, d)
         _time_axis(ax, t, last=j == 2)
     return _save(fig, path)
 
@@ -602,6 +650,7 @@ def _plot_task_path(d: SimpleNamespace, path: Path) -> Path:
         _note(ax2, "no reference position in this result" if pos is not None
               else "no position in this result")
     ax2.set_title("(b) path error position − ref_position")
+    _mark_plant(ax2, d)
     _time_axis(ax2, t)
     return _save(fig, path)
 
@@ -639,12 +688,19 @@ def _plot_task_force(d: SimpleNamespace, path: Path) -> Path:
         arr = _series(d, name, 3)
         if arr is not None:
             _columns(ax, t, arr, sym)
+            meas = _series(d, "measured_wrench", 6)
+            if name == "force" and meas is not None:
+                # the F/T sensor's reading against the true force, normal (z of the tool
+                # frame) component
+                ax.plot(t, meas[:, 2], ":", color="k", lw=1.0, gid="measured_normal",
+                        label="measured ρ3 (sensor)")
             ax.set_ylabel(f"{sym} [{unit}]")
-            _legend(ax, 3)
+            _legend(ax, 4 if name == "force" and meas is not None else 3)
         else:
             _note(ax, f"no contact {name} in this result")
         ax.set_title(title)
     for i, ax in enumerate(axes):
+        _mark_plant(ax, d)
         _time_axis(ax, t, last=i == len(axes) - 1)
     return _save(fig, path)
 
@@ -668,6 +724,7 @@ def _plot_task_torques(d: SimpleNamespace, path: Path) -> Path:
         else:
             _note(ax, f"no {sym} in this result")
         ax.set_title(title)
+        _mark_plant(ax, d)
         _time_axis(ax, t, last=j == 2)
     return _save(fig, path)
 
@@ -691,6 +748,7 @@ def _plot_task_drift(d: SimpleNamespace, path: Path) -> Path:
         else:
             _note(ax, f"no {name} in this result")
         ax.set_title(title)
+        _mark_plant(ax, d)
         _time_axis(ax, t, last=ax is ax2)
     return _save(fig, path)
 
