@@ -67,6 +67,9 @@ pub struct PlantSystem {
     tmp_m: DVector<f64>,
     tmp_n: DVector<f64>,
     tau1: DVector<f64>,
+    /// `(t, z)` of the last successful evaluation (`t = NaN`: none, or inputs changed).
+    last_t: f64,
+    last_z: Vec<f64>,
 }
 
 impl PlantSystem {
@@ -114,6 +117,8 @@ impl PlantSystem {
             tmp_m: DVector::zeros(m),
             tmp_n: DVector::zeros(n),
             tau1: DVector::zeros(n),
+            last_t: f64::NAN,
+            last_z: vec![0.0; 2 * n],
         })
     }
 
@@ -135,11 +140,19 @@ impl PlantSystem {
     /// Sets the phase (the event logic of [`super::run`]).
     pub fn set_phase(&mut self, phase: Phase) {
         self.phase = phase;
+        self.last_t = f64::NAN;
+    }
+
+    /// Whether the last evaluation was at exactly `(t, z)` with the current phase and
+    /// torques (its quantities are then current).
+    pub fn last_evaluated_at(&self, t: f64, z: &[f64]) -> bool {
+        self.last_t == t && self.last_z.as_slice() == z
     }
 
     /// Sets the motor torques held until the next call, saturated to the effort limits
     /// when the plant has them. Allocates nothing.
     pub fn set_motor_torque(&mut self, tau: &[f64]) {
+        self.last_t = f64::NAN;
         self.tau_motor.copy_from_slice(tau);
         if let Some(e) = &self.effort {
             for (t, l) in self.tau_motor.iter_mut().zip(e) {
@@ -193,6 +206,7 @@ impl PlantSystem {
         hfmc_core::error::check_finite("t", &[t])?;
         hfmc_core::error::check_vector("z", z, 2 * n)?;
         let (q, v) = z.split_at(n);
+        self.last_t = f64::NAN;
         self.robot.update(&mut self.cd, q, v, false)?;
         // motor torque and joint friction
         self.tau_applied.copy_from(&self.tau_motor);
@@ -239,6 +253,8 @@ impl PlantSystem {
         if !contact {
             self.normal_force = 0.0;
             self.wrench = Vector6::zeros();
+            self.last_t = t;
+            self.last_z.copy_from_slice(z);
             let Some(dz) = dz else { return Ok(()) };
             // q̈ = M⁻¹ (τ_a − C q̇ − N)
             for ((a, t), h) in self
@@ -291,6 +307,8 @@ impl PlantSystem {
         for i in 0..3 {
             self.wrench[i] += self.friction_force[i];
         }
+        self.last_t = t;
+        self.last_z.copy_from_slice(z);
         let Some(dz) = dz else { return Ok(()) };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
         let cd = &self.cd;
@@ -318,6 +336,7 @@ impl PlantSystem {
     /// `q̇⁺ = q̇⁻ − M⁻¹E_qᵀ M_λ (E_q q̇⁻ − w)`, `w = (−e (E_q q̇⁻)_1, 0, …)` (a plastic impact
     /// for `e = 0`). Returns the normal rates `((E_q q̇⁻)_1, (E_q q̇⁺)_1)`.
     pub fn impact(&mut self, z: &mut [f64], restitution: f64) -> Result<(f64, f64)> {
+        self.last_t = f64::NAN;
         let n = self.robot.dof();
         let (q, v) = z.split_at_mut(n);
         self.robot.update(&mut self.cd, q, v, false)?;

@@ -357,7 +357,12 @@ impl PlantLoop {
     /// The event function at `(t, z)` in the current phase: `λ_n` in contact, the gap in
     /// flight.
     fn event_value(&mut self, t: f64, z: &[f64]) -> Result<f64> {
-        self.evaluate(t, z, None)?;
+        // the integrators' last right-hand side is often at the step's end already (Adams'
+        // final evaluation, Dormand–Prince's FSAL stage): reuse it when (t, z) is the same
+        // bit for bit
+        if !self.plant.last_evaluated_at(t, z) {
+            self.evaluate(t, z, None)?;
+        }
         match self.plant.phase() {
             Phase::Contact => Ok(self.plant.normal_force()),
             Phase::Free => self.plant.gap(),
