@@ -1,8 +1,8 @@
-//! The loop of a run with a [`Plant`](super::Plant) or sampled control.
+//! The loop of a run with a [`Plant`] or sampled control.
 //!
 //! - **Sampled control** (`control_rate = r`): at every sample `t_k = k/r` the F/T sensor
 //!   reads the true contact wrench at the state reached (with the torque in force until
-//!   then), the controller gets it ([`HybridController::set_measured_wrench`]) and steps;
+//!   then), the controller gets it ([`hfmc_core::control::HybridController::set_measured_wrench`]) and steps;
 //!   its torque is applied `delay` samples later (the first torque until then) and held
 //!   over the sample (zero-order hold). Each sample is a declared discontinuity: the
 //!   integrator runs from sample to sample and restarts at each. At `t = 0` the controller
