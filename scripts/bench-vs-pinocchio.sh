@@ -8,7 +8,9 @@
 #   against the headers and libraries under <site-packages>/cmeel.prefix, with the compile
 #   definitions Pinocchio's installed CMake config gives its targets (read from it, not
 #   hard-coded) and -O3 for baseline x86-64 (no -march), as cargo builds hfmc; the timed
-#   algorithms themselves are the wheel's precompiled ones (libpinocchio_default);
+#   algorithms themselves are the wheel's precompiled ones (libpinocchio_default: the harness
+#   calls them with the argument types of its explicit instantiations). The binary is cached
+#   under the target dir, keyed by a hash of sources, compiler, flags and Pinocchio version;
 # - builds hfmc's criterion benchmarks (cargo bench --no-run);
 # - runs N rounds (default 3), each: Pinocchio harness, hfmc's benches, Pinocchio harness
 #   again, and takes per round the ratio hfmc / (faster of the two Pinocchio runs);
@@ -69,25 +71,57 @@ PY
 )
 urdf_cflags=$(PKG_CONFIG_PATH=$PREFIX/lib/pkgconfig pkg-config --cflags urdfdom_headers)
 CXX=${CXX:-g++}
+SRC=$ROOT/benches/pinocchio
+# The harness is built once per (sources, compiler, flags, Pinocchio) and cached under the
+# target dir, keyed by a hash of all of them: the first build takes minutes of g++ on a loaded
+# machine (Pinocchio's headers are heavy even when the algorithms come precompiled), every
+# later run of the script reuses the binary. Two translation units (setup.cpp: the URDF
+# parser; bench.cpp: the timing), compiled in parallel.
 build_pin() { # $1 = output, $2.. = extra flags
   local out=$1; shift
-  if [ ! -x "$out" ] || [ "$ROOT/benches/pinocchio/bench.cpp" -nt "$out" ]; then
-    echo "building $out ($CXX -O3 $*)" >&2
-    "$CXX" -std=c++17 -O3 -DNDEBUG "$@" $defs $urdf_cflags -I"$PREFIX/include" \
-      -I"$PREFIX/include/eigen3" "$ROOT/benches/pinocchio/bench.cpp" -o "$out" \
+  local flags=(-std=c++17 -O3 -DNDEBUG "$@" $defs $urdf_cflags -I"$PREFIX/include" -I"$PREFIX/include/eigen3")
+  local key
+  key=$( { cat "$SRC/bench.cpp" "$SRC/setup.cpp" "$SRC/setup.hpp"; "$CXX" --version | head -1;
+           echo "${flags[*]} $PIN_VERSION $PREFIX"; } | sha256sum | cut -c1-16)
+  local cached=$OUT/cache/$(basename "$out")-$key
+  if [ ! -x "$cached" ]; then
+    mkdir -p "$OUT/cache"
+    echo "building $cached ($CXX ${flags[*]:0:3} $*), a few minutes" >&2
+    local t0=$SECONDS
+    "$CXX" "${flags[@]}" -c "$SRC/setup.cpp" -o "$cached-setup.o" &
+    local setup_pid=$!
+    "$CXX" "${flags[@]}" -c "$SRC/bench.cpp" -o "$cached-bench.o"
+    wait $setup_pid
+    "$CXX" "$cached-bench.o" "$cached-setup.o" -o "$cached.tmp" \
       -L"$PREFIX/lib" -Wl,-rpath,"$PREFIX/lib" \
       -lpinocchio_parsers -lpinocchio_default -lurdfdom_model
+    mv "$cached.tmp" "$cached"
+    rm -f "$cached-bench.o" "$cached-setup.o"
+    echo "built in $((SECONDS - t0)) s" >&2
   fi
+  ln -sf "$cached" "$out"
 }
 build_pin "$OUT/pin-bench-baseline"
 [ $NATIVE = 1 ] && build_pin "$OUT/pin-bench-native" -march=native
 
-# hfmc's criterion benches (baseline: cargo's default x86-64 target)
+# hfmc's criterion benches (baseline: cargo's default x86-64 target), built once; the rounds
+# run these executables directly, so that an edit of the sources during the run cannot
+# rebuild hfmc between two benchmarks of one table
 BENCHES=(dynamics control simulate batch)
-cargo bench --no-run "${BENCHES[@]/#/--bench=}" >&2
+bench_exes() { # $1 = target dir; prints "name path" per bench; RUSTFLAGS from the caller
+  CARGO_TARGET_DIR=$1 cargo bench --no-run --message-format=json "${BENCHES[@]/#/--bench=}" |
+    "$VENV/bin/python" -c '
+import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and "bench" in m["target"]["kind"]:
+        print(m["target"]["name"], m["executable"])'
+}
+declare -A EXE
+while read -r name path; do EXE[baseline/$name]=$path; done < <(bench_exes "$TARGET")
 if [ $NATIVE = 1 ]; then
-  RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$TARGET/native \
-    cargo bench --no-run "${BENCHES[@]/#/--bench=}" >&2
+  while read -r name path; do EXE[native/$name]=$path; done \
+    < <(RUSTFLAGS="-C target-cpu=native" bench_exes "$TARGET/native")
 fi
 
 # criterion with shortened times: 0.3 s warm-up, 1 s of samples (2 s and 10 samples for
@@ -99,12 +133,8 @@ run_hfmc() { # $1 = variant, $2 = round, $3 = target dir
     case "$b" in
       simulate|batch) flags=(--warm-up-time 0.3 --measurement-time 2 --sample-size 10 --noplot) ;;
     esac
-    if [ "$variant" = native ]; then
-      RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR=$tdir \
-        cargo bench --bench "$b" -- "${flags[@]}" >&2
-    else
-      cargo bench --bench "$b" -- "${flags[@]}" >&2
-    fi
+    # as cargo bench runs it: from the package root, criterion's output under the target dir
+    CARGO_TARGET_DIR=$tdir "${EXE[$variant/$b]}" --bench "${flags[@]}" >&2
   done
   # criterion's median of each benchmark, in ns
   "$VENV/bin/python" - "$tdir/criterion" >"$OUT/hfmc-$variant-$round.txt" <<'PY'

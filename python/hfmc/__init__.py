@@ -24,6 +24,7 @@ from ._hfmc import (
     SimResult,
     Task,
     __version__,
+    run_batch,
     simulate,
     solve_ivp,
 )
@@ -50,6 +51,7 @@ __all__ = [
     "__version__",
     "paths",
     "plot",
+    "run_batch",
     "scenarios",
     "simulate",
     "solve_ivp",

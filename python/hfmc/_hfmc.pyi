@@ -438,6 +438,7 @@ class _ConeCheck(TypedDict):
 class Plant:
     """A plant that differs from the controller's ideal (docs/tasks.md, "Plant")."""
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
     def __new__(
         cls,
         robot: Optional[Robot] = None,
@@ -523,6 +524,8 @@ class SimResult:
     def partition_index(self) -> npt.NDArray[np.int64]: ...
     @property
     def contact_state(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def force_mode(self) -> npt.NDArray[np.int64]: ...
     @property
     def events(self) -> list[_PlantEvent]: ...
     @property
@@ -625,9 +628,11 @@ def polish_sphere(
 
 _Progress = Union[bool, Callable[[int, int], object]]
 
+_BatchItem = Union[PolishSphere, Task, tuple[Task, Mapping[str, Any]]]
+
 @overload
 def run_batch(
-    scenarios: Iterable[PolishSphere],
+    scenarios: Iterable[_BatchItem],
     *,
     threads: Optional[int] = None,
     progress: _Progress = True,
@@ -635,7 +640,7 @@ def run_batch(
 ) -> list[SimResult]: ...
 @overload
 def run_batch(
-    scenarios: Iterable[PolishSphere],
+    scenarios: Iterable[_BatchItem],
     *,
     threads: Optional[int] = None,
     progress: _Progress = True,
@@ -739,8 +744,8 @@ class Task:
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
     def controller(
         self,
-        motion: str = "computed_torque",
-        force: str = "computed_torque",
+        motion: Optional[_MotionLaw] = None,
+        force: Optional[_ForceLaw] = None,
         kp: Optional[float] = None,
         kd: Optional[float] = None,
         partition_dt: Optional[float] = None,
@@ -750,6 +755,7 @@ class Task:
         z_max: Optional[float] = None,
         contact_loss: _ContactLoss = None,
         friction_compensation: _FrictionCompensation = None,
+        motion_ki: Optional[float] = None,
     ) -> HybridController: ...
 
 def simulate(

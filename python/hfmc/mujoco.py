@@ -293,6 +293,8 @@ def to_mjcf(
     cone: str = "pyramidal",
     contact: Optional[Mapping[str, Any]] = None,
     min_mass: Optional[float] = None,
+    joint_friction: bool = False,
+    torque_limits: bool = False,
     plane_size: float = 2.0,
     cylinder_length: float = 2.0,
 ) -> str:
@@ -325,6 +327,10 @@ def to_mjcf(
       ``<pair>`` contacts tool sphere ↔ surface exist (every geom has contype = conaffinity
       = 0), with the settings `contact` (keys of :data:`DEFAULT_CONTACT`: ``solref``,
       ``solimp``, ``condim``, ``friction``, ``margin``; MuJoCo's defaults when None).
+    - `joint_friction`: write the URDF ``<dynamics>`` coefficients as MuJoCo's joint
+      ``damping`` and ``frictionloss`` (off by default: hfmc's model has no joint friction,
+      as ``hfmc.Plant(joint_friction=False)``); `torque_limits`: limit each motor to
+      ± the URDF effort limit (``ctrlrange``; joints without one stay unlimited).
     - ``<option>``: the robot's gravity, `timestep` [s], `integrator` ("Euler" | "RK4" |
       "implicit" | "implicitfast"), `cone` ("pyramidal" | "elliptic").
     """
@@ -425,9 +431,12 @@ def to_mjcf(
                 lo, hi = j["limits"]["lower"], j["limits"]["upper"]
                 if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
                     limits = f' limited="true" range="{_f(lo)} {_f(hi)}"'
+            friction = ""
+            if joint_friction and (j["damping"] > 0 or j["friction"] > 0):
+                friction = f' damping="{_f(j["damping"])}" frictionloss="{_f(j["friction"])}"'
             out += (
                 f'{inner}<joint name={quoteattr(j["name"])} type="{kind}" pos="{_vec(anchor)}" '
-                f'axis="{_vec(axis)}"{limits}/>\n'
+                f'axis="{_vec(axis)}"{limits}{friction}/>\n'
             )
         for name, fx in frames_of.get(gi, []):
             out += site(name, fx, inner)
@@ -457,7 +466,11 @@ def to_mjcf(
     xml += "  </worldbody>\n"
     xml += "  <actuator>\n"
     for j in joints:
-        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"/>\n'
+        limit = ""
+        effort = j["limits"]["effort"] if j["limits"] is not None else math.inf
+        if torque_limits and 0 < effort < math.inf:
+            limit = f' ctrllimited="true" ctrlrange="{_f(-effort)} {_f(effort)}"'
+        xml += f'    <motor name={quoteattr(j["name"])} joint={quoteattr(j["name"])} gear="1"{limit}/>\n'
     xml += "  </actuator>\n"
     if points:
         xml += "  <contact>\n"
@@ -615,7 +628,7 @@ def tool_wrench(mj: MujocoModel) -> Tuple[npt.NDArray[np.float64], npt.NDArray[n
 
 def simulate(
     task: Any,
-    controller: Optional[Mapping[str, Any]] = None,
+    controller: Any = None,
     *,
     control_rate: float = 1000.0,
     t_end: Optional[float] = None,
@@ -624,9 +637,16 @@ def simulate(
     on_sample: Optional[Callable[[float, Dict[str, Any]], None]] = None,
     **options: Any,
 ) -> MujocoResult:
-    """Runs `task` in MuJoCo: the task's controller (``task.controller(**controller)``) and
-    joint reference (``task.joint_reference()``) sampled at `control_rate` [Hz], the torque
-    held (zero-order hold) over the ``mujoco.mj_step`` steps of each period.
+    """Runs `task` in MuJoCo: the task's controller and joint reference
+    (``task.joint_reference()``) sampled at `control_rate` [Hz], the torque held
+    (zero-order hold) over the ``mujoco.mj_step`` steps of each period. `controller` is an
+    :class:`hfmc.HybridController` (``task.controller(force="pi", contact_loss=True)``,
+    say), or a mapping of ``task.controller`` keywords, or None (its defaults).
+
+    The contact wrench MuJoCo reports is the controller's force/torque sensor: at each
+    instant it is handed to ``ctl.set_measured_wrench`` (force, torque in the tool frame),
+    which the PI force law and its contact-loss mode use and the computed-torque law
+    ignores.
 
     `options` go to :func:`to_mjcf` (``timestep`` — which must divide the control period —,
     ``integrator``, ``cone``, ``contact``, ...). The run starts at the reference
@@ -646,7 +666,16 @@ def simulate(
         raise InputError(f"t_end is {t_end}, expected a finite time ≥ 0 s or None")
     if "constraint" in options or "frame" in options:
         raise InputError("simulate takes the constraint and tool frame from the task")
-    ctl = task.controller(**dict(controller or {}))
+    if controller is not None and hasattr(controller, "tau"):
+        ctl = controller
+    elif controller is None or isinstance(controller, Mapping):
+        ctl = task.controller(**dict(controller or {}))
+    else:
+        raise InputError(
+            f"controller is {type(controller).__name__}: expected an hfmc.HybridController, "
+            "a mapping of task.controller keywords or None"
+        )
+    sensor = hasattr(ctl, "set_measured_wrench")
     ref = task.joint_reference()
     sys = ctl.sys
     robot = sys.robot
@@ -683,6 +712,8 @@ def simulate(
             on_sample(float(t[i]), {"q": q.copy(), "qd": qd.copy(), "force": f.copy(),
                                     "torque": l.copy(), "contacts": cnt})
         q_d, qd_d, qdd_d = ref.eval(min(t[i], task.path.duration))
+        if sensor:
+            ctl.set_measured_wrench(np.concatenate([f, l]))
         tau = ctl.tau(t[i], q, qd, q_d, qd_d, qdd_d)
         rec["q"][i], rec["qd"][i], rec["q_ref"][i], rec["tau"][i] = q, qd, q_d, tau
         force[i], torque[i], contacts[i] = f, l, cnt

@@ -19,9 +19,16 @@
 //! pickle as Python pickles them: module-level functions by reference with `pickle`,
 //! lambdas and closures with `cloudpickle` (what Dask and Ray use).
 
-use hfmc_core::Model;
-use hfmc_core::model::{InertiaCheck, Joint, JointKind, JointLimits, MimicCoupling, ModelBuilder};
+use std::path::PathBuf;
+
+use hfmc_core::model::{
+    InertiaCheck, Joint, JointDynamics, JointKind, JointLimits, MimicCoupling, ModelBuilder,
+};
 use hfmc_core::spatial::{Inertia, Se3};
+use hfmc_core::{Model, Visual, VisualGeometry};
+use hfmc_sim::log::scene::RunScene;
+use hfmc_sim::paths::Surface;
+use hfmc_sim::plant::{ConeCheck, EventKind, PlantEvent};
 use nalgebra::{Matrix3, Vector3};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
@@ -161,7 +168,21 @@ type JointState = (
 type FrameState = (String, Option<usize>, Vec<f64>);
 /// One ignored mimic coupling: `(joint, mimicked, multiplier, offset)`.
 type MimicState = (String, String, f64, f64);
-/// A model: `(name, gravity (3), joints, frames, mimics, warnings)`.
+/// One visual: `(link, body, placement (12), kind, numbers, mesh filename, mesh path,
+/// rgba)`; the numbers are a box's size (3), a cylinder's (radius, length), a sphere's
+/// radius or a mesh's scale (3).
+type VisualState = (
+    String,
+    Option<usize>,
+    Vec<f64>,
+    String,
+    Vec<f64>,
+    Option<String>,
+    Option<PathBuf>,
+    Option<Vec<f64>>,
+);
+/// A model: `(name, gravity (3), joints, frames, mimics, warnings, joint dynamics
+/// [(damping, friction)], visuals)`.
 type ModelState = (
     String,
     Vec<f64>,
@@ -169,7 +190,65 @@ type ModelState = (
     Vec<FrameState>,
     Vec<MimicState>,
     Vec<String>,
+    Vec<(f64, f64)>,
+    Vec<VisualState>,
 );
+
+fn visual_state(v: &Visual) -> VisualState {
+    let (kind, numbers, filename, path) = match &v.geometry {
+        VisualGeometry::Box { size } => ("box", size.to_vec(), None, None),
+        VisualGeometry::Cylinder { radius, length } => {
+            ("cylinder", vec![*radius, *length], None, None)
+        }
+        VisualGeometry::Sphere { radius } => ("sphere", vec![*radius], None, None),
+        VisualGeometry::Mesh {
+            filename,
+            path,
+            scale,
+        } => ("mesh", scale.to_vec(), Some(filename.clone()), path.clone()),
+    };
+    (
+        v.link.clone(),
+        v.body,
+        se3_values(&v.body_from_visual),
+        kind.to_string(),
+        numbers,
+        filename,
+        path,
+        v.color.map(|c| c.to_vec()),
+    )
+}
+
+fn visual_of(state: VisualState) -> PyResult<Visual> {
+    let (link, body, placement, kind, numbers, filename, path, color) = state;
+    let three = |v: &[f64]| -> PyResult<[f64; 3]> {
+        v.try_into().map_err(|_| bad_state("a visual's numbers"))
+    };
+    let geometry = match (kind.as_str(), numbers.as_slice(), filename) {
+        ("box", n, None) => VisualGeometry::Box { size: three(n)? },
+        ("cylinder", &[radius, length], None) => VisualGeometry::Cylinder { radius, length },
+        ("sphere", &[radius], None) => VisualGeometry::Sphere { radius },
+        ("mesh", n, Some(filename)) => VisualGeometry::Mesh {
+            filename,
+            path,
+            scale: three(n)?,
+        },
+        _ => return Err(bad_state("a visual's geometry")),
+    };
+    let color = match color {
+        None => None,
+        Some(c) => {
+            Some(<[f64; 4]>::try_from(c.as_slice()).map_err(|_| bad_state("a visual's colour"))?)
+        }
+    };
+    Ok(Visual {
+        link,
+        body,
+        body_from_visual: se3_from(&placement, "a visual placement")?,
+        geometry,
+        color,
+    })
+}
 
 fn state_of(model: &Model) -> ModelState {
     let joints = model
@@ -206,11 +285,17 @@ fn state_of(model: &Model) -> ModelState {
         frames,
         mimics,
         model.warnings().to_vec(),
+        model
+            .joint_dynamics()
+            .iter()
+            .map(|d| (d.damping, d.friction))
+            .collect(),
+        model.visuals().iter().map(visual_state).collect(),
     )
 }
 
 fn model_of(state: ModelState) -> PyResult<Model> {
-    let (name, gravity, joints, frames, mimics, warnings) = state;
+    let (name, gravity, joints, frames, mimics, warnings, dynamics, visuals) = state;
     if gravity.len() != 3 {
         return Err(bad_state("the model's gravity"));
     }
@@ -260,7 +345,16 @@ fn model_of(state: ModelState) -> PyResult<Model> {
     for w in warnings {
         b.add_warning(w);
     }
-    b.build().map_err(core_err)
+    for v in visuals {
+        b.add_visual(visual_of(v)?).map_err(core_err)?;
+    }
+    let dynamics = dynamics
+        .into_iter()
+        .map(|(damping, friction)| JointDynamics { damping, friction })
+        .collect();
+    b.build()
+        .and_then(|m| m.with_joint_dynamics(dynamics))
+        .map_err(core_err)
 }
 
 /// The pickle state of `model`, checked to rebuild equal to it field for field.
@@ -334,6 +428,46 @@ pub fn sim_result_state<'py>(
     py: Python<'py>,
     r: &hfmc_sim::result::SimResult,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // every field named, no `..`: a field added to SimResult does not compile here until
+    // it is pickled too (a pickle that silently dropped it would not be bit for bit)
+    let hfmc_sim::result::SimResult {
+        model: _,
+        t: _,
+        q: _,
+        qd: _,
+        q_ref: _,
+        qd_ref: _,
+        qdd_ref: _,
+        tau: _,
+        tau_motion: _,
+        tau_force: _,
+        lam: _,
+        lam_ref: _,
+        force: _,
+        torque: _,
+        gap: _,
+        axis_angle: _,
+        cone_margin: _,
+        omega: _,
+        position: _,
+        e_u: _,
+        ed_u: _,
+        ref_position: _,
+        ref_rotation: _,
+        ref_twist: _,
+        solver: _,
+        partition_index: _,
+        contact_state: _,
+        force_mode: _,
+        measured_wrench: _,
+        tau_applied: _,
+        friction_force: _,
+        events: _,
+        cone_check: _,
+        stats: _,
+        metadata: _,
+        scene: _,
+    } = r;
     let d = PyDict::new(py);
     d.set_item("model", model_state(py, &r.model)?)?;
     macro_rules! table {
@@ -355,13 +489,18 @@ pub fn sim_result_state<'py>(
         .collect();
     d.set_item("solver", solver)?;
     d.set_item("partition_index", r.partition_index.clone())?;
-    d.set_item("contact_state", r.contact_state.clone())?;
-    let events: Vec<(f64, bool, f64, f64)> = r
+    d.set_item("contact_state", PyBytes::new(py, &r.contact_state))?;
+    d.set_item("force_mode", PyBytes::new(py, &r.force_mode))?;
+    let events: Vec<(f64, &str, f64, f64)> = r
         .events
         .iter()
         .map(|e| {
-            let lift = e.kind == hfmc_sim::plant::EventKind::LiftOff;
-            (e.t, lift, e.normal_rate_before, e.normal_rate_after)
+            (
+                e.t,
+                e.kind.name(),
+                e.normal_rate_before,
+                e.normal_rate_after,
+            )
         })
         .collect();
     d.set_item("events", events)?;
@@ -376,6 +515,7 @@ pub fn sim_result_state<'py>(
         (s.steps, s.rejected, s.rhs_evals, s.restarts, s.wall_s),
     )?;
     d.set_item("metadata", r.metadata.clone())?;
+    d.set_item("scene", r.scene.as_ref().and_then(scene_state))?;
     Ok(d)
 }
 
@@ -426,27 +566,37 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
         .extract()
         .map_err(|_| bad_state("partition_index"))?;
     r.contact_state = item("contact_state")?
-        .extract()
-        .map_err(|_| bad_state("contact_state"))?;
-    let events: Vec<(f64, bool, f64, f64)> =
+        .cast::<PyBytes>()
+        .map_err(|_| bad_state("contact_state"))?
+        .as_bytes()
+        .to_vec();
+    r.force_mode = item("force_mode")?
+        .cast::<PyBytes>()
+        .map_err(|_| bad_state("force_mode"))?
+        .as_bytes()
+        .to_vec();
+    let events: Vec<(f64, String, f64, f64)> =
         item("events")?.extract().map_err(|_| bad_state("events"))?;
     r.events = events
         .into_iter()
-        .map(|(t, lift, before, after)| hfmc_sim::plant::PlantEvent {
-            t,
-            kind: if lift {
-                hfmc_sim::plant::EventKind::LiftOff
-            } else {
-                hfmc_sim::plant::EventKind::TouchDown
-            },
-            normal_rate_before: before,
-            normal_rate_after: after,
+        .map(|(t, kind, before, after)| {
+            let kind = match kind.as_str() {
+                "lift_off" => EventKind::LiftOff,
+                "touch_down" => EventKind::TouchDown,
+                _ => return Err(bad_state("an event kind")),
+            };
+            Ok(PlantEvent {
+                t,
+                kind,
+                normal_rate_before: before,
+                normal_rate_after: after,
+            })
         })
-        .collect();
+        .collect::<PyResult<_>>()?;
     let (samples, outside, worst_margin, worst_t): (usize, usize, f64, f64) = item("cone_check")?
         .extract()
         .map_err(|_| bad_state("cone_check"))?;
-    r.cone_check = hfmc_sim::plant::ConeCheck {
+    r.cone_check = ConeCheck {
         samples,
         outside,
         worst_margin,
@@ -464,5 +614,53 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
     r.metadata = item("metadata")?
         .extract()
         .map_err(|_| bad_state("metadata"))?;
+    let scene: Option<SceneState> = item("scene")?.extract().map_err(|_| bad_state("scene"))?;
+    r.scene = scene.map(scene_of).transpose()?;
     Ok(r)
+}
+
+/// The log's scene of a task: `(surface kind, numbers, tool frame, tool radius)`, a plane's
+/// (point, normal) or a sphere's (center, radius).
+type SceneState = (String, Vec<f64>, String, Option<f64>);
+
+/// The scene's state; `None` for an implicit surface (a Rust or Python object the record
+/// cannot carry: the unpickled record's log draws the paths, the robot and the force, not
+/// that surface).
+fn scene_state(s: &RunScene) -> Option<SceneState> {
+    let (kind, numbers) = match &s.surface {
+        Surface::Plane { point, normal } => (
+            "plane",
+            point.iter().chain(normal.iter()).copied().collect(),
+        ),
+        Surface::Sphere { center, radius } => {
+            ("sphere", center.iter().copied().chain([*radius]).collect())
+        }
+        Surface::Implicit(_) => return None,
+    };
+    Some((
+        kind.to_string(),
+        numbers,
+        s.tool_frame.clone(),
+        s.tool_radius,
+    ))
+}
+
+fn scene_of(state: SceneState) -> PyResult<RunScene> {
+    let (kind, n, tool_frame, tool_radius) = state;
+    let surface = match (kind.as_str(), n.as_slice()) {
+        ("plane", &[px, py, pz, nx, ny, nz]) => Surface::Plane {
+            point: Vector3::new(px, py, pz),
+            normal: Vector3::new(nx, ny, nz),
+        },
+        ("sphere", &[cx, cy, cz, radius]) => Surface::Sphere {
+            center: Vector3::new(cx, cy, cz),
+            radius,
+        },
+        _ => return Err(bad_state("the scene's surface")),
+    };
+    Ok(RunScene {
+        surface,
+        tool_frame,
+        tool_radius,
+    })
 }

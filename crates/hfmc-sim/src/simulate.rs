@@ -187,6 +187,8 @@ pub struct PreparedSimulation {
     outputs: Vec<f64>,
     discontinuities: Vec<f64>,
     metadata: Vec<(String, String)>,
+    /// The task's tool frame (for the log's scene).
+    tool_frame: String,
 }
 
 fn check_options(o: &SimOptions) -> Result<()> {
@@ -217,6 +219,7 @@ pub fn prepare(
 ) -> Result<PreparedSimulation> {
     check_options(options)?;
     task.validate()?;
+    crate::task::check_sampling(&options.controller, options.control_rate, options.delay)?;
     let duration = task.path.duration();
     let t_end = options.t_end.unwrap_or(duration);
     if t_end > duration * (1.0 + 1e-12) {
@@ -233,7 +236,7 @@ pub fn prepare(
         }
         .into());
     }
-    let mut reference = task.joint_reference()?;
+    let mut reference = task.joint_reference_until(t_end)?;
     let ctl = task.controller_with(&mut reference, &options.controller, t_end)?;
     let mut discontinuities: Vec<f64> = ctl
         .controller()
@@ -335,6 +338,7 @@ pub fn prepare(
         outputs,
         discontinuities,
         metadata,
+        tool_frame: task.frame.clone(),
     })
 }
 
@@ -354,9 +358,9 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
     v.extend([
         (
             "controller".to_string(),
-            o.controller.motion.name().to_string(),
+            o.controller.motion_name().to_string(),
         ),
-        ("force_law".into(), o.controller.force.name().into()),
+        ("force_law".into(), o.controller.force_name().into()),
         ("kp".into(), o.controller.kp.to_string()),
         ("kd".into(), o.controller.kd().to_string()),
         ("partition_dt".into(), o.controller.partition_dt.to_string()),
@@ -434,6 +438,25 @@ impl PreparedSimulation {
         }
     }
 
+    /// What the log draws of this run's task (surface, tool frame, disc radius).
+    fn run_scene(&self) -> crate::log::scene::RunScene {
+        let tool_radius = match self.constraint.kind() {
+            crate::paths::ContactKind::Disc => self
+                .constraint
+                .constraint()
+                .parameters()
+                .into_iter()
+                .find(|(k, _)| k == "rim_radius")
+                .and_then(|(_, v)| v.parse::<f64>().ok()),
+            _ => None,
+        };
+        crate::log::scene::RunScene {
+            surface: self.constraint.surface().clone(),
+            tool_frame: self.tool_frame.clone(),
+            tool_radius,
+        }
+    }
+
     /// Replaces the run's metadata (a named instance such as the paper's keeps its own).
     pub fn set_metadata(&mut self, metadata: Vec<(String, String)>) {
         self.metadata = metadata;
@@ -506,6 +529,7 @@ impl PreparedSimulation {
         let wall_s = start.elapsed().as_secs_f64();
         let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
+        result.scene = Some(self.run_scene());
         result.stats = RunStats {
             steps: stats.steps,
             rejected: stats.rejected,
@@ -537,6 +561,7 @@ impl PreparedSimulation {
     fn run_plant(&mut self) -> std::result::Result<SimResult, RunFailure> {
         let mut result = SimResult::new(self.plant_model.clone(), self.m);
         result.metadata = self.metadata.clone();
+        result.scene = Some(self.run_scene());
         let Engine::Plant(lp) = &mut self.engine else {
             return Err(RunFailure {
                 error: Error::Integration {
@@ -625,6 +650,7 @@ impl PreparedSimulation {
         };
         let n = closed_loop.dof();
         let full = self.options.recording == Recording::Full;
+        r.reserve(times.len(), full);
         for (i, &t) in times.iter().enumerate() {
             let z = &states[i * 2 * n..(i + 1) * 2 * n];
             r.t.push(t);
@@ -647,6 +673,7 @@ impl PreparedSimulation {
             r.e_u.push(out.e_u.as_slice());
             r.ed_u.push(out.e_u_dot.as_slice());
             r.partition_index.push(out.partition_index);
+            r.force_mode.push(out.force_mode.code());
             let cd = closed_loop.plant_data();
             r.lam.push(cd.lambda()?.as_slice());
             let w = closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
@@ -724,6 +751,7 @@ impl Recorder for PlantRecorder<'_> {
         r.e_u.push(out.e_u.as_slice());
         r.ed_u.push(out.e_u_dot.as_slice());
         r.partition_index.push(out.partition_index);
+        r.force_mode.push(out.force_mode.code());
         let plant = lp.plant();
         let cd = plant.data();
         let m = r.lam.width;

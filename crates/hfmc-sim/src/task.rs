@@ -27,8 +27,8 @@ use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
     AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
-    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference, MotionLaw,
-    PickAndPlace, WrenchField,
+    ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference,
+    MotionIntegral, MotionLaw, PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -302,6 +302,51 @@ impl ForceKind {
     }
 }
 
+/// A law of the user's own making, given by a name and a factory: every controller built
+/// ([`Task::controller_with`]) gets a fresh law from `make` (a law keeps state, e.g. an
+/// integral). Two factories are equal when they are the same `Arc` under the same name.
+pub struct LawFactory<L: ?Sized> {
+    /// The law's name (the log's `controller` / `force_law` entry).
+    pub name: String,
+    /// Makes a fresh law.
+    pub make: Arc<dyn Fn() -> Box<L> + Send + Sync>,
+}
+
+impl<L: ?Sized> Clone for LawFactory<L> {
+    fn clone(&self) -> Self {
+        Self {
+            name: self.name.clone(),
+            make: self.make.clone(),
+        }
+    }
+}
+
+impl<L: ?Sized> PartialEq for LawFactory<L> {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name && Arc::ptr_eq(&self.make, &other.make)
+    }
+}
+
+impl<L: ?Sized> std::fmt::Debug for LawFactory<L> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LawFactory")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Laws that replace the built-in ones of [`ControllerOptions`] (`task.controller(motion=
+/// callable, force=callable)` in Python): `motion` in place of
+/// [`ControllerOptions::motion`] (the gains `kp`, `kd` are then unused), `force` in place
+/// of the force law (38).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CustomLaws {
+    /// The motion law (`τ_u` from a [`hfmc_core::control::MotionContext`]).
+    pub motion: Option<LawFactory<dyn MotionLaw>>,
+    /// The force law (`τ_λ` from a [`hfmc_core::control::ForceContext`]).
+    pub force: Option<LawFactory<dyn ForceLaw>>,
+}
+
 /// Options of [`Task::controller`]; the defaults are those of `docs/tasks.md` (and the
 /// Python signature's).
 #[derive(Clone, Debug, PartialEq)]
@@ -320,6 +365,11 @@ pub struct ControllerOptions {
     pub force: ForceKind,
     /// A feedforward of the contact's friction ([`FrictionCompensation`]; `None`: off).
     pub friction_compensation: Option<FrictionCompensation>,
+    /// Integral action on the motion error ([`MotionIntegral`]; `None`: off). Sampled
+    /// control only.
+    pub motion_integral: Option<MotionIntegral>,
+    /// Laws of the user's own in place of the built-in ones (none).
+    pub laws: CustomLaws,
 }
 
 /// The default `kp` of [`ControllerOptions`].
@@ -342,6 +392,8 @@ impl Default for ControllerOptions {
             cone: ConePolicy::Report,
             force: ForceKind::ComputedTorque,
             friction_compensation: None,
+            motion_integral: None,
+            laws: CustomLaws::default(),
         }
     }
 }
@@ -351,6 +403,52 @@ impl ControllerOptions {
     pub fn kd(&self) -> f64 {
         self.kd.unwrap_or_else(|| critical_damping(self.kp))
     }
+
+    /// The motion law's name: the custom law's, else [`MotionKind::name`].
+    pub fn motion_name(&self) -> &str {
+        match &self.laws.motion {
+            Some(l) => &l.name,
+            None => self.motion.name(),
+        }
+    }
+
+    /// The force law's name: the custom law's, else [`ForceKind::name`].
+    pub fn force_name(&self) -> &str {
+        match &self.laws.force {
+            Some(l) => &l.name,
+            None => self.force.name(),
+        }
+    }
+}
+
+/// Checks the controller's options against the run's control rate (Hz, `None`:
+/// continuous) and delay (samples): the PI law's gains must give a stable sampled loop
+/// ([`ForcePi::check_sampled_stability`]) and the motion integral needs sampled control.
+///
+/// # Errors
+/// [`hfmc_core::Error::InvalidParameter`] naming the gain (`K_F`, `K_I`) or
+/// `motion_integral`.
+pub fn check_sampling(
+    options: &ControllerOptions,
+    control_rate: Option<f64>,
+    delay: usize,
+) -> Result<()> {
+    if let (ForceKind::Pi(pi), Some(rate)) = (&options.force, control_rate)
+        && rate.is_finite()
+        && rate > 0.0
+    {
+        pi.law(1)?.check_sampled_stability(1.0 / rate, delay)?;
+    }
+    if options.motion_integral.is_some() && control_rate.is_none() {
+        return Err(hfmc_core::Error::InvalidParameter {
+            what: "motion_integral".into(),
+            reason: "needs sampled control (a control_rate): its integral is advanced once \
+                     per controller sample"
+                .into(),
+        }
+        .into());
+    }
+    Ok(())
 }
 
 /// The boxed hybrid controller of a task.
@@ -475,19 +573,27 @@ impl Task {
     /// or the task's own. Checks that the path stays on the constraint manifold
     /// (`|Ψ(g_d)| ≤ 1e-9` at the knots; a custom path may not).
     pub fn joint_reference(&self) -> Result<TaskReference> {
+        self.joint_reference_until(self.path.duration())
+    }
+
+    /// [`joint_reference`](Self::joint_reference) built over `[0, t_end]` only (see
+    /// [`PathJointReference::new_until`]: equal to the whole one there, bit for bit); a
+    /// custom reference is the task's own.
+    pub fn joint_reference_until(&self, t_end: f64) -> Result<TaskReference> {
         self.validate()?;
         if let Some(f) = &self.joint_reference_factory {
             return Ok(TaskReference::Custom(f(self)?));
         }
         let n = self.model.dof();
         let seed = self.q_seed.clone().unwrap_or_else(|| vec![0.0; n]);
-        let r = PathJointReference::new(
+        let r = PathJointReference::new_until(
             &self.model,
             self.frame_id()?,
             self.path.as_ref(),
             &seed,
             self.rest_posture.as_deref(),
             &self.reference_options,
+            t_end,
         )?;
         let c = self.constraint.constraint();
         let mut psi = vec![0.0; c.dim()];
@@ -554,14 +660,16 @@ impl Task {
         }
         let schedule = self.partition_schedule(&sys, reference, options.partition_dt, t_end)?;
         let gains = Gains::diagonal(sys.free_dof(), options.kp, kd)?;
-        let motion: Box<dyn MotionLaw> = match options.motion {
-            MotionKind::ComputedTorque => Box::new(ComputedTorque::new(gains)),
-            MotionKind::AugmentedPd => Box::new(AugmentedPd::new(gains)),
-            MotionKind::PickAndPlace => Box::new(PickAndPlace::new(gains)),
+        let motion: Box<dyn MotionLaw> = match (&options.laws.motion, options.motion) {
+            (Some(custom), _) => (custom.make)(),
+            (None, MotionKind::ComputedTorque) => Box::new(ComputedTorque::new(gains)),
+            (None, MotionKind::AugmentedPd) => Box::new(AugmentedPd::new(gains)),
+            (None, MotionKind::PickAndPlace) => Box::new(PickAndPlace::new(gains)),
         };
-        let force: Box<dyn ForceLaw> = match &options.force {
-            ForceKind::ComputedTorque => Box::new(ForceComputedTorque),
-            ForceKind::Pi(pi) => Box::new(pi.law(sys.dim())?),
+        let force: Box<dyn ForceLaw> = match (&options.laws.force, &options.force) {
+            (Some(custom), _) => (custom.make)(),
+            (None, ForceKind::ComputedTorque) => Box::new(ForceComputedTorque),
+            (None, ForceKind::Pi(pi)) => Box::new(pi.law(sys.dim())?),
         };
         let mut controller = HybridController::new(
             &sys,
@@ -572,6 +680,7 @@ impl Task {
             options.cone.clone(),
         )?;
         controller.set_friction_compensation(options.friction_compensation)?;
+        controller.set_motion_integral(options.motion_integral)?;
         Ok(TaskController {
             sys,
             controller,
