@@ -455,7 +455,7 @@ enum State {
 ///   — `None` unless the callable has a true attribute `needs_coriolis_matrix`.
 /// - `force`: "computed_torque" (38), "pi" ((38) with a PI loop on the measured force,
 ///   λ_cmd = λ_d + K_F e + K_I ∫e dt, e = λ_d − λ_meas, gains `kf` (default 0.2) and `ki`
-///   (50 /s) times I, integral clamp `z_max` (1 N·s), optional `contact_loss` (True or a
+///   (150 /s) times I, integral clamp `z_max` (0.4 N·s), optional `contact_loss` (True or a
 ///   dict: fraction, dwell, min_reference, speed, bandwidth)) or a callable
 ///   `law(ctx) -> tau_lambda (m,)`, `ctx` a dict with t, q, q_dot (n,), measured_wrench
 ///   (6,) or None, lambda_measured (m,) or None, lambda_ref, residual, residual_rate (m,),
