@@ -20,9 +20,9 @@ pub struct Data {
     pub a: Vec<Motion>,
     /// Body wrenches (RNEA), in body coordinates.
     pub f: Vec<Force>,
-    /// Composite inertias (CRBA), about the world origin in world coordinates.
+    /// Composite inertias (CRBA), in body coordinates.
     pub composite: Vec<OriginInertia>,
-    /// Joint axes `S` in world coordinates (CRBA, Coriolis matrix).
+    /// Joint axes `S` in world coordinates (Coriolis matrix).
     pub world_subspace: Vec<Motion>,
     /// `d/dt` of the world joint axes (Coriolis matrix).
     pub world_subspace_dot: Vec<Motion>,
@@ -50,10 +50,14 @@ pub struct Data {
     pub jacobian: Matrix6xX<f64>,
     /// The time derivative of a frame Jacobian (6×n).
     pub jacobian_dot: Matrix6xX<f64>,
+    /// Each body's own inertia about its frame origin (from the model, made once: the
+    /// seed of CRBA's composite inertias).
+    pub(crate) body_inertia: Vec<OriginInertia>,
 }
 
 impl Data {
-    /// Allocates every buffer for `model` (a `Data` belongs to the model it was made for).
+    /// Allocates every buffer for `model` (and keeps the model's body inertias in the form
+    /// CRBA starts from: a `Data` belongs to the model it was made for).
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
         Self {
@@ -77,6 +81,11 @@ impl Data {
             mass_factor: DMatrix::zeros(n, n),
             jacobian: Matrix6xX::zeros(n),
             jacobian_dot: Matrix6xX::zeros(n),
+            body_inertia: model
+                .joints()
+                .iter()
+                .map(|j| OriginInertia::from(&j.inertia))
+                .collect(),
         }
     }
 }

@@ -1,6 +1,5 @@
 use nalgebra::{DMatrix, Matrix6, Vector6};
 
-use super::crba::world_origin_inertia;
 use super::kinematics::{body_velocities_unchecked, forward_kinematics_unchecked};
 use crate::data::Data;
 use crate::error::{Result, check_output};
@@ -80,7 +79,7 @@ pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64
         data.world_v[i] = ov;
         data.world_subspace[i] = os;
         data.world_subspace_dot[i] = ov.cross_motion(&os);
-        let inertia = world_origin_inertia(&model.joints()[i].inertia, x);
+        let inertia = data.body_inertia[i].transformed(x);
         data.world_composite[i] = origin_inertia_matrix(&inertia);
         data.world_b[i] = coriolis_operator(&inertia, &ov);
     }
