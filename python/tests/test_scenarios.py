@@ -299,12 +299,18 @@ def test_save_mcap_has_every_channel_at_every_sample(tmp_path) -> None:
         for schema, channel, message in reader.iter_messages():
             times.setdefault(channel.topic, []).append(message.log_time)
         meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    assert set(times) == {
+    per_sample = {
         "/hfmc/state", "/hfmc/reference", "/hfmc/torque", "/hfmc/contact",
-        "/hfmc/tracking", "/hfmc/solver", "/tf",
+        "/hfmc/tracking", "/hfmc/solver", "/tf", "/joint_states",
     }
-    for topic, ts in times.items():
-        assert sorted(ts) == expected_ns, topic
+    # the 3-D scene (docs/mcap-log.md): /robot once at the first sample, /scene decimated
+    # to 50 Hz (every other sample of this 100 Hz grid)
+    assert set(times) == per_sample | {"/scene", "/robot"}
+    for topic in per_sample:
+        assert sorted(times[topic]) == expected_ns, topic
+    assert times["/robot"] == expected_ns[:1]
+    assert set(times["/scene"]) <= set(expected_ns)
+    assert len(times["/scene"]) in (len(expected_ns[::2]), len(expected_ns[::2]) + 1)
     assert meta["hfmc.run"]["scenario"] == "polish_sphere"
     assert meta["hfmc.run"]["t_end"] == "0.2"
 
