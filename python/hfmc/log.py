@@ -8,6 +8,9 @@
 - :func:`read_metadata` reads that record alone.
 
 The ``mcap`` package is imported only when a file is read, so ``import hfmc.log`` is cheap.
+A log's chunks are zstd compressed by default (``SimResult.save_mcap``), which ``mcap``
+reads with ``zstandard`` (lz4 chunks with ``lz4``; both are dependencies of ``hfmc``);
+without the package a read raises ``ImportError`` naming it.
 """
 
 from __future__ import annotations
@@ -262,6 +265,7 @@ def read_metadata(path: PathLike) -> RunMetadata:
     A complete log is read through its summary; one that a run aborted part way (no
     summary) is streamed from the start, where the record is written before any message.
     """
+    from mcap.exceptions import UnsupportedCompressionError
     from mcap.reader import NonSeekingReader, make_reader
 
     try:
@@ -270,6 +274,8 @@ def read_metadata(path: PathLike) -> RunMetadata:
                 if rec.name == METADATA_NAME:
                     return RunMetadata.from_mapping(dict(rec.metadata))
         return RunMetadata()
+    except UnsupportedCompressionError as e:
+        raise _missing_decompressor(path, e) from e
     except Exception:  # noqa: BLE001 - truncated log without a summary: stream it
         pass
     try:
@@ -277,9 +283,21 @@ def read_metadata(path: PathLike) -> RunMetadata:
             for rec in NonSeekingReader(f).iter_metadata():
                 if rec.name == METADATA_NAME:
                     return RunMetadata.from_mapping(dict(rec.metadata))
+    except UnsupportedCompressionError as e:
+        raise _missing_decompressor(path, e) from e
     except Exception:  # noqa: BLE001 - the cut
         pass
     return RunMetadata()
+
+
+def _missing_decompressor(path: PathLike, e: Exception) -> ImportError:
+    """The error for a log whose chunks need a package that is not installed (mcap says
+    ``unsupported compression type zstandard`` or ``… lz4``)."""
+    package = str(e).rsplit(" ", 1)[-1]
+    return ImportError(
+        f"{os.fspath(path)}: its chunks are compressed and reading them needs the "
+        f"{package!r} package (a dependency of hfmc: pip install {package})"
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -293,6 +311,7 @@ def _iter_json_messages(path: Path) -> Iterator[Tuple[str, int, Dict[str, Any]]]
     A complete log is read with the seeking reader; one that a run aborted part way (no
     summary, no footer) is streamed, yielding every message of every complete chunk.
     """
+    from mcap.exceptions import UnsupportedCompressionError
     from mcap.reader import NonSeekingReader, make_reader
 
     try:
@@ -302,6 +321,8 @@ def _iter_json_messages(path: Path) -> Iterator[Tuple[str, int, Dict[str, Any]]]
                 (ch.topic, int(msg.log_time), json.loads(msg.data))
                 for _sch, ch, msg in reader.iter_messages(log_time_order=True)
             ]
+    except UnsupportedCompressionError as e:
+        raise _missing_decompressor(path, e) from e
     except Exception:  # noqa: BLE001 - a truncated log: stream what is there
         msgs = []
         with open(path, "rb") as f:
@@ -309,6 +330,8 @@ def _iter_json_messages(path: Path) -> Iterator[Tuple[str, int, Dict[str, Any]]]
                 stream = NonSeekingReader(f)
                 for _sch, ch, msg in stream.iter_messages(log_time_order=False):
                     msgs.append((ch.topic, int(msg.log_time), json.loads(msg.data)))
+            except UnsupportedCompressionError as e:
+                raise _missing_decompressor(path, e) from e
             except (struct.error, Exception):  # noqa: BLE001 - the cut
                 pass
         msgs.sort(key=lambda m: m[1])

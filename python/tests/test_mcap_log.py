@@ -6,7 +6,11 @@ Two logs are checked the same way:
   seven frames) written by the Rust logger (``hfmc_sim::log::McapLogger``); the Rust test
   ``crates/hfmc-sim/tests/mcap_log.rs`` keeps it current (``HFMC_BLESS=1`` rewrites it).
 * the log of the real simulation, ``hfmc.scenarios.polish_sphere(t_end=0.05).run()
-  .save_mcap(path)`` (skipped while ``hfmc`` has no ``scenarios``).
+  .save_mcap(path)`` (skipped while ``hfmc`` has no ``scenarios``), in every compression
+  (zstd, the default; lz4; none).
+
+Both are zstd compressed (the synthetic log in chunks of one sample each), so reading them
+needs the ``zstandard`` package (a dependency of ``hfmc``).
 
 What is checked: every channel of the spec, with its schema name and encodings, has one
 message at every sample, all with the same log time = publish time = round(t·1e9) ns, and
@@ -283,8 +287,13 @@ def test_polish_sphere_log(tmp_path: Path) -> None:
         pytest.skip("hfmc has no `scenarios` yet (the simulation issue): nothing writes a real log")
     res = hfmc.scenarios.polish_sphere(t_end=0.05).run()
     path = tmp_path / "polish_sphere.mcap"
-    res.save_mcap(path)
+    # chunks of 16 kB (the default, 1 MiB, puts these 51 samples in one chunk): several
+    # zstd chunks to cut below
+    res.save_mcap(path, chunk_bytes=16384)
     data = path.read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 4
+    assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
 
     k, n = res.q.shape
     m = res.lam.shape[1]
@@ -324,3 +333,55 @@ def test_polish_sphere_log(tmp_path: Path) -> None:
     check_truncations(data, [len(data) // 2, (middle_start + middle_end) // 2, middle_end])
     got, _ = stream(data[: len(data) // 2])
     assert got, "half the file holds samples"
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_every_compression_reads_back_alike(tmp_path: Path, compression: str) -> None:
+    """save_mcap's compressions (zstd, the default; lz4; none) give the same messages, read
+    by the seeking and the streaming reader and by hfmc.log.load_mcap."""
+    np = pytest.importorskip("numpy")
+    hfmc = pytest.importorskip("hfmc")
+    from hfmc.log import load_mcap
+
+    res = hfmc.scenarios.polish_sphere(t_end=0.05).run()
+    ref_path = tmp_path / "default.mcap"
+    res.save_mcap(ref_path)
+    path = tmp_path / f"{compression}.mcap"
+    res.save_mcap(path, compression=compression)
+    ref, data = ref_path.read_bytes(), path.read_bytes()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None
+    want = {"zstd": "zstd", "lz4": "lz4", "none": ""}[compression]
+    assert {ci.compression for ci in summary.chunk_indexes} == {want}
+    assert len(summary.chunk_indexes) == 2, "schemas, then every sample in one chunk"
+    if compression == "zstd":
+        assert data == ref, "zstd is the default"
+    else:
+        assert len(data) > len(ref), "zstd is the smallest"
+
+    def messages(b: bytes) -> List[Tuple[int, int, int, bytes]]:
+        return [_key(m) for _s, _c, m in make_reader(io.BytesIO(b), validate_crcs=True).iter_messages()]
+
+    assert messages(data) == messages(ref)
+    streamed, err = stream(data)
+    assert err is None and [_key(m) for m in streamed] == messages(ref)
+    loaded = load_mcap(path)
+    np.testing.assert_array_equal(loaded.q, res.q)
+    np.testing.assert_array_equal(loaded.lam, res.lam)
+    with pytest.raises(hfmc.InputError, match="compression"):
+        res.save_mcap(tmp_path / "x.mcap", compression="gzip")
+    with pytest.raises(hfmc.InputError, match="chunk_bytes"):
+        res.save_mcap(tmp_path / "x.mcap", chunk_bytes=0)
+
+
+def test_a_missing_decompressor_is_named(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without ``zstandard`` a zstd log is not read as empty: ImportError names the package."""
+    from hfmc.log import load_mcap, read_metadata
+
+    import mcap.stream_reader
+
+    monkeypatch.setattr(mcap.stream_reader, "zstandard", None)
+    with pytest.raises(ImportError, match="zstandard"):
+        load_mcap(SYNTHETIC)
+    # the metadata record is not in a chunk: it reads without the decompressor
+    assert read_metadata(SYNTHETIC).get("robot") == "paper_arm"

@@ -8,7 +8,8 @@ Python implicit surface (the meshed case). Then what they draw is checked agains
 record: the surface primitive of each kind, the force arrow (at the tool, along the world
 force, 0.01 m/N), the paths, the 50 Hz decimation, the joint states against
 ``/hfmc/state``, the robot's frames against ``/tf`` and the embedded mesh files. Last, a
-10 s run's log stays under 20 MB (its size is printed).
+10 s run's log at the default output rate (zstd chunks) stays under 20 MB (its size is
+printed).
 """
 
 from __future__ import annotations
@@ -178,7 +179,7 @@ def robots() -> Path:
 
 
 def test_embedded_schemas_are_the_published_ones() -> None:
-    for name in ("SceneUpdate", "JointStates"):
+    for name in ("SceneUpdate", "JointStates", "FrameTransforms"):
         shipped = json.loads((RUST_SCHEMAS / f"{name}.json").read_text())
         assert shipped == json_schema(name), f"{name}: regenerate with foxglove_schemas.py"
     # the validator is not vacuous: a wrong field, a wrong type, a missing field fail
@@ -232,23 +233,18 @@ def test_every_example_draws_its_task(robots: Path, tmp_path: Path, example: str
     prims = first["surface"]
     assert len(prims[surface]) == 1, {k: len(v) for k, v in prims.items() if isinstance(v, list)}
     world_force_arrow_matches(by_topic, res, res_tool(res))
-    # URDF meshes are embedded with their media type and bytes, up to 8 MiB of files;
-    # past that they are referenced by file:// URL (the Panda's 11 MB of meshes)
+    # URDF meshes are embedded with their media type and bytes (up to 32 MiB of files,
+    # MESH_EMBED_BUDGET): the UR5's 6.4 MB and the Panda's 10.5 MB of COLLADA all are
     models = [m for e in by_topic["/robot"][0][1]["entities"] for m in e["models"]]
     assert len(models) >= 7
     embedded = 0
     for m in models:
         assert m["media_type"] == "model/vnd.collada+xml"
-        if m["url"] == "":
-            data = base64.b64decode(m["data"])
-            assert data.lstrip().startswith(b"<?xml")
-            embedded += len(data)
-        else:
-            assert m["data"] == "" and m["url"].startswith("file://")
-            assert Path(m["url"][len("file://"):]).is_file()
-    assert 0 < embedded <= 8 << 20
-    if example == "ur5_raster.py":
-        assert all(m["url"] == "" for m in models), "the UR5's 6.4 MB all embedded"
+        assert m["url"] == "", "embedded, not linked by file:// URL"
+        data = base64.b64decode(m["data"])
+        assert data.lstrip().startswith(b"<?xml")
+        embedded += len(data)
+    assert {"ur5_raster.py": 6.0e6, "panda_sphere.py": 10.0e6}.get(example, 0) < embedded <= 32 << 20
     if surface == "cylinders":
         (cyl,) = prims["cylinders"]
         assert cyl["size"]["x"] == cyl["size"]["y"] == 0.2
@@ -302,12 +298,21 @@ def test_an_implicit_python_surface_is_meshed(robots: Path, tmp_path: Path) -> N
 
 
 def test_a_10_s_run_log_stays_under_20_mb(robots: Path, tmp_path: Path) -> None:
+    """At the default output rate (1 ms: 10 001 samples) and the default zstd chunks."""
+    from mcap.reader import make_reader
+
     g = run_example("ur5_raster.py")
-    res = hfmc.simulate(g["task"], t_end=10.0, output_dt=0.01)
+    res = hfmc.simulate(g["task"], t_end=10.0)
+    assert len(res.t) == 10001
     path = tmp_path / "ur5_10s.mcap"
     res.save_mcap(str(path))
     size = path.stat().st_size
-    print(f"\n10 s UR5 raster log (output_dt = 0.01 s, meshes embedded): {size / 1e6:.2f} MB")
+    print(f"\n10 s UR5 raster log (output_dt = 1 ms, zstd, meshes embedded): {size / 1e6:.2f} MB")
     assert size < 20e6
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
     by_topic, _ = read_log(path)
     assert len(by_topic["/scene"]) == 501  # 50 Hz over 10 s, both ends
+    assert len(by_topic["/hfmc/state"]) == len(by_topic["/joint_states"]) == 10001

@@ -20,6 +20,7 @@ use std::sync::{Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use hfmc_sim::batch::{BatchItem, BatchOptions, run_items_until};
+use hfmc_sim::log::{DEFAULT_CHUNK_BYTES, LogCompression, LogOptions};
 use hfmc_sim::result::{SimResult, Table};
 use hfmc_sim::scenarios::{ControllerKind, IntegratorKind, PolishSphere, Recording};
 use numpy::ndarray::{ArrayView1, ArrayView2, ArrayView3};
@@ -748,10 +749,31 @@ impl PySimResult {
         self.inner.dim()
     }
 
-    /// Writes the MCAP log of `docs/mcap-log.md` (the GIL is released meanwhile). A file
-    /// that cannot be created or written raises `hfmc.HfmcError`; a `recording="states"`
-    /// record raises `hfmc.InputError`.
-    fn save_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+    /// Writes the MCAP log of `docs/mcap-log.md` (the GIL is released meanwhile): chunks
+    /// compressed with `compression` (`"zstd"`, the default; `"lz4"`; `"none"`), each closed
+    /// after the sample that brings it to `chunk_bytes` bytes of messages (default 1 MiB).
+    /// A file that cannot be created or written raises `hfmc.HfmcError`; a
+    /// `recording="states"` record, an unknown compression or `chunk_bytes` = 0 raise
+    /// `hfmc.InputError`.
+    #[pyo3(signature = (path, *, compression = "zstd", chunk_bytes = DEFAULT_CHUNK_BYTES))]
+    fn save_mcap(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        compression: &str,
+        chunk_bytes: u64,
+    ) -> PyResult<()> {
+        let Some(compression) = LogCompression::from_name(compression) else {
+            return Err(input_error(format!(
+                "save_mcap: compression must be \"zstd\", \"lz4\" or \"none\", not {compression:?}"
+            )));
+        };
+        if chunk_bytes == 0 {
+            return Err(input_error("save_mcap: chunk_bytes must be at least 1"));
+        }
+        let options = LogOptions::default()
+            .compression(compression)
+            .chunk_bytes(chunk_bytes);
         if !self.is_full() {
             return Err(input_error(
                 "this SimResult was recorded with recording='states' (no reference, torques \
@@ -759,7 +781,8 @@ impl PySimResult {
             ));
         }
         let inner = &self.inner;
-        py.detach(|| inner.save_mcap(&path)).map_err(sim_err)
+        py.detach(|| inner.save_mcap_with_options(&path, options))
+            .map_err(sim_err)
     }
 
     fn __len__(&self) -> usize {

@@ -219,8 +219,20 @@ impl SimResult {
     /// Writes the MCAP log of `docs/mcap-log.md` (every channel at every sample, `/tf`
     /// with every link's pose, the `hfmc.run` metadata), with its 3-D scene: `/joint_states`
     /// at every sample, `/robot` once (frame-locked to `/tf`), `/scene` at most every
-    /// [`scene::SCENE_PERIOD`] (50 Hz) and at the last sample.
+    /// [`scene::SCENE_PERIOD`] (50 Hz) and at the last sample. The chunks are zstd
+    /// compressed ([`LogOptions::default`]); [`save_mcap_with_options`](Self::save_mcap_with_options)
+    /// chooses otherwise.
     pub fn save_mcap(&self, path: impl AsRef<Path>) -> Result<()> {
+        self.save_mcap_with_options(path, LogOptions::default())
+    }
+
+    /// [`save_mcap`](Self::save_mcap) with the log's compression and chunking (`options`;
+    /// its [`plant`](LogOptions::plant) is set from the record, not from `options`).
+    pub fn save_mcap_with_options(
+        &self,
+        path: impl AsRef<Path>,
+        options: LogOptions,
+    ) -> Result<()> {
         if self.tau.rows() != self.len() || self.solver.len() != self.len() {
             return Err(crate::Error::Log {
                 path: path.as_ref().display().to_string(),
@@ -231,11 +243,8 @@ impl SimResult {
         }
         let meta: RunMetadata = self.metadata.iter().cloned().collect();
         let plant = self.has_plant_record();
-        let mut logger = McapLogger::create_with_options(
-            path.as_ref(),
-            &meta,
-            LogOptions::default().plant(plant),
-        )?;
+        let mut logger =
+            McapLogger::create_with_options(path.as_ref(), &meta, options.plant(plant))?;
         let events = if plant { self.log_events() } else { Vec::new() };
         let mut next_event = 0;
         let mut data = hfmc_core::Data::new(&self.model);

@@ -1,9 +1,11 @@
 //! The MCAP log (`hfmc_sim::log`, docs/mcap-log.md): written, read back with the `mcap`
-//! crate, truncated, dropped unfinished, refused on NaN, compared with a golden file.
+//! crate, compressed (zstd, the default; lz4; none), truncated, dropped unfinished, refused
+//! on NaN, compared with a golden file.
 //!
 //! `HFMC_BLESS=1 cargo test -p hfmc-sim --test mcap_log` rewrites the golden files in
-//! `tests/data/` (the JSON of one sample, and `synthetic.mcap`, which
-//! `python/tests/test_mcap_log.py` reads with the Python `mcap` package).
+//! `tests/data/` (the JSON of one sample, and `synthetic.mcap` — zstd chunks of one sample
+//! each ([`synthetic_options`]) — which `python/tests/test_mcap_log.py` reads with the
+//! Python `mcap` package).
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -12,8 +14,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use hfmc_sim::Error;
 use hfmc_sim::log::{
-    CHANNELS, ContactSample, FramePose, LogOptions, LogSample, METADATA_NAME, McapLogger,
-    ReferenceSample, RunMetadata, SolverSample, TorqueSample, TrackingSample,
+    CHANNELS, ContactSample, FramePose, LogCompression, LogOptions, LogSample, METADATA_NAME,
+    McapLogger, ReferenceSample, RunMetadata, SolverSample, TorqueSample, TrackingSample,
 };
 use mcap::read::Options;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -245,6 +247,20 @@ fn metadata() -> RunMetadata {
         .with("hfmc_version", env!("CARGO_PKG_VERSION"))
 }
 
+/// The uncompressed log of one chunk per sample: a streaming reader gets every message
+/// before a cut, even from the chunk that was cut.
+fn streaming() -> LogOptions {
+    LogOptions::default()
+        .compression(LogCompression::None)
+        .samples_per_chunk(1)
+}
+
+/// The options of `tests/data/synthetic.mcap`: zstd (the default) in chunks of one sample,
+/// so that the Python test has several compressed chunks to cut.
+fn synthetic_options() -> LogOptions {
+    LogOptions::default().samples_per_chunk(1)
+}
+
 /// Writes `samples` synthetic samples to `path` and finishes the file.
 fn write_log(path: &Path, samples: usize, options: LogOptions) {
     let mut logger = McapLogger::create_with_options(path, &metadata(), options).unwrap();
@@ -355,7 +371,6 @@ fn log_round_trip() {
     let bytes = read(&path);
     validate_crcs(&bytes);
 
-    // Summary: schemas, channels, statistics, one chunk per sample after the schema chunk.
     let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
     let stats = summary.stats.as_ref().unwrap();
     assert_eq!(stats.message_count, (7 * TIMES.len()) as u64);
@@ -364,9 +379,12 @@ fn log_round_trip() {
     assert_eq!(stats.metadata_count, 1);
     assert_eq!(stats.message_start_time, TIMES_NS[0]);
     assert_eq!(stats.message_end_time, *TIMES_NS.last().unwrap());
-    assert_eq!(summary.chunk_indexes.len(), 1 + TIMES.len());
+    // Summary: schemas and channels in the first chunk, then every sample in one zstd
+    // chunk (the default closes chunks at 1 MiB of messages).
+    assert_eq!(summary.chunk_indexes.len(), 2);
     for ci in &summary.chunk_indexes {
-        assert_eq!(ci.compression, "");
+        assert_eq!(ci.compression, "zstd");
+        assert!(ci.compressed_size < ci.uncompressed_size, "{ci:?}");
     }
     let mut topics: Vec<_> = summary.channels.values().map(|c| c.topic.clone()).collect();
     topics.sort();
@@ -614,7 +632,7 @@ fn golden_json_of_one_sample() {
 #[test]
 fn committed_synthetic_log_is_current() {
     let path = tmp_path("synthetic");
-    write_log(&path, TIMES.len(), LogOptions::default());
+    write_log(&path, TIMES.len(), synthetic_options());
     let committed = data_dir().join("synthetic.mcap");
     if bless() {
         std::fs::copy(&path, &committed).unwrap();
@@ -631,6 +649,14 @@ fn committed_synthetic_log_is_current() {
         mcap::Summary::read(&old).unwrap().unwrap(),
         mcap::Summary::read(&fresh).unwrap().unwrap(),
     );
+    let layout = |s: &mcap::Summary| -> Vec<String> {
+        s.chunk_indexes
+            .iter()
+            .map(|ci| ci.compression.clone())
+            .collect()
+    };
+    assert_eq!(layout(&a), layout(&b), "the same chunks, compressed alike");
+    assert_eq!(layout(&a), vec!["zstd"; 1 + TIMES.len()]);
     assert_eq!(
         mcap::read::metadata(&old, &a.metadata_indexes[0])
             .unwrap()
@@ -642,36 +668,47 @@ fn committed_synthetic_log_is_current() {
     std::fs::remove_file(&path).unwrap();
 }
 
-/// Where each record that follows a chunk and its message indexes starts: the file up to
-/// such an offset holds exactly the samples of the chunks before it.
-fn sample_boundaries(bytes: &[u8]) -> Vec<(usize, usize)> {
-    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
-    // chunk 0 holds the schemas and channels only.
-    summary
-        .chunk_indexes
-        .iter()
-        .enumerate()
-        .map(|(i, ci)| {
-            (
-                (ci.chunk_start_offset + ci.chunk_length + ci.message_index_length) as usize,
-                i,
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn truncated_log_keeps_every_earlier_sample() {
+    // uncompressed: the records of the chunk that was cut stream as far as they go
+    check_truncations(streaming(), true);
+    // zstd: a chunk is decompressed whole, so exactly the complete chunks' samples
+    check_truncations(LogOptions::default().samples_per_chunk(1), false);
+    // lz4 frames decode block by block: like uncompressed, the cut chunk streams too
+    check_truncations(
+        LogOptions::default()
+            .compression(LogCompression::Lz4)
+            .samples_per_chunk(1),
+        true,
+    );
+    // chunks of several samples (closed by size): whole chunks, whole samples
+    check_truncations(LogOptions::default().chunk_bytes(4000), false);
+}
+
+/// Cuts a log written with `options` at many offsets: the stream is a prefix of the
+/// messages, holds every sample of the complete chunks, and (`partial_chunks` false) no
+/// message of a cut chunk.
+fn check_truncations(options: LogOptions, partial_chunks: bool) {
     let path = tmp_path("truncated");
-    write_log(&path, TIMES.len(), LogOptions::default());
+    write_log(&path, TIMES.len(), options);
     let bytes = read(&path);
     let full = read_all(&bytes);
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert!(
+        summary.chunk_indexes.len() >= 3,
+        "{options:?}: several chunks"
+    );
     let chunk_ends: Vec<usize> = summary
         .chunk_indexes
         .iter()
         .map(|ci| (ci.chunk_start_offset + ci.chunk_length) as usize)
         .collect();
+    // counts[i]: the messages of the first i chunks
+    let mut counts = vec![0usize];
+    for ci in &summary.chunk_indexes {
+        let n = summary.stream_chunk(&bytes, ci).unwrap().count();
+        counts.push(counts.last().unwrap() + n);
+    }
     let data_end = summary
         .chunk_indexes
         .last()
@@ -679,9 +716,10 @@ fn truncated_log_keeps_every_earlier_sample() {
         .unwrap();
 
     // Cut exactly after a chunk's message indexes: exactly the samples before.
-    for (end, samples) in sample_boundaries(&bytes) {
+    for (i, ci) in summary.chunk_indexes.iter().enumerate() {
+        let end = (ci.chunk_start_offset + ci.chunk_length + ci.message_index_length) as usize;
         let (got, _) = stream(&bytes[..end]);
-        assert_eq!(got.len(), 7 * samples, "cut at {end}");
+        assert_eq!(got.len(), counts[i + 1], "{options:?}: cut at {end}");
         assert_eq!(got[..], full[..got.len()]);
     }
 
@@ -697,14 +735,20 @@ fn truncated_log_keeps_every_earlier_sample() {
         let (got, err) = stream(cut);
         assert!(got.len() <= full.len());
         assert_eq!(got[..], full[..got.len()], "cut at {off}: not a prefix");
-        let complete_samples = chunk_ends.iter().skip(1).filter(|&&e| e <= off).count();
+        let complete = chunk_ends.iter().filter(|&&e| e <= off).count();
         assert!(
-            got.len() >= 7 * complete_samples,
-            "cut at {off}: {} messages, {complete_samples} complete samples",
-            got.len()
+            got.len() >= counts[complete],
+            "{options:?}: cut at {off}: {} messages, {} in complete chunks",
+            got.len(),
+            counts[complete]
         );
         if off < data_end {
-            assert!(got.len() <= 7 * (complete_samples + 1));
+            if partial_chunks {
+                assert!(got.len() <= counts[(complete + 1).min(counts.len() - 1)]);
+            } else {
+                assert_eq!(got.len(), counts[complete], "{options:?}: cut at {off}");
+                assert_eq!(got.len() % 7, 0, "whole samples");
+            }
             assert!(err.is_some(), "cut at {off}: the truncation is reported");
         }
         for m in &got {
@@ -719,7 +763,9 @@ fn truncated_log_keeps_every_earlier_sample() {
 #[test]
 fn killed_run_is_readable_up_to_the_last_sample() {
     let path = tmp_path("killed");
-    let mut logger = McapLogger::create(&path, &metadata()).unwrap();
+    // zstd chunks of one sample: each closed, compressed and flushed after its sample
+    let mut logger =
+        McapLogger::create_with_options(&path, &metadata(), synthetic_options()).unwrap();
     let (head, _) = stream(&read(&path));
     assert!(head.is_empty());
     for k in 0..3 {
@@ -746,7 +792,7 @@ fn killed_run_is_readable_up_to_the_last_sample() {
     // lengths the writer patches when it closes the chunk.
     let summary_bytes = {
         let p = tmp_path("killed-ref");
-        write_log(&p, 3, LogOptions::default());
+        write_log(&p, 3, streaming());
         let b = read(&p);
         std::fs::remove_file(&p).unwrap();
         b
@@ -934,6 +980,69 @@ fn non_finite_and_misshapen_samples_are_refused_whole() {
     assert!(messages[..7].iter().all(|m| m.1 == 0 && m.2 == TIMES_NS[0]));
     assert!(messages[7..].iter().all(|m| m.1 == 1 && m.2 == TIMES_NS[1]));
     std::fs::remove_file(&path).unwrap();
+}
+
+/// The same messages whatever the compression and chunking; each chunk says how it is
+/// compressed, and compression makes the file smaller.
+#[test]
+fn every_compression_reads_back_the_same_messages() {
+    let reference = {
+        let p = tmp_path("compression-ref");
+        write_log(&p, TIMES.len(), streaming());
+        let b = read(&p);
+        std::fs::remove_file(&p).unwrap();
+        b
+    };
+    let want = read_all(&reference);
+    assert_eq!(want.len(), 7 * TIMES.len());
+    for compression in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
+    ] {
+        for options in [
+            LogOptions::default().compression(compression),
+            LogOptions::default()
+                .compression(compression)
+                .samples_per_chunk(1),
+            LogOptions::default()
+                .compression(compression)
+                .chunk_bytes(1),
+        ] {
+            let path = tmp_path("compression");
+            write_log(&path, TIMES.len(), options);
+            let bytes = read(&path);
+            validate_crcs(&bytes);
+            assert_eq!(read_all(&bytes), want, "{options:?}");
+            let (streamed, err) = stream(&bytes);
+            assert!(err.is_none());
+            assert_eq!(streamed, want, "{options:?}");
+            let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+            for ci in &summary.chunk_indexes {
+                assert_eq!(ci.compression, compression.mcap_name(), "{options:?}");
+            }
+            let data_chunks = summary.chunk_indexes.len() - 1;
+            let expected_chunks = if options.samples_per_chunk == 1 || options.chunk_bytes == 1 {
+                TIMES.len()
+            } else {
+                1
+            };
+            assert_eq!(data_chunks, expected_chunks, "{options:?}");
+            if compression != LogCompression::None && expected_chunks == 1 {
+                assert!(bytes.len() < reference.len(), "{compression:?}");
+            }
+            std::fs::remove_file(&path).unwrap();
+        }
+    }
+    for c in [
+        LogCompression::Zstd,
+        LogCompression::Lz4,
+        LogCompression::None,
+    ] {
+        assert_eq!(LogCompression::from_name(c.name()), Some(c));
+    }
+    assert_eq!(LogCompression::from_name("gzip"), None);
+    assert_eq!(LogCompression::default(), LogCompression::Zstd);
 }
 
 #[test]

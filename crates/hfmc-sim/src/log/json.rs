@@ -75,6 +75,28 @@ impl<'b> Json<'b> {
         write_u64(self.buf, x);
     }
 
+    /// The message `{"t": t, …}` of `topic` in `buf`: `fields` writes what follows `t`.
+    pub(super) fn message(
+        buf: &'b mut Vec<u8>,
+        topic: &'static str,
+        t: f64,
+        fields: impl FnOnce(&mut Self) -> Result<()>,
+    ) -> Result<()> {
+        let mut j = Self::new(buf, topic);
+        j.open_with_t(t)?;
+        fields(&mut j)?;
+        j.close();
+        Ok(())
+    }
+
+    /// [`array`](Self::array) of each `(key, values)` in turn.
+    pub(super) fn arrays(&mut self, fields: &[(&'static str, &[f64])]) -> Result<()> {
+        for &(key, xs) in fields {
+            self.array(key, xs)?;
+        }
+        Ok(())
+    }
+
     pub(super) fn array(&mut self, key: &'static str, xs: &[f64]) -> Result<()> {
         self.key(key);
         self.buf.push(b'[');

@@ -46,21 +46,33 @@
 //! the field (e.g. `q[3]`, `transforms[2].rotation.w`). A refused sample writes nothing, on
 //! no channel: samples are all or nothing.
 //!
+//! # Compression and chunks
+//!
+//! Messages go into MCAP chunks, compressed with zstd by default
+//! ([`LogOptions::compression`]: [`LogCompression::Zstd`], [`LogCompression::Lz4`] or
+//! [`LogCompression::None`]). A chunk is closed at a sample boundary, after the sample that
+//! brings it to [`LogOptions::chunk_bytes`] (default [`DEFAULT_CHUNK_BYTES`], 1 MiB) of
+//! messages or to [`LogOptions::samples_per_chunk`] samples (default no limit), so every
+//! chunk holds whole samples. zstd shrinks a simulation's JSON about tenfold (a 10 s UR5
+//! raster at `output_dt` = 1 ms: 52 MB of messages, under 6 MB on disk).
+//!
 //! # A run that stops part way
 //!
 //! * [`McapLogger::finish`] writes the summary section (schemas, channels, statistics,
 //!   chunk and metadata indexes) and the footer. If the logger is dropped without it (an
 //!   error path, a panic unwinding), `Drop` finishes the file the same way, ignoring errors.
-//! * If the process dies (killed, aborted), the file has no summary or footer. Messages are
-//!   written in small uncompressed chunks — by default one chunk per sample, closed and
-//!   flushed to the OS after each sample ([`LogOptions::samples_per_chunk`]) — so a
-//!   streaming reader gets every sample completed before the kill, then an error:
+//! * If the process dies (killed, aborted), the file has no summary or footer. Every closed
+//!   chunk was flushed to the OS when it was closed, so a streaming reader gets every sample
+//!   of every complete chunk, then an error; the samples of the open chunk are lost (with
+//!   [`LogOptions::samples_per_chunk`] = 1 a chunk is closed after every sample and a
+//!   killed run loses none):
 //!   - Rust, `mcap` crate: [`mcap::MessageStream::new`] (default options; add
 //!     [`mcap::read::Options::ValidateChunkCrcs`] to check CRCs) yields every complete
-//!     message, then `Err(McapError::UnexpectedEof)`. It streams the records of an
-//!     uncompressed chunk as it reads them, so it may also yield the first messages of
-//!     the chunk that was cut. (With [`mcap::read::Options::IgnoreEndMagic`] a cut that
-//!     falls on a record boundary ends the stream without an error.)
+//!     message, then `Err(McapError::UnexpectedEof)`. A compressed chunk is decompressed
+//!     whole, so it yields whole chunks; it streams the records of an uncompressed chunk
+//!     as it reads them, so there it may also yield the first messages of the chunk that
+//!     was cut. (With [`mcap::read::Options::IgnoreEndMagic`] a cut that falls on a record
+//!     boundary ends the stream without an error.)
 //!   - Python, `mcap` package: `mcap.reader.NonSeekingReader(f, validate_crcs=True)
 //!     .iter_messages(log_time_order=False)` (or `make_reader` on a non-seekable stream)
 //!     yields the messages of every complete chunk — whole samples — then raises
@@ -69,9 +81,11 @@
 //!     record's opcode and length). The seeking reader that `make_reader` returns for a
 //!     regular file reads the footer first and cannot open a cut file at all, and
 //!     `log_time_order=True` (the default) sorts all messages before yielding any, so it
-//!     yields none of them either.
+//!     yields none of them either. Reading zstd chunks needs the `zstandard` package, lz4
+//!     chunks `lz4` (both dependencies of the `hfmc` wheel).
 //!
-//! The chunks carry CRCs (chunk data and data section), which both readers check.
+//! The chunks carry CRCs (of the uncompressed chunk data, and of the data section), which
+//! both readers check.
 //!
 //! # Layout
 //!
@@ -97,7 +111,7 @@ pub use schemas::{
     SCHEMA_JOINT_STATES, SCHEMA_REFERENCE, SCHEMA_SCENE_UPDATE, SCHEMA_SOLVER, SCHEMA_STATE,
     SCHEMA_TORQUE, SCHEMA_TORQUE_PLANT, SCHEMA_TRACKING,
 };
-pub use writer::{LogOptions, McapLogger};
+pub use writer::{DEFAULT_CHUNK_BYTES, LogCompression, LogOptions, McapLogger};
 
 /// Topic of the joint state.
 pub const TOPIC_STATE: &str = "/hfmc/state";

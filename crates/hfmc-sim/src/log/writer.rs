@@ -18,13 +18,71 @@ use super::{
 };
 use crate::error::{Error, Result};
 
+/// How the chunks of a log are compressed ([`LogOptions::compression`]). Foxglove, the
+/// `mcap` CLI, the `mcap` crate (features `zstd`, `lz4`) and the Python `mcap` package
+/// (with `zstandard`, `lz4`; both are dependencies of `hfmc`) read all three.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum LogCompression {
+    /// zstd at its default level (3), single-threaded: the default, the smallest file.
+    #[default]
+    Zstd,
+    /// lz4 frames: faster to write and to read, larger.
+    Lz4,
+    /// No compression: a killed run's file can be streamed up to the very message that was
+    /// cut (an uncompressed chunk's records are read as they come).
+    None,
+}
+
+impl LogCompression {
+    /// The name MCAP writes into each chunk record (`"zstd"`, `"lz4"`, `""` for none).
+    pub fn mcap_name(self) -> &'static str {
+        match self {
+            Self::Zstd => "zstd",
+            Self::Lz4 => "lz4",
+            Self::None => "",
+        }
+    }
+
+    /// The option's name: `"zstd"`, `"lz4"` or `"none"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            other => other.mcap_name(),
+        }
+    }
+
+    /// The compression named `name` ([`name`](Self::name)), `None` for any other name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Zstd, Self::Lz4, Self::None]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
+
+    fn to_mcap(self) -> Option<mcap::Compression> {
+        match self {
+            Self::Zstd => Some(mcap::Compression::Zstd),
+            Self::Lz4 => Some(mcap::Compression::Lz4),
+            Self::None => None,
+        }
+    }
+}
+
 /// Options of [`McapLogger::create_with_options`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
 pub struct LogOptions {
-    /// Samples per MCAP chunk (≥ 1; 0 counts as 1). After that many samples the chunk is
-    /// closed and the file flushed to the OS, so a killed run loses at most that many
-    /// samples. Default 1.
+    /// How chunks are compressed. Default [`LogCompression::Zstd`].
+    pub compression: LogCompression,
+    /// A chunk is closed (compressed, written and flushed to the OS) after the sample that
+    /// brings its messages to at least this many bytes (uncompressed), so a chunk always
+    /// holds whole samples. Default [`DEFAULT_CHUNK_BYTES`] (1 MiB, MCAP's usual size:
+    /// large enough for zstd to find the repetition between samples).
+    pub chunk_bytes: u64,
+    /// At most this many samples per chunk (≥ 1; 0 counts as 1): `1` closes and flushes the
+    /// chunk after every sample, so a killed run loses no completed sample (with
+    /// [`LogCompression::None`] the file then compresses nothing). Default `u32::MAX`: chunks
+    /// are closed by [`chunk_bytes`](Self::chunk_bytes) only.
     pub samples_per_chunk: u32,
     /// A run with a plant (see the [module docs](super#a-run-with-a-plant)): `/hfmc/torque`
     /// and `/hfmc/contact` get the plant's fields, `/hfmc/events` is added, and every
@@ -33,27 +91,40 @@ pub struct LogOptions {
     pub plant: bool,
 }
 
+/// Default of [`LogOptions::chunk_bytes`]: 1 MiB of messages per chunk.
+pub const DEFAULT_CHUNK_BYTES: u64 = 1 << 20;
+
 impl Default for LogOptions {
     fn default() -> Self {
         Self {
-            samples_per_chunk: 1,
+            compression: LogCompression::default(),
+            chunk_bytes: DEFAULT_CHUNK_BYTES,
+            samples_per_chunk: u32::MAX,
             plant: false,
         }
     }
 }
 
-impl LogOptions {
-    /// Sets [`samples_per_chunk`](Self::samples_per_chunk).
-    pub fn samples_per_chunk(mut self, samples: u32) -> Self {
-        self.samples_per_chunk = samples;
-        self
-    }
+/// Builder methods `fn field(self, value) -> Self`, one per named field.
+macro_rules! setters {
+    ($($field:ident: $ty:ty),+ $(,)?) => {
+        $(
+            #[doc = concat!("Sets [`", stringify!($field), "`](Self::", stringify!($field), ").")]
+            pub fn $field(mut self, $field: $ty) -> Self {
+                self.$field = $field;
+                self
+            }
+        )+
+    };
+}
 
-    /// Sets [`plant`](Self::plant).
-    pub fn plant(mut self, plant: bool) -> Self {
-        self.plant = plant;
-        self
-    }
+impl LogOptions {
+    setters!(
+        compression: LogCompression,
+        chunk_bytes: u64,
+        samples_per_chunk: u32,
+        plant: bool,
+    );
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -71,6 +142,9 @@ pub struct McapLogger {
     samples: u64,
     samples_in_chunk: u32,
     samples_per_chunk: u32,
+    /// Message bytes (uncompressed) in the open chunk.
+    bytes_in_chunk: u64,
+    chunk_bytes: u64,
     dims: Option<Dims>,
     /// `/hfmc/events` and its buffer, in a log with a plant.
     events: Option<(u16, Vec<u8>)>,
@@ -103,9 +177,13 @@ impl McapLogger {
         let path = path.as_ref().to_path_buf();
         let file = File::create(&path).map_err(|e| log_error(&path, e))?;
         let opts = WriteOptions::new()
-            .compression(None)
+            .compression(options.compression.to_mcap())
+            // one thread, in the caller's: no worker threads per log (run_batch saves
+            // logs from its own pool), and the bytes do not depend on the machine
+            .compression_threads(0)
             .use_chunks(true)
-            // Chunks are closed by `log` every `samples_per_chunk` samples, never by size.
+            // Chunks are closed by `log` at sample boundaries (`chunk_bytes`,
+            // `samples_per_chunk`), never by the mcap writer in the middle of a sample.
             .chunk_size(None)
             .library(format!(
                 "hfmc-sim/{} {}",
@@ -165,6 +243,8 @@ impl McapLogger {
             samples: 0,
             samples_in_chunk: 0,
             samples_per_chunk: options.samples_per_chunk.max(1),
+            bytes_in_chunk: 0,
+            chunk_bytes: options.chunk_bytes,
             dims: None,
             events,
             events_logged: 0,
@@ -220,12 +300,7 @@ impl McapLogger {
                 reason: "the logger was already finished".into(),
             });
         }
-        let t = sample.t;
-        let ns = t * 1e9;
-        if !(t >= 0.0 && ns.round() < u64::MAX as f64) {
-            return Err(Error::LogTime { t });
-        }
-        let time_ns = ns.round() as u64;
+        let time_ns = log_time_ns(sample.t)?;
         let dims = match self.dims {
             Some(d) => d,
             None => Dims {
@@ -255,8 +330,12 @@ impl McapLogger {
         }
         self.samples += 1;
         self.samples_in_chunk += 1;
-        if self.samples_in_chunk >= self.samples_per_chunk {
+        self.bytes_in_chunk += self.bufs.iter().map(|b| b.len() as u64).sum::<u64>();
+        if self.samples_in_chunk >= self.samples_per_chunk
+            || self.bytes_in_chunk >= self.chunk_bytes
+        {
             self.samples_in_chunk = 0;
+            self.bytes_in_chunk = 0;
             writer.flush().map_err(|e| mcap_error(&self.path, e))?;
         }
         Ok(())
@@ -278,11 +357,7 @@ impl McapLogger {
             });
         };
         let t = event.t;
-        let ns = t * 1e9;
-        if !(t >= 0.0 && ns.round() < u64::MAX as f64) {
-            return Err(Error::LogTime { t });
-        }
-        let time_ns = ns.round() as u64;
+        let time_ns = log_time_ns(t)?;
         let mut j = Json::new(buf, TOPIC_EVENTS);
         j.open_with_t(t)?;
         match event.kind {
@@ -331,6 +406,7 @@ impl McapLogger {
         writer
             .write_to_known_channel(&header, buf)
             .map_err(|e| mcap_error(&path, e))?;
+        self.bytes_in_chunk += buf.len() as u64;
         self.events_logged += 1;
         Ok(())
     }
@@ -373,7 +449,9 @@ impl McapLogger {
         };
         self.open_writer()?
             .write_to_known_channel(&header, data)
-            .map_err(|e| mcap_error(&path, e))
+            .map_err(|e| mcap_error(&path, e))?;
+        self.bytes_in_chunk += data.len() as u64;
+        Ok(())
     }
 
     fn open_writer(&mut self) -> Result<&mut Writer<BufWriter<File>>> {
@@ -390,6 +468,7 @@ impl McapLogger {
     pub fn flush(&mut self) -> Result<()> {
         if let Some(w) = self.writer.as_mut() {
             self.samples_in_chunk = 0;
+            self.bytes_in_chunk = 0;
             w.flush().map_err(|e| mcap_error(&self.path, e))?;
         }
         Ok(())
@@ -413,73 +492,76 @@ impl McapLogger {
         let t = s.t;
         let [state, reference, torque, contact, tracking, solver, tf] = &mut self.bufs;
 
-        let mut j = Json::new(state, TOPIC_STATE);
-        j.open_with_t(t)?;
-        j.array("q", s.q)?;
-        j.array("qd", s.qd)?;
-        j.close();
+        Json::message(state, TOPIC_STATE, t, |j| {
+            j.arrays(&[("q", s.q), ("qd", s.qd)])
+        })?;
 
         let r = &s.reference;
-        let mut j = Json::new(reference, TOPIC_REFERENCE);
-        j.open_with_t(t)?;
-        j.array("q", r.q)?;
-        j.array("qd", r.qd)?;
-        j.array("qdd", r.qdd)?;
-        j.array("position", &r.position)?;
-        j.array("rotation", &r.rotation)?;
-        j.array("twist", &r.twist)?;
-        j.close();
+        Json::message(reference, TOPIC_REFERENCE, t, |j| {
+            j.arrays(&[
+                ("q", r.q),
+                ("qd", r.qd),
+                ("qdd", r.qdd),
+                ("position", &r.position),
+                ("rotation", &r.rotation),
+                ("twist", &r.twist),
+            ])
+        })?;
 
         let tq = &s.torque;
-        let mut j = Json::new(torque, TOPIC_TORQUE);
-        j.open_with_t(t)?;
-        j.array("total", tq.total)?;
-        j.array("motion", tq.motion)?;
-        j.array("force", tq.force)?;
-        if let Some(p) = plant {
-            j.array("applied", p.tau_applied)?;
-        }
-        j.close();
+        Json::message(torque, TOPIC_TORQUE, t, |j| {
+            j.arrays(&[
+                ("total", tq.total),
+                ("motion", tq.motion),
+                ("force", tq.force),
+            ])?;
+            match plant {
+                Some(p) => j.array("applied", p.tau_applied),
+                None => Ok(()),
+            }
+        })?;
 
         let c = &s.contact;
-        let mut j = Json::new(contact, TOPIC_CONTACT);
-        j.open_with_t(t)?;
-        j.array("lambda", c.lambda)?;
-        j.array("lambda_ref", c.lambda_ref)?;
-        j.array("force", &c.force)?;
-        j.array("torque", &c.torque)?;
-        j.number("gap", c.gap)?;
-        j.number("axis_angle", c.axis_angle)?;
-        match plant {
-            Some(p) => {
-                // In flight there is no contact and no cone: the margin is null there.
-                j.number_or_null("cone_margin", c.cone_margin, p.contact_state == 0)?;
-                j.integer("state", u64::from(p.contact_state));
-                j.integer("force_mode", u64::from(p.force_mode));
-                j.array("measured_wrench", &p.measured_wrench)?;
-                j.array("friction", &p.friction)?;
-            }
-            None => j.number("cone_margin", c.cone_margin)?,
-        }
-        j.close();
+        Json::message(contact, TOPIC_CONTACT, t, |j| {
+            j.arrays(&[
+                ("lambda", c.lambda),
+                ("lambda_ref", c.lambda_ref),
+                ("force", &c.force),
+                ("torque", &c.torque),
+            ])?;
+            j.number("gap", c.gap)?;
+            j.number("axis_angle", c.axis_angle)?;
+            let Some(p) = plant else {
+                return j.number("cone_margin", c.cone_margin);
+            };
+            // In flight there is no contact and no cone: the margin is null there.
+            j.number_or_null("cone_margin", c.cone_margin, p.contact_state == 0)?;
+            j.integer("state", u64::from(p.contact_state));
+            j.integer("force_mode", u64::from(p.force_mode));
+            j.arrays(&[
+                ("measured_wrench", &p.measured_wrench),
+                ("friction", &p.friction),
+            ])
+        })?;
 
         let tr = &s.tracking;
-        let mut j = Json::new(tracking, TOPIC_TRACKING);
-        j.open_with_t(t)?;
-        j.array("e_u", tr.e_u)?;
-        j.array("ed_u", tr.ed_u)?;
-        j.array("position", &tr.position)?;
-        j.array("omega", &tr.omega)?;
-        j.close();
+        Json::message(tracking, TOPIC_TRACKING, t, |j| {
+            j.arrays(&[
+                ("e_u", tr.e_u),
+                ("ed_u", tr.ed_u),
+                ("position", &tr.position),
+                ("omega", &tr.omega),
+            ])
+        })?;
 
         let sv = &s.solver;
-        let mut j = Json::new(solver, TOPIC_SOLVER);
-        j.open_with_t(t)?;
-        j.number("step", sv.step)?;
-        j.integer("order", sv.order);
-        j.integer("rhs_evals", sv.rhs_evals);
-        j.integer("rejected", sv.rejected);
-        j.close();
+        Json::message(solver, TOPIC_SOLVER, t, |j| {
+            j.number("step", sv.step)?;
+            j.integer("order", sv.order);
+            j.integer("rhs_evals", sv.rhs_evals);
+            j.integer("rejected", sv.rejected);
+            Ok(())
+        })?;
 
         write_frame_transforms(tf, s.frames, time_ns)?;
         Ok(())
@@ -503,6 +585,16 @@ fn finish_writer(mut w: Writer<BufWriter<File>>, path: &Path) -> Result<()> {
         .into_inner()
         .map_err(|e| log_error(path, e.into_error()))?;
     Ok(())
+}
+
+/// `round(t·10⁹)` ns, or [`Error::LogTime`] for a negative, non-finite or too large `t`.
+fn log_time_ns(t: f64) -> Result<u64> {
+    let ns = t * 1e9;
+    if t >= 0.0 && ns.round() < u64::MAX as f64 {
+        Ok(ns.round() as u64)
+    } else {
+        Err(Error::LogTime { t })
+    }
 }
 
 fn log_error(path: &Path, e: std::io::Error) -> Error {
