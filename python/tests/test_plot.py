@@ -17,6 +17,8 @@ Each PNG is checked for its signature, a non-trivial size and the pixel size tha
 
 from __future__ import annotations
 
+import io
+
 import math
 import struct
 import subprocess
@@ -212,7 +214,14 @@ def test_load_mcap_cut_short(tmp_path: Path) -> None:
         pytest.skip(f"{SYNTHETIC} does not exist")
     data = SYNTHETIC.read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: int(0.6 * len(data))])
+    # in the middle of the third sample's chunk (zstd chunks; the summary after them holds
+    # the schema texts uncompressed, so a cut at a fraction of the file may miss them all)
+    from mcap.reader import make_reader
+
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) == 5
+    third = summary.chunk_indexes[3]
+    cut.write_bytes(data[: third.chunk_start_offset + third.chunk_length // 2])
     d = hplot.load_mcap(cut)
     full = hplot.load_mcap(SYNTHETIC)
     k = d.t.shape[0]

@@ -1,7 +1,8 @@
 //! The size of a simulation's log (docs/mcap-log.md, "Size") at the default output rate
 //! (`output_dt` = 1 ms) and default options (zstd chunks, meshes embedded): a 10 s UR5
-//! raster (the task of `examples/ur5_raster.py`) is under 20 MB; the Panda's (its 10.5 MB
-//! of COLLADA meshes embedded) and the paper run's are measured. Each size is printed
+//! raster (the task of `examples/ur5_raster.py`) is under 20 MB, and so is the Panda's
+//! whole task (9.3 s, its 10.5 MB of COLLADA meshes embedded); the paper run's is measured.
+//! Each size is printed, with the same run's size in lz4 and uncompressed
 //! (`cargo test --release -p hfmc-sim --test log_size -- --nocapture`). Each log is read
 //! back with the `mcap` crate: every chunk zstd, every message there, every mesh embedded,
 //! every `/robot` entity on a frame that `/tf` publishes.
@@ -98,7 +99,6 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
     let path = std::env::temp_dir().join(format!("hfmc-size-{name}-{}.mcap", std::process::id()));
     r.save_mcap(&path).unwrap();
     let data = std::fs::read(&path).unwrap();
-    std::fs::remove_file(&path).ok();
     let summary = mcap::Summary::read(&data).unwrap().unwrap();
     let chunk_compressions = summary
         .chunk_indexes
@@ -161,6 +161,19 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
         meshes.0 as f64 / MB,
         meshes.1,
     );
+    // the same run in the other compressions (printed for the docs)
+    let mut others = String::new();
+    for c in [LogCompression::Lz4, LogCompression::None] {
+        r.save_mcap_with_options(&path, LogOptions::default().compression(c))
+            .unwrap();
+        let size = std::fs::metadata(&path).unwrap().len();
+        others += &format!(", {} {:.2} MB", c.name(), size as f64 / MB);
+        if c == LogCompression::None {
+            assert!(data.len() as u64 * 3 < size, "{name}: zstd shrinks the log threefold");
+        }
+    }
+    std::fs::remove_file(&path).ok();
+    println!("{name}: zstd {:.2} MB{others}", data.len() as f64 / MB);
     Log {
         bytes: data.len(),
         messages,
@@ -194,29 +207,6 @@ fn a_10_s_ur5_raster_log_at_the_default_rate_is_under_20_mb() {
     assert_eq!(log.meshes.1, 0, "every UR5 mesh embedded");
     assert!(log.meshes.0 > 6_000_000, "the UR5's 6.4 MB of COLLADA");
     assert!(log.bytes < 20_000_000, "{} bytes", log.bytes);
-
-    // the same run uncompressed: what zstd saves (printed for the docs)
-    let path = std::env::temp_dir().join(format!("hfmc-size-none-{}.mcap", std::process::id()));
-    r.save_mcap_with_options(
-        &path,
-        LogOptions::default().compression(LogCompression::None),
-    )
-    .unwrap();
-    let none = std::fs::metadata(&path).unwrap().len();
-    r.save_mcap_with_options(
-        &path,
-        LogOptions::default().compression(LogCompression::Lz4),
-    )
-    .unwrap();
-    let lz4 = std::fs::metadata(&path).unwrap().len();
-    std::fs::remove_file(&path).ok();
-    println!(
-        "ur5_raster 10 s: uncompressed {:.2} MB, lz4 {:.2} MB, zstd {:.2} MB",
-        none as f64 / MB,
-        lz4 as f64 / MB,
-        log.bytes as f64 / MB
-    );
-    assert!(log.bytes as u64 * 2 < none, "zstd at least halves the log");
 }
 
 #[test]
@@ -240,7 +230,8 @@ fn the_panda_log_embeds_its_meshes() {
         "every Panda mesh embedded, none by file:// URL"
     );
     assert!(log.meshes.0 > 10_000_000, "the Panda's 10.5 MB of COLLADA");
-    // 20 MB for the Panda's run too (1.6 s); its meshes are most of the file
+    // its whole task (9.3 s at 1 ms, 7 joints, 10.5 MB of meshes) under 20 MB too
+    assert_eq!(r.len(), 9300);
     assert!(log.bytes < 20_000_000, "{} bytes", log.bytes);
 }
 

@@ -53,8 +53,9 @@
 //! [`LogCompression::None`]). A chunk is closed at a sample boundary, after the sample that
 //! brings it to [`LogOptions::chunk_bytes`] (default [`DEFAULT_CHUNK_BYTES`], 1 MiB) of
 //! messages or to [`LogOptions::samples_per_chunk`] samples (default no limit), so every
-//! chunk holds whole samples. zstd shrinks a simulation's JSON about tenfold (a 10 s UR5
-//! raster at `output_dt` = 1 ms: 52 MB of messages, under 6 MB on disk).
+//! chunk holds whole samples. zstd shrinks a simulation's log about 4–5 times (a 10 s UR5
+//! raster at `output_dt` = 1 ms with its meshes: 69.8 MB uncompressed, 14.6 MB in zstd,
+//! 24.7 MB in lz4; `tests/log_size.rs`).
 //!
 //! # A run that stops part way
 //!
