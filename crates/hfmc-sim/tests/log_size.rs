@@ -169,7 +169,10 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
         let size = std::fs::metadata(&path).unwrap().len();
         others += &format!(", {} {:.2} MB", c.name(), size as f64 / MB);
         if c == LogCompression::None {
-            assert!(data.len() as u64 * 3 < size, "{name}: zstd shrinks the log threefold");
+            assert!(
+                data.len() as u64 * 3 < size,
+                "{name}: zstd shrinks the log threefold"
+            );
         }
     }
     std::fs::remove_file(&path).ok();
