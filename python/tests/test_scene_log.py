@@ -234,7 +234,7 @@ def test_every_example_draws_its_task(robots: Path, tmp_path: Path, example: str
     assert len(prims[surface]) == 1, {k: len(v) for k, v in prims.items() if isinstance(v, list)}
     world_force_arrow_matches(by_topic, res, res_tool(res))
     # URDF meshes are embedded with their media type and bytes (up to 32 MiB of files,
-    # MESH_EMBED_BUDGET): the UR5's 6.4 MB and the Panda's 10.5 MB of COLLADA all are
+    # MESH_EMBED_BUDGET): the UR5's 6.7 MB and the Panda's 10.6 MB of COLLADA all are
     models = [m for e in by_topic["/robot"][0][1]["entities"] for m in e["models"]]
     assert len(models) >= 7
     embedded = 0

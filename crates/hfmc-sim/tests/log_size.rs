@@ -1,7 +1,7 @@
 //! The size of a simulation's log (docs/mcap-log.md, "Size") at the default output rate
 //! (`output_dt` = 1 ms) and default options (zstd chunks, meshes embedded): a 10 s UR5
 //! raster (the task of `examples/ur5_raster.py`) is under 20 MB, and so is the Panda's
-//! whole task (9.3 s, its 10.5 MB of COLLADA meshes embedded); the paper run's is measured.
+//! whole task (9.3 s, its 10.6 MB of COLLADA meshes embedded); the paper run's is measured.
 //! Each size is printed, with the same run's size in lz4 and uncompressed
 //! (`cargo test --release -p hfmc-sim --test log_size -- --nocapture`). Each log is read
 //! back with the `mcap` crate: every chunk zstd, every message there, every mesh embedded,
@@ -208,7 +208,7 @@ fn a_10_s_ur5_raster_log_at_the_default_rate_is_under_20_mb() {
     assert_eq!(log.messages[TOPIC_TF], 10_001);
     assert_eq!(log.messages[TOPIC_SCENE], 501, "50 Hz over 10 s, both ends");
     assert_eq!(log.meshes.1, 0, "every UR5 mesh embedded");
-    assert!(log.meshes.0 > 6_000_000, "the UR5's 6.4 MB of COLLADA");
+    assert!(log.meshes.0 > 6_000_000, "the UR5's 6.7 MB of COLLADA");
     assert!(log.bytes < 20_000_000, "{} bytes", log.bytes);
 }
 
@@ -232,8 +232,8 @@ fn the_panda_log_embeds_its_meshes() {
         log.meshes.1, 0,
         "every Panda mesh embedded, none by file:// URL"
     );
-    assert!(log.meshes.0 > 10_000_000, "the Panda's 10.5 MB of COLLADA");
-    // its whole task (9.3 s at 1 ms, 7 joints, 10.5 MB of meshes) under 20 MB too
+    assert!(log.meshes.0 > 10_000_000, "the Panda's 10.6 MB of COLLADA");
+    // its whole task (9.3 s at 1 ms, 7 joints, 10.6 MB of meshes) under 20 MB too
     assert_eq!(r.len(), 9300);
     assert!(log.bytes < 20_000_000, "{} bytes", log.bytes);
 }

@@ -39,8 +39,8 @@ pub const FORCE_ARROW_SCALE: f64 = 0.01;
 pub const SCENE_ROUNDING: f64 = 1e-6;
 /// Grid cells along the longest side of the box an implicit surface is meshed in.
 pub const MESH_CELLS: usize = 32;
-/// Most mesh-file bytes embedded into `/robot` (32 MiB: the Panda's 10.5 MB of COLLADA
-/// and the UR5's 6.4 MB fit; the `/robot` message compresses with its chunk). Meshes past
+/// Most mesh-file bytes embedded into `/robot` (32 MiB: the Panda's 10.6 MB of COLLADA
+/// and the UR5's 6.7 MB fit; the `/robot` message compresses with its chunk). Meshes past
 /// it are referenced by a `file://` URL instead (Foxglove's desktop app opens those, its
 /// web app does not).
 pub const MESH_EMBED_BUDGET: usize = 32 << 20;
