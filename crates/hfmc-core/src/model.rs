@@ -220,9 +220,114 @@ pub struct Model {
     warnings: Vec<String>,
     dynamics: Vec<JointDynamics>,
     visuals: Vec<Visual>,
+    axes: Vec<AxisKind>,
+}
+
+/// Where a joint's motion subspace `S` lies in its body frame, for the algorithms'
+/// shortcuts: about (revolute, continuous) or along (prismatic) a signed coordinate axis
+/// `sign · e_k` — every joint of the UR5, the Panda and the paper arm — or along any other
+/// unit axis. With `S = ±e_k` the products with `S` reduce to picking (and negating) entries:
+/// the same numbers as the full products, whose other terms are exact zeros.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum AxisKind {
+    /// Rotation about `sign · e_k`.
+    Revolute { k: usize, sign: f64 },
+    /// Translation along `sign · e_k`.
+    Prismatic { k: usize, sign: f64 },
+    /// Any other axis: the full products with [`Model::subspace`].
+    General,
+}
+
+impl AxisKind {
+    fn of(joint: &Joint) -> AxisKind {
+        let a = &joint.axis;
+        let coordinate =
+            (0..3).find(|&k| a[k].abs() == 1.0 && a[(k + 1) % 3] == 0.0 && a[(k + 2) % 3] == 0.0);
+        match (coordinate, joint.kind) {
+            (None, _) => AxisKind::General,
+            (Some(k), JointKind::Prismatic) => AxisKind::Prismatic { k, sign: a[k] },
+            (Some(k), _) => AxisKind::Revolute { k, sign: a[k] },
+        }
+    }
+
+    /// `S · f` (the joint's share of the wrench `f`), `s` = the joint's [`Model::subspace`].
+    #[inline]
+    pub(crate) fn dot_force(self, s: &Motion, f: &crate::spatial::Force) -> f64 {
+        match self {
+            AxisKind::Revolute { k, sign } => sign * f.ang[k],
+            AxisKind::Prismatic { k, sign } => sign * f.lin[k],
+            AxisKind::General => s.dot_force(f),
+        }
+    }
+
+    /// `m × (S x)` (motion on motion), `s` = the joint's [`Model::subspace`].
+    #[inline]
+    pub(crate) fn cross_motion(self, m: &Motion, s: &Motion, x: f64) -> Motion {
+        match self {
+            AxisKind::Revolute { k, sign } => {
+                let c = sign * x;
+                Motion {
+                    lin: crate::spatial::cross_axis(&m.lin, k, c),
+                    ang: crate::spatial::cross_axis(&m.ang, k, c),
+                }
+            }
+            AxisKind::Prismatic { k, sign } => Motion {
+                lin: crate::spatial::cross_axis(&m.ang, k, sign * x),
+                ang: Vector3::zeros(),
+            },
+            AxisKind::General => m.cross_motion(&(*s * x)),
+        }
+    }
+
+    /// `m + S x`, `s` = the joint's [`Model::subspace`].
+    #[inline]
+    pub(crate) fn add_to(self, mut m: Motion, s: &Motion, x: f64) -> Motion {
+        match self {
+            AxisKind::Revolute { k, sign } => m.ang[k] += sign * x,
+            AxisKind::Prismatic { k, sign } => m.lin[k] += sign * x,
+            AxisKind::General => m = m + *s * x,
+        }
+        m
+    }
+
+    /// `I S`: the momentum of the unit joint motion, for an inertia about the body origin.
+    #[inline]
+    pub(crate) fn apply_inertia(
+        self,
+        inertia: &crate::spatial::OriginInertia,
+        s: &Motion,
+    ) -> crate::spatial::Force {
+        match self {
+            AxisKind::Revolute { k, sign } => crate::spatial::Force {
+                lin: crate::spatial::cross_axis(&inertia.first_moment, k, -sign),
+                ang: inertia.inertia.column(k) * sign,
+            },
+            AxisKind::Prismatic { k, sign } => {
+                let mut lin = Vector3::zeros();
+                lin[k] = inertia.mass * sign;
+                crate::spatial::Force {
+                    lin,
+                    ang: crate::spatial::cross_axis(&inertia.first_moment, k, sign),
+                }
+            }
+            AxisKind::General => inertia.apply(s),
+        }
+    }
 }
 
 impl Model {
+    /// Where joint `i`'s axis lies (see [`AxisKind`]).
+    #[inline]
+    pub(crate) fn axis_kind(&self, i: usize) -> AxisKind {
+        self.axes[i]
+    }
+
+    /// The axis kinds of the joints in coordinate order.
+    #[inline]
+    pub(crate) fn axis_kinds(&self) -> &[AxisKind] {
+        &self.axes
+    }
+
     /// The joints' friction coefficients in coordinate order (URDF `<dynamics>`; zero for a
     /// joint without it and for models built with [`ModelBuilder`]).
     pub fn joint_dynamics(&self) -> &[JointDynamics] {
@@ -714,8 +819,10 @@ impl ModelBuilder {
             s.reverse();
             supports.push(s);
         }
+        let axes = self.joints.iter().map(AxisKind::of).collect();
         Ok(Model {
             name: self.name,
+            axes,
             joints: self.joints,
             subspaces,
             frames: self.frames,

@@ -12,6 +12,17 @@ pub fn skew(x: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -x.z, x.y, x.z, 0.0, -x.x, -x.y, x.x, 0.0)
 }
 
+/// `x × (c e_k)`: the cross product with a multiple of a coordinate axis, as the same
+/// products as the full cross product without its exact zeros.
+#[inline]
+pub(crate) fn cross_axis(x: &Vector3<f64>, k: usize, c: f64) -> Vector3<f64> {
+    match k {
+        0 => Vector3::new(0.0, x.z * c, -(x.y * c)),
+        1 => Vector3::new(-(x.z * c), 0.0, x.x * c),
+        _ => Vector3::new(x.y * c, -(x.x * c), 0.0),
+    }
+}
+
 /// A rigid transform (rotation, translation): `p_b = rot · p_a + trans` for `b_from_a`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Se3 {
@@ -450,18 +461,29 @@ impl OriginInertia {
     pub fn transformed(&self, b_from_a: &Se3) -> OriginInertia {
         let r = &b_from_a.rot;
         let p = &b_from_a.trans;
+        let m = self.mass;
         let hy = r * self.first_moment;
-        // R I_o Rᵀ − (h pᵀ + p hᵀ) − m p pᵀ + (2 h·p + m |p|²) I, with h = R (m c)
-        let mut io = r * self.inertia * r.transpose();
-        let cross = hy * p.transpose();
-        io -= cross + cross.transpose() + p * p.transpose() * self.mass;
-        let d = 2.0 * hy.dot(p) + self.mass * p.norm_squared();
-        io[(0, 0)] += d;
-        io[(1, 1)] += d;
-        io[(2, 2)] += d;
+        // R I_o Rᵀ − (h pᵀ + p hᵀ) − m p pᵀ + (2 h·p + m |p|²) I, with h = R (m c): the
+        // upper triangle of the symmetric result, mirrored
+        let ri = r * self.inertia;
+        let d = 2.0 * hy.dot(p) + m * p.norm_squared();
+        let mut io = Matrix3::zeros();
+        for b in 0..3 {
+            for a in 0..=b {
+                let rir = ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)];
+                let cross = hy[a] * p[b];
+                let mirrored = hy[b] * p[a];
+                let mut e = rir - (cross + mirrored + p[a] * p[b] * m);
+                if a == b {
+                    e += d;
+                }
+                io[(a, b)] = e;
+                io[(b, a)] = e;
+            }
+        }
         OriginInertia {
-            mass: self.mass,
-            first_moment: hy + p * self.mass,
+            mass: m,
+            first_moment: hy + p * m,
             inertia: io,
         }
     }

@@ -21,18 +21,20 @@ pub(crate) fn mass_matrix_unchecked(model: &Model, data: &mut Data) {
     let n = model.dof();
     data.composite.copy_from_slice(&data.body_inertia);
     // entries between bodies on different branches stay zero
-    data.mass.fill(0.0);
+    data.mass.as_mut_slice().fill(0.0);
     for i in (0..n).rev() {
-        let s = model.subspace(i);
-        let mut f = data.composite[i].apply(s);
-        data.mass[(i, i)] = s.dot_force(&f);
+        let mut f = model
+            .axis_kind(i)
+            .apply_inertia(&data.composite[i], model.subspace(i));
+        let mass = data.mass.as_mut_slice();
+        mass[i * n + i] = model.axis_kind(i).dot_force(model.subspace(i), &f);
         let mut j = i;
         while let Some(p) = model.parent(j) {
             f = data.parent_from_body[j].act_force(&f);
             j = p;
-            let mij = model.subspace(j).dot_force(&f);
-            data.mass[(i, j)] = mij;
-            data.mass[(j, i)] = mij;
+            let mij = model.axis_kind(j).dot_force(model.subspace(j), &f);
+            mass[j * n + i] = mij;
+            mass[i * n + j] = mij;
         }
         if let Some(p) = model.parent(i) {
             let moved = data.composite[i].transformed(&data.parent_from_body[i]);

@@ -1,11 +1,11 @@
-use nalgebra::{Matrix6xX, Vector6};
+use nalgebra::{Matrix6xX, Vector3, Vector6};
 
 use super::kinematics::{
     body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
 };
 use crate::data::Data;
 use crate::error::{Result, check_output};
-use crate::model::{FrameId, JointKind, Model};
+use crate::model::{AxisKind, FrameId, JointKind, Model};
 use crate::spatial::Motion;
 
 /// The body-frame Jacobian `J(q)` (6×n) of `frame`: `V = J q̇` with `V = (v, ω)` in the
@@ -35,23 +35,37 @@ pub fn frame_jacobian<'a>(
 /// (`Ad_{F←W}`), in one step: `ω = R_j S_ω`, `v = R_j S_v + (t_j − t_F) × ω`, column
 /// `(R_Fᵀ v, R_Fᵀ ω)` (no pose products per column).
 pub(crate) fn frame_jacobian_unchecked(model: &Model, data: &mut Data, frame: FrameId) {
-    data.jacobian.fill(0.0);
+    data.jacobian.as_mut_slice().fill(0.0);
     let Some(body) = model.frame(frame).body else {
         return;
     };
     let world_from_frame = world_from_frame(model, data, frame);
-    let rft = world_from_frame.rot.transpose();
+    let rf = &world_from_frame.rot;
+    let columns = data.jacobian.as_mut_slice();
     for &j in model.support(body) {
         let x = &data.world_from_body[j];
         let s = model.subspace(j);
-        let (lin, ang) = if model.joints()[j].kind == JointKind::Prismatic {
-            (rft * (x.rot * s.lin), nalgebra::Vector3::zeros())
-        } else {
-            let w = x.rot * s.ang;
-            (rft * (x.trans - world_from_frame.trans).cross(&w), rft * w)
+        let (lin, ang) = match model.axis_kind(j) {
+            AxisKind::Revolute { k, sign } => {
+                let w = x.rot.column(k) * sign;
+                let lin = (x.trans - world_from_frame.trans).cross(&w);
+                (rf.tr_mul(&lin), rf.tr_mul(&w))
+            }
+            AxisKind::Prismatic { k, sign } => {
+                (rf.tr_mul(&(x.rot.column(k) * sign)), Vector3::zeros())
+            }
+            AxisKind::General if model.joints()[j].kind == JointKind::Prismatic => {
+                (rf.tr_mul(&(x.rot * s.lin)), Vector3::zeros())
+            }
+            AxisKind::General => {
+                let w = x.rot * s.ang;
+                let lin = (x.trans - world_from_frame.trans).cross(&w);
+                (rf.tr_mul(&lin), rf.tr_mul(&w))
+            }
         };
-        data.jacobian.fixed_view_mut::<3, 1>(0, j).copy_from(&lin);
-        data.jacobian.fixed_view_mut::<3, 1>(3, j).copy_from(&ang);
+        let col = &mut columns[6 * j..6 * j + 6];
+        col[..3].copy_from_slice(lin.as_slice());
+        col[3..].copy_from_slice(ang.as_slice());
     }
 }
 
@@ -104,15 +118,20 @@ pub(crate) fn frame_jdot_qdot_unchecked(
     v: &[f64],
     frame: FrameId,
 ) -> Vector6<f64> {
-    body_velocities_unchecked(model, data, v);
-    // A_i = X_{i←p} A_p + V_i × S_i v_i (q̈ = 0)
+    // V_i = X_{i←p} V_p + S_i v_i, A_i = X_{i←p} A_p + V_i × S_i v_i (q̈ = 0), one pass
     for (i, joint) in model.joints().iter().enumerate() {
-        let s = *model.subspace(i) * v[i];
-        let ap = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.a[p]),
-            None => Motion::zero(),
+        let axis = model.axis_kind(i);
+        let s = model.subspace(i);
+        let (vp, ap) = match joint.parent {
+            Some(p) => {
+                let x = &data.parent_from_body[i];
+                (x.act_inv_motion(&data.v[p]), x.act_inv_motion(&data.a[p]))
+            }
+            None => (Motion::zero(), Motion::zero()),
         };
-        data.a[i] = ap + data.v[i].cross_motion(&s);
+        let vi = axis.add_to(vp, s, v[i]);
+        data.v[i] = vi;
+        data.a[i] = ap + axis.cross_motion(&vi, s, v[i]);
     }
     let f = model.frame(frame);
     match f.body {
@@ -156,7 +175,7 @@ pub(crate) fn frame_jacobian_dot_unchecked(
     v: &[f64],
     frame: FrameId,
 ) {
-    data.jacobian_dot.fill(0.0);
+    data.jacobian_dot.as_mut_slice().fill(0.0);
     let Some(body) = model.frame(frame).body else {
         return;
     };

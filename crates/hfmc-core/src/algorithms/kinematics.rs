@@ -1,6 +1,6 @@
 use crate::data::Data;
 use crate::error::{Result, check_output};
-use crate::model::{FrameId, Joint, JointKind, Model};
+use crate::model::{AxisKind, FrameId, Joint, Model};
 use crate::spatial::{Motion, Se3};
 
 /// Forward kinematics: writes `data.parent_from_body` and `data.world_from_body` at `q` (n).
@@ -25,31 +25,24 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 /// plane rotation of two columns of the fixed placement (12 products instead of Rodrigues'
 /// matrix and a 3×3 product).
 #[inline]
-pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Se3 {
-    if joint.kind == JointKind::Prismatic {
+pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64) -> Se3 {
+    let AxisKind::Revolute { k, sign } = axis else {
         return joint.placement(q);
-    }
-    let a = &joint.axis;
-    // (i, j, sign): R = rotation in the plane of columns (i, j) by sign · q
-    let (i, j, sign) = if a.x == 0.0 && a.y == 0.0 && a.z.abs() == 1.0 {
-        (0, 1, a.z)
-    } else if a.y == 0.0 && a.z == 0.0 && a.x.abs() == 1.0 {
-        (1, 2, a.x)
-    } else if a.z == 0.0 && a.x == 0.0 && a.y.abs() == 1.0 {
-        (2, 0, a.y)
-    } else {
-        return joint.placement(q);
+    };
+    // R = rotation in the plane of columns (i, j) by sign · q
+    let (i, j) = match k {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
     };
     let (s, c) = q.sin_cos();
     let s = s * sign;
     let p = &joint.parent_from_joint.rot;
     let mut rot = *p;
     // (P R)_i = c P_i + s P_j, (P R)_j = −s P_i + c P_j
-    for r in 0..3 {
-        let (pi, pj) = (p[(r, i)], p[(r, j)]);
-        rot[(r, i)] = c * pi + s * pj;
-        rot[(r, j)] = c * pj - s * pi;
-    }
+    let (pi, pj) = (p.column(i), p.column(j));
+    rot.set_column(i, &(pi * c + pj * s));
+    rot.set_column(j, &(pj * c - pi * s));
     Se3 {
         rot,
         trans: joint.parent_from_joint.trans,
@@ -57,11 +50,18 @@ pub(crate) fn joint_placement(joint: &Joint, q: f64) -> Se3 {
 }
 
 pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
-    for (i, joint) in model.joints().iter().enumerate() {
-        let x = joint_placement(joint, q[i]);
-        data.parent_from_body[i] = x;
-        data.world_from_body[i] = match joint.parent {
-            Some(p) => data.world_from_body[p].compose(&x),
+    let n = model.dof();
+    let joints = &model.joints()[..n];
+    let axes = &model.axis_kinds()[..n];
+    let q = &q[..n];
+    let parent_from_body = &mut data.parent_from_body[..n];
+    let world_from_body = &mut data.world_from_body[..n];
+    for i in 0..n {
+        let joint = &joints[i];
+        let x = joint_placement(joint, axes[i], q[i]);
+        parent_from_body[i] = x;
+        world_from_body[i] = match joint.parent {
+            Some(p) => world_from_body[p].compose(&x),
             None => x,
         };
     }
@@ -73,11 +73,11 @@ pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[
 #[inline]
 pub(crate) fn body_velocities_unchecked(model: &Model, data: &mut Data, v: &[f64]) {
     for (i, joint) in model.joints().iter().enumerate() {
-        let s = *model.subspace(i) * v[i];
-        data.v[i] = match joint.parent {
-            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]) + s,
-            None => s,
+        let vp = match joint.parent {
+            Some(p) => data.parent_from_body[i].act_inv_motion(&data.v[p]),
+            None => Motion::zero(),
         };
+        data.v[i] = model.axis_kind(i).add_to(vp, model.subspace(i), v[i]);
     }
 }
 

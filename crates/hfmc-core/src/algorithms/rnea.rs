@@ -42,17 +42,17 @@ pub(crate) fn rnea_unchecked(
         Motion::zero()
     };
     for (i, joint) in model.joints().iter().enumerate() {
+        let axis = model.axis_kind(i);
         let s = model.subspace(i);
         let x = &data.parent_from_body[i];
-        let sv = *s * v[i];
         let (vp, ap) = match joint.parent {
             Some(p) => (x.act_inv_motion(&data.v[p]), x.act_inv_motion(&data.a[p])),
             None => (Motion::zero(), x.act_inv_motion(&base_acc)),
         };
-        let vi = vp + sv;
-        let mut ai = ap + vi.cross_motion(&sv);
+        let vi = axis.add_to(vp, s, v[i]);
+        let mut ai = ap + axis.cross_motion(&vi, s, v[i]);
         if let Some(a) = a {
-            ai = ai + *s * a[i];
+            ai = axis.add_to(ai, s, a[i]);
         }
         data.v[i] = vi;
         data.a[i] = ai;
@@ -66,7 +66,7 @@ pub(crate) fn rnea_unchecked(
 fn backward_torques(model: &Model, data: &mut Data) {
     for i in (0..model.dof()).rev() {
         let fi = data.f[i];
-        data.tau[i] = model.subspace(i).dot_force(&fi);
+        data.tau[i] = model.axis_kind(i).dot_force(model.subspace(i), &fi);
         if let Some(p) = model.parent(i) {
             let fp = data.parent_from_body[i].act_force(&fi);
             data.f[p] += fp;
