@@ -44,7 +44,7 @@ pub struct Data {
     pub mass: DMatrix<f64>,
     /// Coriolis matrix `C(q, q̇)`.
     pub coriolis: DMatrix<f64>,
-    /// Cholesky factor `L` of `M` (lower triangle) after forward dynamics.
+    /// Cholesky factor `L` of `M` (lower triangle), after the constrained dynamics.
     pub mass_factor: DMatrix<f64>,
     /// A frame Jacobian (6×n).
     pub jacobian: Matrix6xX<f64>,
@@ -53,6 +53,12 @@ pub struct Data {
     /// Each body's own inertia about its frame origin (from the model, made once: the
     /// seed of CRBA's composite inertias).
     pub(crate) body_inertia: Vec<OriginInertia>,
+    /// Per body: articulated inertia, `U` and `1/D` of the articulated-body algorithm
+    /// (forward dynamics).
+    pub(crate) aba: Vec<crate::algorithms::AbaBody>,
+    /// Per body: world inertia and Coriolis operator, summed over the subtree (Coriolis
+    /// matrix).
+    pub(crate) coriolis_bodies: Vec<crate::algorithms::CoriolisBody>,
 }
 
 impl Data {
@@ -86,6 +92,8 @@ impl Data {
                 .iter()
                 .map(|j| OriginInertia::from(&j.inertia))
                 .collect(),
+            aba: vec![crate::algorithms::AbaBody::zero(); n],
+            coriolis_bodies: vec![crate::algorithms::CoriolisBody::zero(); n],
         }
     }
 }

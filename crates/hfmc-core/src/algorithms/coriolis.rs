@@ -1,10 +1,10 @@
-use nalgebra::{DMatrix, Matrix6, Vector6};
+use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3};
 
-use super::kinematics::{body_velocities_unchecked, forward_kinematics_unchecked};
+use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
 use crate::error::{Result, check_output};
 use crate::model::Model;
-use crate::spatial::{Motion, OriginInertia, skew};
+use crate::spatial::{Force, Motion, OriginInertia};
 
 /// The Coriolis matrix `C(q, v)` (n×n) with `C v` the Coriolis and centrifugal torques and
 /// `Ṁ − 2C` skew-symmetric (so `Ṁ = C + Cᵀ`), the same matrix as Pinocchio's
@@ -29,82 +29,185 @@ pub fn coriolis_matrix<'a>(
     Ok(&data.coriolis)
 }
 
+/// The operator `B = ½ (v ×* I − I v× + (I v) ×̄)` of an inertia `I = (m, h, I_o)` and a
+/// twist `v = (v, ω)`, both in one frame, by its two non-zero blocks: with `(f, n) = I v`
+/// and `W = [ω]×`, `B = [[0, −[f]×], [0, b]]` with
+/// `b = ½ (W I_o + (W I_o)ᵀ − h vᵀ − v hᵀ − [n]×) + (h·v) 1` (from
+/// `[a]×[b]× − [b]×[a]× = [a × b]×` and `[a]×[b]× = b aᵀ − (a·b) 1`). Sums of such
+/// operators (the composites over subtrees) keep the form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CoriolisOperator {
+    /// `f`: the upper right block is `−[f]×`.
+    f: Vector3<f64>,
+    /// The lower right block.
+    b: Matrix3<f64>,
+}
+
+impl CoriolisOperator {
+    #[inline]
+    fn new(i: &OriginInertia, v: &Motion) -> Self {
+        let mom = i.apply(v);
+        let w = &v.ang;
+        // W I_o, column c is ω × (I_o)_c
+        let mut wio = Matrix3::zeros();
+        for c in 0..3 {
+            let col = i.inertia.column(c);
+            wio[(0, c)] = w.y * col[2] - w.z * col[1];
+            wio[(1, c)] = w.z * col[0] - w.x * col[2];
+            wio[(2, c)] = w.x * col[1] - w.y * col[0];
+        }
+        let (h, lin, n) = (&i.first_moment, &v.lin, &mom.ang);
+        let d = h.dot(lin);
+        let mut b = Matrix3::zeros();
+        for r in 0..3 {
+            for c in 0..3 {
+                b[(r, c)] = 0.5 * (wio[(r, c)] + wio[(c, r)] - h[r] * lin[c] - lin[r] * h[c]);
+            }
+        }
+        // − ½ [n]×
+        b[(0, 1)] += 0.5 * n.z;
+        b[(1, 0)] -= 0.5 * n.z;
+        b[(0, 2)] -= 0.5 * n.y;
+        b[(2, 0)] += 0.5 * n.y;
+        b[(1, 2)] += 0.5 * n.x;
+        b[(2, 1)] -= 0.5 * n.x;
+        b[(0, 0)] += d;
+        b[(1, 1)] += d;
+        b[(2, 2)] += d;
+        Self { f: mom.lin, b }
+    }
+
+    /// `B s` (a wrench).
+    #[inline]
+    fn apply(&self, s: &Motion) -> Force {
+        Force {
+            lin: s.ang.cross(&self.f),
+            ang: self.b * s.ang,
+        }
+    }
+
+    /// The angular part of `Bᵀ s` (its linear part is zero): `f × s_lin + bᵀ s_ang`.
+    #[inline]
+    fn tr_apply_ang(&self, s: &Motion) -> Vector3<f64> {
+        self.f.cross(&s.lin) + self.b.tr_mul(&s.ang)
+    }
+
+    /// The 6×6 matrix.
+    #[inline]
+    fn to_matrix(self) -> Matrix6<f64> {
+        let f = &self.f;
+        let mut x = Matrix6::zeros();
+        // −[f]×
+        x[(0, 4)] = f.z;
+        x[(0, 5)] = -f.y;
+        x[(1, 3)] = -f.z;
+        x[(1, 5)] = f.x;
+        x[(2, 3)] = f.y;
+        x[(2, 4)] = -f.x;
+        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.b);
+        x
+    }
+}
+
+impl std::ops::AddAssign for CoriolisOperator {
+    #[inline]
+    fn add_assign(&mut self, o: CoriolisOperator) {
+        self.f += o.f;
+        self.b += o.b;
+    }
+}
+
+/// A body's world inertia and Coriolis operator, summed over its subtree by the backward
+/// pass of [`coriolis_matrix`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CoriolisBody {
+    inertia: OriginInertia,
+    b: CoriolisOperator,
+}
+
+impl CoriolisBody {
+    pub(crate) fn zero() -> Self {
+        Self {
+            inertia: OriginInertia::zero(),
+            b: CoriolisOperator {
+                f: Vector3::zeros(),
+                b: Matrix3::zeros(),
+            },
+        }
+    }
+}
+
 /// The 6×6 matrix of an inertia about the frame origin: `[[m 1, −[h]×], [[h]×, I_o]]`.
 #[inline]
 fn origin_inertia_matrix(i: &OriginInertia) -> Matrix6<f64> {
-    let h = skew(&i.first_moment);
+    let h = &i.first_moment;
     let mut x = Matrix6::zeros();
     x[(0, 0)] = i.mass;
     x[(1, 1)] = i.mass;
     x[(2, 2)] = i.mass;
-    x.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-h));
-    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&h);
+    x[(0, 4)] = h.z;
+    x[(0, 5)] = -h.y;
+    x[(1, 3)] = -h.z;
+    x[(1, 5)] = h.x;
+    x[(2, 3)] = h.y;
+    x[(2, 4)] = -h.x;
+    x[(4, 0)] = h.z;
+    x[(5, 0)] = -h.y;
+    x[(3, 1)] = -h.z;
+    x[(5, 1)] = h.x;
+    x[(3, 2)] = h.y;
+    x[(4, 2)] = -h.x;
     x.fixed_view_mut::<3, 3>(3, 3).copy_from(&i.inertia);
     x
-}
-
-/// `B = ½ (v ×* I − I v× + (I v) ×̄)` in closed form, for the inertia `I = (m, h, I_o)` and
-/// the twist `v = (v, ω)`, both in one frame. With `(f, n) = I v`, `W = [ω]×`, the blocks
-/// are `B = [[0, −[f]×], [0, ½ (W I_o + (W I_o)ᵀ − h vᵀ − v hᵀ − [n]×) + (h·v) 1]]`
-/// (from `[a]×[b]× − [b]×[a]× = [a × b]×` and `[a]×[b]× = b aᵀ − (a·b) 1`): a few dozen
-/// products instead of two 6×6 matrix products.
-#[inline]
-fn coriolis_operator(i: &OriginInertia, v: &Motion) -> Matrix6<f64> {
-    let mom = i.apply(v);
-    let wio = skew(&v.ang) * i.inertia;
-    let hv = i.first_moment * v.lin.transpose();
-    let mut b22 = (wio + wio.transpose() - hv - hv.transpose() - skew(&mom.ang)) * 0.5;
-    let d = i.first_moment.dot(&v.lin);
-    b22[(0, 0)] += d;
-    b22[(1, 1)] += d;
-    b22[(2, 2)] += d;
-    let mut b = Matrix6::zeros();
-    b.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-skew(&mom.lin)));
-    b.fixed_view_mut::<3, 3>(3, 3).copy_from(&b22);
-    b
 }
 
 /// Coriolis matrix from the poses of the last forward kinematics.
 pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64]) {
     let n = model.dof();
-    body_velocities_unchecked(model, data, v);
-    // forward: world twists, world axes and their derivatives, world inertias and B
-    // pairs on different branches stay zero
+    // forward: body and world twists, world axes and their derivatives, world inertias and
+    // B; pairs on different branches stay zero
     data.coriolis.fill(0.0);
-    for i in 0..n {
+    for (i, joint) in model.joints().iter().enumerate() {
         let s = model.subspace(i);
         let x = &data.world_from_body[i];
-        let ov = x.act_motion(&data.v[i]);
         let os = x.act_motion(s);
+        let ov = match joint.parent {
+            Some(p) => data.world_v[p] + os * v[i],
+            None => os * v[i],
+        };
+        data.v[i] = x.act_inv_motion(&ov);
         data.world_v[i] = ov;
         data.world_subspace[i] = os;
         data.world_subspace_dot[i] = ov.cross_motion(&os);
         let inertia = data.body_inertia[i].transformed(x);
-        data.world_composite[i] = origin_inertia_matrix(&inertia);
-        data.world_b[i] = coriolis_operator(&inertia, &ov);
+        data.coriolis_bodies[i] = CoriolisBody {
+            inertia,
+            b: CoriolisOperator::new(&inertia, &ov),
+        };
     }
     // backward: composite B and I over each subtree
+    let c = data.coriolis.as_mut_slice();
     for k in (0..n).rev() {
-        let sk = data.world_subspace[k].to_vector();
-        let sdk = data.world_subspace_dot[k].to_vector();
-        let ic = data.world_composite[k];
-        let bc = data.world_b[k];
-        let f1: Vector6<f64> = bc * sk + ic * sdk;
-        let r1 = sk.transpose() * bc;
-        let r2 = sk.transpose() * ic;
-        data.coriolis[(k, k)] = sk.dot(&f1);
-        for &j in model.support(k) {
-            if j == k {
-                continue;
-            }
-            let sj = data.world_subspace[j].to_vector();
-            let sdj = data.world_subspace_dot[j].to_vector();
-            data.coriolis[(j, k)] = sj.dot(&f1);
-            data.coriolis[(k, j)] = (r1 * sj)[0] + (r2 * sdj)[0];
+        let sk = data.world_subspace[k];
+        let sdk = data.world_subspace_dot[k];
+        let body = data.coriolis_bodies[k];
+        let isk = body.inertia.apply(&sk);
+        let f1 = body.b.apply(&sk) + body.inertia.apply(&sdk);
+        let r1 = body.b.tr_apply_ang(&sk);
+        c[k + k * n] = sk.dot_force(&f1);
+        let support = model.support(k);
+        for &j in &support[..support.len() - 1] {
+            let sj = &data.world_subspace[j];
+            let sdj = &data.world_subspace_dot[j];
+            c[j + k * n] = sj.dot_force(&f1);
+            c[k + j * n] = r1.dot(&sj.ang) + sdj.dot_force(&isk);
         }
+        data.world_composite[k] = origin_inertia_matrix(&body.inertia);
+        data.world_b[k] = body.b.to_matrix();
         if let Some(p) = model.parent(k) {
-            data.world_composite[p] += ic;
-            data.world_b[p] += bc;
+            let parent = &mut data.coriolis_bodies[p];
+            parent.inertia += body.inertia;
+            parent.b += body.b;
         }
     }
 }

@@ -25,8 +25,9 @@ pub use jacobian::{
 pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
-pub(crate) use coriolis::coriolis_matrix_unchecked;
+pub(crate) use coriolis::{CoriolisBody, coriolis_matrix_unchecked};
 pub(crate) use crba::mass_matrix_unchecked;
+pub(crate) use dynamics::AbaBody;
 pub(crate) use jacobian::{frame_jacobian_dot_unchecked, frame_jacobian_unchecked};
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
 pub(crate) use rnea::{gravity_unchecked, rnea_unchecked};
