@@ -22,9 +22,9 @@
 //! Refusals, naming the time: a pose Newton cannot reach ([`Error::PathUnreachable`]: the
 //! path leaves the workspace) and `σ_min(J)` below the limit ([`Error::SingularPath`]).
 
-use nalgebra::{DMatrix, DVector, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
-use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot};
+use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot, frame_jdot_qdot_from_poses};
 use hfmc_core::{Data, FrameId, Model};
 
 use crate::error::{Error, Result};
@@ -85,13 +85,19 @@ struct Dynamics<'a> {
     /// `(q, J(q), J_W⁺(q))` of the last [`Self::jacobian_pinv`]: a knot asks for them at
     /// the same `q` three times (velocity projection, `q̈`, `σ_min`).
     cache: Option<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)>,
+    /// The `q` of the forward kinematics held in `data` (written by every
+    /// [`Self::jacobian`]): `J̇ q̇` at that `q` reuses its poses.
+    fk_q: Vec<f64>,
 }
 
 impl Dynamics<'_> {
     /// `J` at `q`.
     fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>> {
+        self.fk_q.clear();
         let j = frame_jacobian(self.model, &mut self.data, q, self.frame)?;
-        Ok(DMatrix::from_iterator(6, self.n, j.iter().copied()))
+        let j = DMatrix::from_iterator(6, self.n, j.iter().copied());
+        self.fk_q.extend_from_slice(q);
+        Ok(j)
     }
 
     /// `(J, J_W⁺)` at `q`, from the cache when `q` is the last one asked for (the same
@@ -118,14 +124,33 @@ impl Dynamics<'_> {
             limit: 0.0,
         };
         if n >= 6 {
-            let mut jw = j.clone();
+            // G = J W⁻¹ Jᵀ (6×6, on the stack) and J_W⁺ = W⁻¹Jᵀ G⁻¹: row i of J_W⁺ is
+            // w⁻¹_i (G⁻¹ J_i)ᵀ for the column J_i of J (G is symmetric)
+            let mut g = Matrix6::<f64>::zeros();
             for c in 0..n {
-                jw.column_mut(c).scale_mut(self.winv[c]);
+                let (col, w) = (j.column(c), self.winv[c]);
+                for b in 0..6 {
+                    let x = w * col[b];
+                    for a in b..6 {
+                        g[(a, b)] += col[a] * x;
+                    }
+                }
             }
-            let g = &jw * j.transpose();
+            for b in 0..6 {
+                for a in b + 1..6 {
+                    g[(b, a)] = g[(a, b)];
+                }
+            }
             let chol = g.cholesky().ok_or_else(singular)?;
-            // J_W⁺ = W⁻¹Jᵀ G⁻¹ = (G⁻¹ J W⁻¹)ᵀ
-            Ok(chol.solve(&jw).transpose())
+            let mut p = DMatrix::zeros(n, 6);
+            for c in 0..n {
+                let mut x = Vector6::from_iterator(j.column(c).iter().copied());
+                chol.solve_mut(&mut x);
+                for b in 0..6 {
+                    p[(c, b)] = self.winv[c] * x[b];
+                }
+            }
+            Ok(p)
         } else {
             let g = j.transpose() * j;
             let chol = g.cholesky().ok_or_else(singular)?;
@@ -137,7 +162,15 @@ impl Dynamics<'_> {
     fn qdd(&mut self, t: f64, s: &PoseSample, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
         let n = self.n;
         let (j, p) = self.jacobian_pinv(q, t)?;
-        let jdqd = frame_jdot_qdot(self.model, &mut self.data, q, qd, self.frame)?;
+        // J̇ q̇ from the poses `jacobian` left in `data` when they are at this q
+        let jdqd = if self.fk_q.as_slice() == q {
+            frame_jdot_qdot_from_poses(self.model, &mut self.data, qd, self.frame)?
+        } else {
+            self.fk_q.clear();
+            let a = frame_jdot_qdot(self.model, &mut self.data, q, qd, self.frame)?;
+            self.fk_q.extend_from_slice(q);
+            a
+        };
         let b: Vector6<f64> = s.twist_dot.to_vector() - jdqd;
         let mut a = &p * DVector::from_column_slice(b.as_slice());
         if n > 6 {
@@ -293,6 +326,7 @@ impl PathJointReference {
             kp: options.null_kp,
             kd,
             cache: None,
+            fk_q: Vec::with_capacity(n),
         };
         // q(0): damped Newton from the seed, then (n > 6) drawn to the rest posture
         let s0 = path.eval(0.0)?;

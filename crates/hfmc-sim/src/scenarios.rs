@@ -119,7 +119,9 @@ pub type PolishReference = PaperArmReference<PolishSphereReference>;
 pub struct PreparedRun {
     config: PolishSphere,
     sim: PreparedSimulation,
-    sigma_reference: PolishReference,
+    /// The reference `σ_min` is sampled on, built on the first [`PreparedRun::sigma_min`]
+    /// (a run that never asks for it does not build the reference a second time).
+    sigma_reference: Option<PolishReference>,
     outputs: Vec<f64>,
 }
 
@@ -259,7 +261,7 @@ impl PolishSphere {
         Ok(PreparedRun {
             config: self.clone(),
             sim,
-            sigma_reference: crate::paper::paper_joint_reference(self.ik_grid_step)?,
+            sigma_reference: None,
             outputs,
         })
     }
@@ -305,7 +307,15 @@ impl PreparedRun {
     /// reference, sampled on the output grid.
     pub fn sigma_min(&mut self) -> Result<(f64, f64)> {
         let times = self.outputs.clone();
-        self.sigma_reference.sigma_min(times)
+        let reference = match &mut self.sigma_reference {
+            Some(r) => r,
+            None => self
+                .sigma_reference
+                .insert(crate::paper::paper_joint_reference(
+                    self.config.ik_grid_step,
+                )?),
+        };
+        reference.sigma_min(times)
     }
 
     /// The initial state `z0 = (q_d(0), 0)`.
