@@ -25,7 +25,7 @@ use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
 use crate::plant::run::{OutputSample, PlantLoop, Recorder};
 use crate::result::{RunStats, SimResult};
-use crate::simulation::{ClosedLoop, SolverSample};
+use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
 
 /// The integrator of a run.
@@ -162,7 +162,60 @@ impl std::error::Error for RunFailure {
 
 /// The closed loop of a task.
 pub type TaskClosedLoop =
-    ClosedLoop<Arc<dyn Constraint>, Box<dyn MotionLaw>, Box<dyn ForceLaw>, TaskReference>;
+    ClosedLoop<Arc<dyn Constraint>, Box<dyn MotionLaw>, Box<dyn ForceLaw>, LastSampleReference>;
+
+/// A task's joint reference that keeps its last sample: the reference is a function of
+/// `t` alone, and the integrator asks for it more than once at the same `t` (Adams' PECE
+/// evaluates the right-hand side at `t_{n+1}` for the predictor and again for the
+/// corrector); a repeated `t` is answered with a copy of the last sample, bit for bit the
+/// value a fresh evaluation gives. Allocation-free after [`LastSampleReference::new`].
+pub struct LastSampleReference {
+    inner: TaskReference,
+    /// The time of the kept sample (NaN: none).
+    t: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+impl LastSampleReference {
+    /// Wraps `inner` (n joints).
+    pub fn new(inner: TaskReference, n: usize) -> Self {
+        Self {
+            inner,
+            t: f64::NAN,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+        }
+    }
+
+    /// The wrapped reference.
+    pub fn inner(&self) -> &TaskReference {
+        &self.inner
+    }
+}
+
+impl JointReferenceSource for LastSampleReference {
+    fn eval(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<()> {
+        let n = self.q.len();
+        if t.to_bits() == self.t.to_bits() && q.len() == n && qd.len() == n && qdd.len() == n {
+            q.copy_from_slice(&self.q);
+            qd.copy_from_slice(&self.qd);
+            qdd.copy_from_slice(&self.qdd);
+            return Ok(());
+        }
+        self.t = f64::NAN;
+        JointReferenceSource::eval(&mut self.inner, t, q, qd, qdd)?;
+        if q.len() == n && qd.len() == n && qdd.len() == n {
+            self.q.copy_from_slice(q);
+            self.qd.copy_from_slice(qd);
+            self.qdd.copy_from_slice(qdd);
+            self.t = t;
+        }
+        Ok(())
+    }
+}
 
 /// What a prepared run integrates.
 enum Engine {
@@ -314,6 +367,7 @@ pub fn prepare(
             }
             .into());
         }
+        let reference = LastSampleReference::new(reference, n);
         let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
         (Engine::Ideal(Box::new(closed_loop)), plant_model_used)
     };
