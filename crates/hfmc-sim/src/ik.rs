@@ -630,10 +630,8 @@ impl IkSolver {
     }
 
     /// The smallest singular value of the 6×n frame Jacobian at `q` (for `n < 6` the
-    /// smallest of its `n` singular values): `√λ_min` of `JJᵀ` (`n ≥ 6`) or `JᵀJ`
-    /// (`n < 6`), a symmetric 6×6 eigenvalue problem (cheaper than the SVD; its absolute
-    /// error `~ε‖J‖²/σ_min` is ~1e-13 at the reference's limit σ_min = 1e-3).
-    /// Allocation-free.
+    /// smallest of its `n` singular values). `n = 6`: SVD; otherwise `√λ_min` of `JJᵀ`
+    /// (`n > 6`) or `JᵀJ` (`n < 6`). Allocation-free.
     pub fn sigma_min(&mut self, q: &[f64]) -> Result<f64> {
         frame_jacobian(&self.model, &mut self.data, q, self.frame)?;
         self.jac.copy_from(&self.data.jacobian);
@@ -650,8 +648,12 @@ impl IkSolver {
     fn sigma_min_of_jac(&self) -> f64 {
         let n = self.n;
         let j = &self.jac;
+        if n == 6 {
+            let m = Matrix6::from_fn(|r, c| j[(r, c)]);
+            return m.singular_values().min();
+        }
         let mut g: Matrix6<f64> = Matrix6::zeros();
-        if n >= 6 {
+        if n > 6 {
             for r in 0..6 {
                 for c in 0..6 {
                     g[(r, c)] = (0..n).map(|k| j[(r, k)] * j[(c, k)]).sum();
