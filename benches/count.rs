@@ -6,6 +6,8 @@
 //!
 //! `call`: fk, velocity, rnea, crba, coriolis, jacobian, jdot_qdot, forward_dynamics, constrained_fd,
 //! control_step; `robot`: paper_arm, ur5, panda (the states of the criterion benchmarks).
+//! `rhs` (one right-hand side of the paper's polishing run, as `simulate/rhs`) and
+//! `polish_sphere` (the whole run, states only, as `simulate/polish_sphere`) ignore `robot`.
 
 mod common;
 
@@ -28,6 +30,10 @@ fn main() {
         return;
     }
     let (call, robot, n): (&str, &str, usize) = (&args[0], &args[1], args[2].parse().unwrap());
+    if call == "rhs" || call == "polish_sphere" {
+        run_polish(call, n);
+        return;
+    }
     let r = common::robots()
         .into_iter()
         .find(|r| r.name == robot)
@@ -92,5 +98,27 @@ fn main() {
             _ => panic!("unknown call {call}"),
         }
         black_box(&d);
+    }
+}
+
+/// `rhs` and `polish_sphere`: the closed loop of the paper's polishing run.
+fn run_polish(call: &str, n: usize) {
+    use hfmc_sim::scenarios::{PolishSphere, Recording};
+    let cfg = PolishSphere {
+        recording: Recording::States,
+        ..Default::default()
+    };
+    if call == "polish_sphere" {
+        for _ in 0..n {
+            black_box(cfg.run().unwrap());
+        }
+        return;
+    }
+    let mut prepared = cfg.prepare().unwrap();
+    let (t, z) = (0.37, prepared.initial_state().to_vec());
+    let mut dz = vec![0.0; z.len()];
+    for _ in 0..n {
+        prepared.rhs(black_box(t), black_box(&z), &mut dz).unwrap();
+        black_box(&dz);
     }
 }

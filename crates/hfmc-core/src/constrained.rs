@@ -245,10 +245,10 @@ impl<C: Constraint> ConstrainedRobot<C> {
         check_output(F, "E_q", cd.e_q.as_slice(), &inputs)?;
         // E_q = E_g J must keep rank m relative to ‖E_g‖ ‖J‖ (else M_λ blows up): the
         // Cholesky pivots of its rows' Gram matrix bound σ_min(E_q) from above
-        gram_rows(&cd.e_q, &mut cd.m_lambda_factor);
+        gram_rows(&cd.e_q, &mut cd.eet_factor);
         let scale = cd.e_g.norm() * cd.jacobian.norm();
-        let rank_condition = match cholesky_in_place(&mut cd.m_lambda_factor, "E_q E_qᵀ") {
-            Ok(()) => scale / min_diagonal(&cd.m_lambda_factor),
+        let rank_condition = match cholesky_in_place(&mut cd.eet_factor, "E_q E_qᵀ") {
+            Ok(()) => scale / min_diagonal(&cd.eet_factor),
             Err(_) => f64::INFINITY,
         };
         cd.conditions.rank = rank_condition;
@@ -785,6 +785,7 @@ pub struct ConstrainedData {
     minv_eqt: DMatrix<f64>,
     m_lambda: DMatrix<f64>,
     m_lambda_factor: DMatrix<f64>,
+    eet_factor: DMatrix<f64>,
     lambda: DVector<f64>,
     qdd: DVector<f64>,
     lambda_d: DVector<f64>,
@@ -838,6 +839,9 @@ impl ConstrainedData {
             m_lambda: DMatrix<f64> = m_lambda;
             /// Cholesky factor of `M_λ⁻¹ = E_q M⁻¹ E_qᵀ`.
             m_lambda_factor: DMatrix<f64> = m_lambda_factor;
+            /// Cholesky factor `L` of `E_q E_qᵀ` (m×m, lower triangle; the rank check's
+            /// factorisation), e.g. for `E_q⁺ = E_qᵀ (E_q E_qᵀ)⁻¹`.
+            eet_factor: DMatrix<f64> = eet_factor;
             /// The mass matrix `M` (n×n).
             mass: DMatrix<f64> = data.mass;
             /// The Cholesky factor of `M`.
@@ -942,6 +946,7 @@ impl ConstrainedData {
             minv_eqt: DMatrix::zeros(n, m),
             m_lambda: DMatrix::zeros(m, m),
             m_lambda_factor: DMatrix::zeros(m, m),
+            eet_factor: DMatrix::zeros(m, m),
             lambda: DVector::zeros(m),
             qdd: DVector::zeros(n),
             lambda_d: DVector::zeros(m),

@@ -9,6 +9,25 @@ use crate::error::{Error, Result};
 pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()> {
     let n = a.nrows();
     let data = a.as_mut_slice();
+    // the same arithmetic for every n; the arms give the optimiser the robots' sizes as
+    // constants (unrolled loops, no bounds checks), so the results are bit-identical
+    match n {
+        1 => cholesky_kernel(1, data, what),
+        2 => cholesky_kernel(2, data, what),
+        3 => cholesky_kernel(3, data, what),
+        4 => cholesky_kernel(4, data, what),
+        5 => cholesky_kernel(5, data, what),
+        6 => cholesky_kernel(6, data, what),
+        7 => cholesky_kernel(7, data, what),
+        8 => cholesky_kernel(8, data, what),
+        9 => cholesky_kernel(9, data, what),
+        _ => cholesky_kernel(n, data, what),
+    }
+}
+
+#[inline(always)]
+fn cholesky_kernel(n: usize, data: &mut [f64], what: &'static str) -> Result<()> {
+    let data = &mut data[..n * n];
     // column-major: a[(i, j)] = data[i + j n]; left-looking, column by column
     for j in 0..n {
         let (done, rest) = data.split_at_mut(j * n);
@@ -60,6 +79,23 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     let data = l.as_slice();
+    match n {
+        1 => cholesky_solve_kernel(1, data, b),
+        2 => cholesky_solve_kernel(2, data, b),
+        3 => cholesky_solve_kernel(3, data, b),
+        4 => cholesky_solve_kernel(4, data, b),
+        5 => cholesky_solve_kernel(5, data, b),
+        6 => cholesky_solve_kernel(6, data, b),
+        7 => cholesky_solve_kernel(7, data, b),
+        8 => cholesky_solve_kernel(8, data, b),
+        9 => cholesky_solve_kernel(9, data, b),
+        _ => cholesky_solve_kernel(n, data, b),
+    }
+}
+
+#[inline(always)]
+fn cholesky_solve_kernel(n: usize, data: &[f64], b: &mut [f64]) {
+    let data = &data[..n * n];
     let b = &mut b[..n];
     // L y = b, column-oriented
     for k in 0..n {
@@ -85,14 +121,19 @@ pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
 /// `out = a aᵀ` (the Gram matrix of the rows of `a`), without allocating.
 pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
     let (m, n) = a.shape();
+    if m == 0 {
+        return;
+    }
+    let (a, out) = (a.as_slice(), out.as_mut_slice());
+    // column-major: a[(i, k)] = a[i + k m]; the same sums, in the same order, as indexing
     for i in 0..m {
         for j in 0..=i {
             let mut s = 0.0;
-            for k in 0..n {
-                s += a[(i, k)] * a[(j, k)];
+            for col in a.chunks_exact(m).take(n) {
+                s += col[i] * col[j];
             }
-            out[(i, j)] = s;
-            out[(j, i)] = s;
+            out[i + j * m] = s;
+            out[j + i * m] = s;
         }
     }
 }
@@ -103,10 +144,34 @@ pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
 pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str) -> Result<()> {
     let n = a.nrows();
     let scale = a.amax().max(f64::MIN_POSITIVE);
+    let data = a.as_mut_slice();
+    match n {
+        1 => lu_kernel(1, data, perm, scale, what),
+        2 => lu_kernel(2, data, perm, scale, what),
+        3 => lu_kernel(3, data, perm, scale, what),
+        4 => lu_kernel(4, data, perm, scale, what),
+        5 => lu_kernel(5, data, perm, scale, what),
+        6 => lu_kernel(6, data, perm, scale, what),
+        7 => lu_kernel(7, data, perm, scale, what),
+        8 => lu_kernel(8, data, perm, scale, what),
+        9 => lu_kernel(9, data, perm, scale, what),
+        _ => lu_kernel(n, data, perm, scale, what),
+    }
+}
+
+#[inline(always)]
+fn lu_kernel(
+    n: usize,
+    data: &mut [f64],
+    perm: &mut [usize],
+    scale: f64,
+    what: &'static str,
+) -> Result<()> {
+    let data = &mut data[..n * n];
+    let perm = &mut perm[..n];
     for (i, p) in perm.iter_mut().enumerate() {
         *p = i;
     }
-    let data = a.as_mut_slice();
     for k in 0..n {
         let colk = &data[k * n..(k + 1) * n];
         let (mut piv, mut best) = (k, colk[k].abs());
@@ -154,6 +219,24 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
 pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &mut [f64]) {
     let n = lu.nrows();
     let data = lu.as_slice();
+    match n {
+        1 => lu_solve_kernel(1, data, perm, b, work),
+        2 => lu_solve_kernel(2, data, perm, b, work),
+        3 => lu_solve_kernel(3, data, perm, b, work),
+        4 => lu_solve_kernel(4, data, perm, b, work),
+        5 => lu_solve_kernel(5, data, perm, b, work),
+        6 => lu_solve_kernel(6, data, perm, b, work),
+        7 => lu_solve_kernel(7, data, perm, b, work),
+        8 => lu_solve_kernel(8, data, perm, b, work),
+        9 => lu_solve_kernel(9, data, perm, b, work),
+        _ => lu_solve_kernel(n, data, perm, b, work),
+    }
+}
+
+#[inline(always)]
+fn lu_solve_kernel(n: usize, data: &[f64], perm: &[usize], b: &mut [f64], work: &mut [f64]) {
+    let data = &data[..n * n];
+    let (perm, b) = (&perm[..n], &mut b[..n]);
     let w = &mut work[..n];
     for (wi, &p) in w.iter_mut().zip(perm) {
         *wi = b[p];
@@ -177,7 +260,7 @@ pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &m
             *v -= u * x;
         }
     }
-    b[..n].copy_from_slice(w);
+    b.copy_from_slice(w);
 }
 
 #[cfg(test)]

@@ -273,16 +273,11 @@ impl PartitionData {
         self.k_lu.view_mut((f, 0), (m, n)).copy_from(e_q);
         lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
         // B_u = K⁻¹ [I; 0]
-        for i in 0..f {
-            self.rhs.fill(0.0);
-            self.rhs[i] = 1.0;
-            lu_solve_slice(
-                &self.k_lu,
-                &self.perm,
-                self.rhs.as_mut_slice(),
-                self.work.as_mut_slice(),
-            );
-            self.b_u.column_mut(i).copy_from(&self.rhs);
+        // (solved in place in B_u's columns: column-major, each n contiguous entries)
+        self.b_u.fill(0.0);
+        for (i, col) in self.b_u.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            col[i] = 1.0;
+            lu_solve_slice(&self.k_lu, &self.perm, col, self.work.as_mut_slice());
         }
         // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
         self.rhs.fill(0.0);

@@ -9,12 +9,12 @@
 //! whose invariant manifold `h = 0` attracts nearby solutions at rate `γ` (specs §5:
 //! `γ = 5`, `E_q` from (52)).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{ControlOutput, ForceLaw, HybridController, JointReference, MotionLaw};
-use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, gram_rows};
+use hfmc_core::linalg::cholesky_solve_slice;
 
 use crate::error::Result;
 use crate::integrators::{OdeSystem, RhsError};
@@ -61,7 +61,6 @@ pub struct ClosedLoop<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointRefere
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
     tau: DVector<f64>,
-    eet: DMatrix<f64>,
     tmp_m: DVector<f64>,
     tmp_n: DVector<f64>,
 }
@@ -110,7 +109,6 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
             tau: DVector::zeros(n),
-            eet: DMatrix::zeros(m, m),
             tmp_m: DVector::zeros(m),
             tmp_n: DVector::zeros(n),
         })
@@ -199,19 +197,18 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             return Ok(());
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        let e = cd.e_q()?;
-        gram_rows(e, &mut self.eet);
-        cholesky_in_place(&mut self.eet, "E_q E_qᵀ")?;
+        // (the factor of E_q E_qᵀ is the position update's, from its rank check)
+        let (e, eet) = (cd.e_q()?, cd.eet_factor()?);
         let (dq, dv) = dz.split_at_mut(n);
         self.tmp_m.copy_from(cd.residual()?);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
+        cholesky_solve_slice(eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
         for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
             *d = vi - self.gamma * c;
         }
         let vv = nalgebra::DVectorView::from_slice(v, n);
         e.mul_to(&vv, &mut self.tmp_m);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
+        cholesky_solve_slice(eet, self.tmp_m.as_mut_slice());
         e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
         for ((d, a), c) in dv.iter_mut().zip(cd.qdd()?.iter()).zip(self.tmp_n.iter()) {
             *d = a - self.gamma * c;
