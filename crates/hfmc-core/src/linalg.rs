@@ -297,6 +297,37 @@ mod tests {
         assert!((&a * x - rhs).norm() < 1e-12);
     }
 
+    /// Every size, the fixed-size arms (1–9) and the generic one (10–12): factors and
+    /// solves against the matrices they came from.
+    #[test]
+    fn kernels_of_every_size() {
+        for n in 1..=12 {
+            let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3 + n) % 5) as f64 - 2.0);
+            let a = &b * b.transpose() + DMatrix::identity(n, n);
+            let mut l = a.clone();
+            cholesky_in_place(&mut l, "test").unwrap();
+            assert!((&l * l.transpose() - &a).amax() < 1e-12, "n = {n}");
+            let rhs = DVector::from_fn(n, |i, _| i as f64 - 1.5);
+            let mut x = rhs.clone();
+            cholesky_solve_in_place(&l, &mut x);
+            assert!((&a * &x - &rhs).amax() < 1e-11, "n = {n}");
+            // diagonally dominant, rows reversed: regular, and the pivoting has work to do
+            let dominant = &b + DMatrix::identity(n, n) * (2 * n + 1) as f64;
+            let g = DMatrix::from_fn(n, n, |i, j| dominant[(n - 1 - i, j)]);
+            let mut lu = g.clone();
+            let mut perm = vec![0usize; n];
+            lu_in_place(&mut lu, &mut perm, "test").unwrap();
+            let mut y = rhs.clone();
+            let mut work = vec![0.0; n];
+            lu_solve_slice(&lu, &perm, y.as_mut_slice(), &mut work);
+            assert!((&g * &y - &rhs).amax() < 1e-10, "n = {n}");
+            let rect = DMatrix::from_fn(n.min(6), n, |i, j| (i + 2 * j) as f64 * 0.1 - 0.3);
+            let mut gram = DMatrix::zeros(rect.nrows(), rect.nrows());
+            gram_rows(&rect, &mut gram);
+            assert!((gram - &rect * rect.transpose()).amax() < 1e-13, "n = {n}");
+        }
+    }
+
     #[test]
     fn cholesky_rejects_indefinite() {
         let mut a = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);

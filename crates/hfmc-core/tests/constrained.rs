@@ -527,3 +527,26 @@ fn a_user_defined_constraint_plugs_in() {
         - DVector::from_vec(tau);
     assert!(resid.amax() < TOL * amax(&lambda) * 10.0);
 }
+
+#[test]
+fn eet_factor_is_the_cholesky_factor_of_e_q_e_q_t() {
+    for mut c in cases(11, 2) {
+        let stale = ConstrainedData::new(&c.sys);
+        assert!(matches!(
+            stale.eet_factor(),
+            Err(hfmc_core::Error::StaleData { .. })
+        ));
+        c.sys.update_position(&mut c.cd, &c.q).unwrap();
+        let l = c.cd.eet_factor().unwrap();
+        let e = c.cd.e_q().unwrap();
+        let eet = e * e.transpose();
+        let err = (l * l.transpose() - &eet).amax();
+        assert!(err < 1e-13 * eet.amax().max(1.0), "L Lᵀ − E Eᵀ = {err}");
+        for i in 0..l.nrows() {
+            assert!(l[(i, i)] > 0.0);
+            for j in i + 1..l.ncols() {
+                assert_eq!(l[(i, j)], 0.0);
+            }
+        }
+    }
+}
