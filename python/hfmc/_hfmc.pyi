@@ -343,6 +343,7 @@ _ForceLaw = Union[str, Callable[[_ForceContext], npt.ArrayLike]]
 _WrenchField = Union[npt.ArrayLike, Callable[[_Matrix], npt.ArrayLike]]
 _ContactLoss = Union[None, bool, Mapping[str, float]]
 _FrictionCompensation = Union[None, float, Mapping[str, float]]
+_MotionObserver = Union[None, float, Mapping[str, float]]
 
 @final
 class HybridController:
@@ -756,6 +757,7 @@ class Task:
         contact_loss: _ContactLoss = None,
         friction_compensation: _FrictionCompensation = None,
         motion_ki: Optional[float] = None,
+        motion_observer: _MotionObserver = None,
     ) -> HybridController: ...
 
 def simulate(

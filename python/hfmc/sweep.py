@@ -54,6 +54,8 @@ CONTROLLER_KEYS = (
     "z_max",
     "contact_loss",
     "friction_compensation",
+    "motion_ki",
+    "motion_observer",
 )
 #: Parameters that go to ``hfmc.simulate`` itself.
 SIMULATE_KEYS = (

@@ -995,6 +995,7 @@ pub struct HybridController<ML: MotionLaw, FL: ForceLaw> {
     motion_integral: Option<MotionIntegral>,
     z_q: DVector<f64>,
     z_last_t: Option<f64>,
+    observer: Option<ObserverState>,
     tmp_f2: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_m2: DVector<f64>,
@@ -1062,6 +1063,7 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             motion_integral: None,
             z_q: DVector::zeros(n),
             z_last_t: None,
+            observer: None,
             tmp_f2: DVector::zeros(f),
             tmp_m: DVector::zeros(m),
             tmp_m2: DVector::zeros(m),
@@ -1165,6 +1167,42 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
     /// The motion integral's state `∫ (q − q_d) dt` (n).
     pub fn motion_integral_state(&self) -> &DVector<f64> {
         &self.z_q
+    }
+
+    /// Adds (or, with `None`, removes) the disturbance observer on the motion coordinates
+    /// ([`MotionObserver`]); its estimate restarts from zero. Allocates its history
+    /// (`f × (delay + 1)`) here, nothing in [`step`](Self::step).
+    ///
+    /// # Errors
+    /// [`MotionObserver::validate`].
+    pub fn set_motion_observer(&mut self, observer: Option<MotionObserver>) -> Result<()> {
+        self.observer = match observer {
+            Some(o) => {
+                o.validate()?;
+                let f = self.pd.u.len();
+                Some(ObserverState {
+                    options: o,
+                    estimate: DVector::zeros(f),
+                    predicted: DMatrix::zeros(f, o.delay + 1),
+                    qd_prev: DVector::zeros(self.tmp_n.len()),
+                    t_prev: None,
+                    samples: 0,
+                })
+            }
+            None => None,
+        };
+        Ok(())
+    }
+
+    /// The motion observer's options, if set.
+    pub fn motion_observer(&self) -> Option<&MotionObserver> {
+        self.observer.as_ref().map(|o| &o.options)
+    }
+
+    /// The motion observer's estimate `d̂` of the disturbance acceleration in `u` (f; the
+    /// motion law's `τ_u` is reduced by `M_u d̂`), `None` without an observer.
+    pub fn motion_observer_estimate(&self) -> Option<&DVector<f64>> {
+        self.observer.as_ref().map(|o| &o.estimate)
     }
 
     /// The row of `λ` carrying the normal force ([`ForceContext::normal_row`]).
@@ -1321,6 +1359,12 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             self.pd.m_u.mul_to(&self.tmp_f, &mut self.tmp_f2);
             out.tau_u.axpy(-mi.ki, &self.tmp_f2, 1.0);
         }
+        if let Some(ob) = &mut self.observer {
+            ob.update(t, qd, a, &mut self.tmp_n, &mut self.tmp_f)?;
+            // τ_u −= M_u d̂
+            self.pd.m_u.mul_to(&ob.estimate, &mut self.tmp_f2);
+            out.tau_u -= &self.tmp_f2;
+        }
         for (what, x) in [("tau_u", &out.tau_u), ("tau_lambda", &out.tau_lambda)] {
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(Error::Law {
@@ -1359,6 +1403,15 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             out.tau_motion += &out.tau_friction;
         } else {
             out.tau_friction.fill(0.0);
+        }
+        if let Some(ob) = &mut self.observer {
+            // what the model predicts for ü under this sample's torque: M_u⁻¹ (τ_u − C_u u̇
+            // − N_u); a friction feedforward is the model's friction cancelled, so it
+            // predicts nothing
+            self.tmp_f.copy_from(&out.tau_u);
+            self.tmp_f -= &self.pd.c_u_u_dot_plus_n_u;
+            cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
+            ob.store_prediction(&self.tmp_f);
         }
         out.tau.copy_from(&out.tau_motion);
         out.tau += &out.tau_force;
@@ -1549,5 +1602,142 @@ impl MotionIntegral {
             });
         }
         Ok(())
+    }
+}
+
+/// A disturbance observer on the motion coordinates, added to the motion law's `τ_u` by
+/// [`HybridController`] ([`HybridController::set_motion_observer`]):
+///
+/// `d̂_k = d̂_{k−1} + (1 − e^{−ω_o h}) (A (q̇_k − q̇_{k−1})/h − ü_pred,j − d̂_{k−1})`,
+/// `τ_u ← τ_u − M_u d̂_k`,
+///
+/// with `h = t_k − t_{k−1}` the controller's sample, `ü_pred,j = M_u⁻¹ (τ_u − C_u u̇ −
+/// N_u)` what the model predicted for the motion coordinates under the torque that was
+/// applied over the sample (the one computed `delay` samples before the previous one,
+/// `j = k − 1 − delay`), and `ω_o` = [`bandwidth`](Self::bandwidth). A friction
+/// feedforward ([`FrictionCompensation`]) is the model's own friction cancelled: it is
+/// left out of the prediction, so the observer sees only the friction the feedforward
+/// gets wrong (counting it in would make the observer compensate the friction a second
+/// time). The difference of the
+/// measured and the predicted acceleration is whatever the model does not know in the
+/// motion loop (35): a heavier or lighter arm (its `M_u`, `C_u u̇`, `N_u`), friction at the
+/// contact or in the joints, the coupling of the force loop through the model's error. The
+/// estimate is that difference low-passed at `ω_o`; subtracting `M_u d̂` cancels it below
+/// `ω_o`, so the motion error is `ë + K_D ė + K_P e = d − d̂` (d − d̂ ≈ ḋ/ω_o for slow d).
+/// Since the prediction includes the compensation itself, the estimate does not feed back
+/// on itself: a model error in `M_u` enters only as a relative error `|M_u,plant −
+/// M_u| / M_u,plant` of the accelerations (stable below 1). Meant for sampled control (a
+/// step at an earlier time than the previous one is refused with [`Error::Law`]; a
+/// repeated step at the same time replaces that sample's prediction). A partition switch
+/// re-reads `A` at once; the estimate, in the old coordinates for a sample, re-converges
+/// within `1/ω_o`. A velocity jump (an impact) kicks the estimate by `ω_o Δu̇` for a
+/// sample.
+///
+/// Choice of `ω_o`: well above the motion loop's bandwidth (`√K_P`) so that the estimate
+/// is current, well below the sampling rate divided by `delay + 1` so that its own lag
+/// stays small: `ω_o h (delay + 1) ≤ 0.5`. With measured (noisy) velocities the noise of
+/// `A Δq̇/h` passes into `τ_u` scaled by `ω_o h`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionObserver {
+    /// `ω_o`, rad/s (> 0).
+    pub bandwidth: f64,
+    /// The samples between a controller step and the application of its torque (the
+    /// `delay` of sampled control; 0: applied at once, held over the next sample).
+    pub delay: usize,
+}
+
+impl MotionObserver {
+    /// An observer of bandwidth `bandwidth` rad/s for a loop with `delay` samples of delay.
+    pub fn new(bandwidth: f64, delay: usize) -> Self {
+        Self { bandwidth, delay }
+    }
+
+    /// Checks `bandwidth > 0` (finite) and `delay ≤ 1000`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `motion_observer`.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.bandwidth.is_finite() && self.bandwidth > 0.0) {
+            return Err(Error::InvalidParameter {
+                what: "motion_observer".into(),
+                reason: format!(
+                    "bandwidth is {}, needs finite and > 0 (rad/s)",
+                    self.bandwidth
+                ),
+            });
+        }
+        if self.delay > 1000 {
+            return Err(Error::InvalidParameter {
+                what: "motion_observer".into(),
+                reason: format!("delay is {} samples, at most 1000", self.delay),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The state of a [`MotionObserver`] in a [`HybridController`].
+#[derive(Clone, Debug)]
+struct ObserverState {
+    options: MotionObserver,
+    /// `d̂` (f).
+    estimate: DVector<f64>,
+    /// The last `delay + 1` predictions `ü_pred` (f × (delay + 1)), sample `j` in column
+    /// `j mod (delay + 1)`.
+    predicted: DMatrix<f64>,
+    qd_prev: DVector<f64>,
+    t_prev: Option<f64>,
+    /// The index `k` of the current sample.
+    samples: usize,
+}
+
+impl ObserverState {
+    /// Advances the estimate to the sample at `t` with the velocity `qd` (a new sample:
+    /// `t` later than the last; the same `t`: the same sample again, no update).
+    fn update(
+        &mut self,
+        t: f64,
+        qd: &[f64],
+        a: &DMatrix<f64>,
+        tmp_n: &mut DVector<f64>,
+        tmp_f: &mut DVector<f64>,
+    ) -> Result<()> {
+        match self.t_prev {
+            Some(t0) if t < t0 => {
+                return Err(Error::Law {
+                    law: "motion observer".into(),
+                    reason: format!(
+                        "called at t = {t} after t = {t0}: the observer is advanced between \
+                         controller samples (sampled control only)"
+                    ),
+                });
+            }
+            Some(t0) if t > t0 => {
+                let h = t - t0;
+                self.samples += 1;
+                let k = self.samples;
+                let d = self.options.delay;
+                // the torque over [t_{k−1}, t_k]: sample k − 1 − d (the first until then)
+                let col = if k > d { k % (d + 1) } else { 0 };
+                for ((x, v), v0) in tmp_n.iter_mut().zip(qd).zip(self.qd_prev.iter()) {
+                    *x = (v - v0) / h;
+                }
+                a.mul_to(tmp_n, tmp_f);
+                let gain = 1.0 - (-self.options.bandwidth * h).exp();
+                for (i, (e, m)) in self.estimate.iter_mut().zip(tmp_f.iter()).enumerate() {
+                    *e += gain * (m - self.predicted[(i, col)] - *e);
+                }
+            }
+            _ => {}
+        }
+        self.t_prev = Some(t);
+        self.qd_prev.copy_from_slice(qd);
+        Ok(())
+    }
+
+    /// Stores this sample's predicted `ü`.
+    fn store_prediction(&mut self, u_ddot: &DVector<f64>) {
+        let col = self.samples % (self.options.delay + 1);
+        self.predicted.set_column(col, u_ddot);
     }
 }

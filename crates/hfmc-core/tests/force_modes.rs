@@ -2,39 +2,13 @@
 //! contact-loss state machine and its approach mode (checked against the free-flight
 //! dynamics (18) with `λ = 0`), and the friction feedforward of the hybrid controller.
 
-use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
-use hfmc_core::constraints::DiscOnSphere;
+mod common;
+
+use common::paper_contact::{Q, controller, paper_system};
+use hfmc_core::Error;
+use hfmc_core::constrained::ConstrainedData;
 use hfmc_core::control::*;
-use hfmc_core::partition::{Partition, PartitionSchedule};
-use hfmc_core::{Data, Error, algorithms};
 use nalgebra::{DMatrix, DVector, Vector6};
-
-const Q: [f64; 6] = [0.1, 0.5, -1.0, 0.3, 0.2, 0.0];
-
-fn paper_system() -> ConstrainedRobot<DiscOnSphere> {
-    let arm = hfmc_core::robots::paper_arm();
-    let mut d = Data::new(&arm);
-    let pose = algorithms::frame_pose(&arm, &mut d, &Q, arm.frame_id("ee").unwrap()).unwrap();
-    let sphere = DiscOnSphere::new(pose.trans - pose.rot.column(2) * 0.4, 0.4, 0.02).unwrap();
-    ConstrainedRobot::with_frame_name(arm, sphere, "ee").unwrap()
-}
-
-fn controller<FL: ForceLaw>(
-    sys: &ConstrainedRobot<DiscOnSphere>,
-    force: FL,
-) -> HybridController<ComputedTorque, FL> {
-    let mut cd = ConstrainedData::new(sys);
-    let p = Partition::at(sys, &mut cd, &Q).unwrap();
-    HybridController::new(
-        sys,
-        ComputedTorque::new(Gains::paper(3)),
-        force,
-        PartitionSchedule::constant(p),
-        Box::new(ConstantWrench::normal_force(20.0)),
-        ConePolicy::Report,
-    )
-    .unwrap()
-}
 
 #[test]
 fn spectral_radius_matches_the_jury_bound_without_delay() {
@@ -429,4 +403,83 @@ fn friction_feedforward_pushes_along_the_sliding_direction_and_leaves_lambda() {
         "{power} vs {}",
         f * s
     );
+}
+
+#[test]
+fn motion_observer_estimates_what_the_model_did_not_predict_over_the_last_sample() {
+    let sys = paper_system();
+    let (h, w) = (1e-3, 200.0);
+    let gain = 1.0 - (-w * h).exp();
+    let x = DVector::from_column_slice(&[0.3, -0.2, 0.4, 0.1, -0.3, 0.2]);
+    let qdd = [0.0; 6];
+    let qd_ref = [0.0; 6];
+    let reference = JointReference {
+        q: &Q,
+        qd: &qd_ref,
+        qdd: &qdd,
+    };
+    // velocities of successive samples: growing, so that the measured A Δq̇/h differs
+    // from every prediction
+    let qd_at = |k: usize| -> Vec<f64> { (&x * (0.01 * (k * k) as f64)).iter().copied().collect() };
+    for delay in [0usize, 1, 2] {
+        let mut ctl = controller(&sys, ForceComputedTorque);
+        let mut plain = controller(&sys, ForceComputedTorque);
+        ctl.set_motion_observer(Some(MotionObserver::new(w, delay)))
+            .unwrap();
+        let a = ctl.schedule().at(0.0).1.matrix().clone();
+        let mut predictions: Vec<DVector<f64>> = Vec::new();
+        let mut est = DVector::zeros(3);
+        for k in 0..6 {
+            let (t, qd) = (k as f64 * h, qd_at(k));
+            let out = ctl.step(&sys, t, &Q, &qd, &reference).unwrap().clone();
+            let base = plain.step(&sys, t, &Q, &qd, &reference).unwrap().clone();
+            if k > 0 {
+                // the torque over [t_{k−1}, t_k] is that of sample k − 1 − delay
+                let j = if k > delay { k - 1 - delay } else { 0 };
+                let dqd =
+                    DVector::from_column_slice(&qd) - DVector::from_column_slice(&qd_at(k - 1));
+                let measured = &a * dqd / h;
+                est += gain * (measured - &predictions[j] - &est);
+            }
+            let got = ctl.motion_observer_estimate().unwrap();
+            assert!(
+                (got - &est).norm() <= 1e-9 * est.norm().max(1.0),
+                "delay {delay}, sample {k}: {got} vs {est}"
+            );
+            // τ_u is the law's less M_u d̂
+            let pd = ctl.partition_data();
+            let expected = &base.tau_u - &pd.m_u * &est;
+            assert!((&out.tau_u - &expected).norm() <= 1e-9 * expected.norm().max(1.0));
+            // the model's prediction of ü under this sample's torque
+            let m_u_inv = pd.m_u.clone().try_inverse().unwrap();
+            predictions.push(m_u_inv * (&out.tau_u - &pd.c_u_u_dot_plus_n_u));
+        }
+        assert!(est.norm() > 1.0, "the test exercises the observer: {est}");
+        // a repeated step at the last sample's time does not advance the estimate
+        let t_last = 5.0 * h;
+        ctl.step(&sys, t_last, &Q, &qd_at(5), &reference).unwrap();
+        assert!((ctl.motion_observer_estimate().unwrap() - &est).norm() <= 1e-9 * est.norm());
+        // an earlier one is refused
+        let err = ctl.step(&sys, 0.0, &Q, &qd_at(0), &reference).unwrap_err();
+        assert!(
+            matches!(&err, Error::Law { law, .. } if law == "motion observer"),
+            "{err}"
+        );
+        // removing it restores the plain law
+        ctl.set_motion_observer(None).unwrap();
+        assert!(ctl.motion_observer_estimate().is_none());
+    }
+    let mut ctl = controller(&sys, ForceComputedTorque);
+    for bad in [
+        MotionObserver::new(0.0, 0),
+        MotionObserver::new(f64::NAN, 1),
+        MotionObserver::new(f64::INFINITY, 1),
+        MotionObserver::new(100.0, 1001),
+    ] {
+        let err = ctl.set_motion_observer(Some(bad)).unwrap_err();
+        assert!(
+            matches!(&err, Error::InvalidParameter { what, .. } if what == "motion_observer"),
+            "{err}"
+        );
+    }
 }

@@ -3,40 +3,15 @@
 //! level against the constrained plant (18): a fixed state, the controller's torque, and
 //! the plant's `λ` (26) fed back as the next sample's measurement.
 
+mod common;
+
+use common::paper_contact::{Q, controller, paper_system};
+use hfmc_core::Error;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::DiscOnSphere;
 use hfmc_core::control::*;
-use hfmc_core::partition::{Partition, PartitionSchedule};
-use hfmc_core::{Data, Error, algorithms};
 use nalgebra::{DMatrix, DVector, Vector6};
 use rand::{Rng, SeedableRng, rngs::StdRng};
-
-const Q: [f64; 6] = [0.1, 0.5, -1.0, 0.3, 0.2, 0.0];
-
-fn paper_system() -> ConstrainedRobot<DiscOnSphere> {
-    let arm = hfmc_core::robots::paper_arm();
-    let mut d = Data::new(&arm);
-    let pose = algorithms::frame_pose(&arm, &mut d, &Q, arm.frame_id("ee").unwrap()).unwrap();
-    let sphere = DiscOnSphere::new(pose.trans - pose.rot.column(2) * 0.4, 0.4, 0.02).unwrap();
-    ConstrainedRobot::with_frame_name(arm, sphere, "ee").unwrap()
-}
-
-fn controller<FL: ForceLaw>(
-    sys: &ConstrainedRobot<DiscOnSphere>,
-    force: FL,
-) -> HybridController<ComputedTorque, FL> {
-    let mut cd = ConstrainedData::new(sys);
-    let p = Partition::at(sys, &mut cd, &Q).unwrap();
-    HybridController::new(
-        sys,
-        ComputedTorque::new(Gains::paper(3)),
-        force,
-        PartitionSchedule::constant(p),
-        Box::new(ConstantWrench::normal_force(20.0)),
-        ConePolicy::Report,
-    )
-    .unwrap()
-}
 
 #[test]
 fn lambda_from_wrench_inverts_contact_wrench() {

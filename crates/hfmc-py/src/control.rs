@@ -465,6 +465,36 @@ pub(crate) fn friction_option(
     Ok(Some(f))
 }
 
+/// `motion_observer`: None (off), a float (the bandwidth ω_o, rad/s; delay 0, which
+/// `hfmc.simulate` replaces by its `delay`) or a dict with bandwidth and delay.
+pub(crate) fn observer_option(
+    x: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<hfmc_core::control::MotionObserver>> {
+    let Some(x) = x else { return Ok(None) };
+    if x.is_none() {
+        return Ok(None);
+    }
+    let o = if let Ok(d) = x.cast::<PyDict>() {
+        let mut o = hfmc_core::control::MotionObserver::new(f64::NAN, 0);
+        for (key, v) in dict_floats(d, "motion_observer", &["bandwidth", "delay"])? {
+            if key == "bandwidth" {
+                o.bandwidth = v;
+            } else if v >= 0.0 && v.fract() == 0.0 && v <= 1000.0 {
+                o.delay = v as usize;
+            } else {
+                return Err(input_error(format!(
+                    "motion_observer: delay is {v}, needs a whole number of samples in [0, 1000]"
+                )));
+            }
+        }
+        o
+    } else {
+        hfmc_core::control::MotionObserver::new(finite_float(x, "motion_observer")?, 0)
+    };
+    o.validate().map_err(core_err)?;
+    Ok(Some(o))
+}
+
 type Controller = HybridController<Box<dyn MotionLaw>, Box<dyn ForceLaw>>;
 
 /// The laws, wrench and policy until the partition is known (`partitions=None`).

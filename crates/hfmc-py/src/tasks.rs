@@ -482,11 +482,13 @@ impl PyTask {
     /// control period up to 4 ms with up to two samples of delay; `contact_loss` (True
     /// or a dict) adds the approach mode. `friction_compensation` (μ or a dict): the
     /// friction feedforward. `motion_ki` (1/s³): integral action on the motion error
-    /// (sampled control only; stable for motion_ki < kp·kd).
+    /// (sampled control only; stable for motion_ki < kp·kd). `motion_observer` (ω_o rad/s,
+    /// or a dict: bandwidth, delay): a disturbance observer on the motion coordinates
+    /// (sampled control only; `hfmc.simulate` sets its delay to the run's).
     /// `motion` and `force` may be Python callables (`law(ctx) -> tau_u (f,)`,
     /// `law(ctx) -> tau_lambda (m,)`, `ctx` a dict: the convention of
     /// `hfmc.HybridController`, `docs/tasks.md`).
-    #[pyo3(signature = (motion=None, force=None, kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None, motion_ki=None))]
+    #[pyo3(signature = (motion=None, force=None, kp=None, kd=None, partition_dt=None, cone="report", kf=None, ki=None, z_max=None, contact_loss=None, friction_compensation=None, motion_ki=None, motion_observer=None))]
     #[allow(clippy::too_many_arguments)]
     fn controller(
         &self,
@@ -503,6 +505,7 @@ impl PyTask {
         contact_loss: Option<&Bound<'_, PyAny>>,
         friction_compensation: Option<&Bound<'_, PyAny>>,
         motion_ki: Option<f64>,
+        motion_observer: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyHybridController> {
         let (motion, motion_law) = law_keyword(motion, "motion")?;
         let (force, force_law) = law_keyword(force, "force")?;
@@ -516,6 +519,7 @@ impl PyTask {
             contact_loss,
             friction_compensation,
             motion_ki,
+            motion_observer,
         )?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
@@ -633,7 +637,8 @@ fn controller_options(
     })
 }
 
-/// The PI law's keywords, the friction feedforward and the motion integral, on top of
+/// The PI law's keywords, the friction feedforward, the motion integral and the motion
+/// observer, on top of
 /// [`controller_options`].
 fn force_options(
     options: &mut ControllerOptions,
@@ -643,6 +648,7 @@ fn force_options(
     contact_loss: Option<&Bound<'_, PyAny>>,
     friction_compensation: Option<&Bound<'_, PyAny>>,
     motion_ki: Option<f64>,
+    motion_observer: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
     let contact_loss = crate::control::contact_loss_option(contact_loss)?;
     match &mut options.force {
@@ -672,6 +678,7 @@ fn force_options(
         }
         None => None,
     };
+    options.motion_observer = crate::control::observer_option(motion_observer)?;
     Ok(())
 }
 
@@ -829,6 +836,7 @@ fn simulate_options(
                         "contact_loss",
                         "friction_compensation",
                         "motion_ki",
+                        "motion_observer",
                     ]
                     .contains(&key.as_str())
                     {
@@ -856,6 +864,7 @@ fn simulate_options(
                     get("contact_loss")?.as_ref(),
                     get("friction_compensation")?.as_ref(),
                     f("motion_ki")?,
+                    get("motion_observer")?.as_ref(),
                 )?;
                 o
             }

@@ -15,7 +15,7 @@ use hfmc_core::Model;
 use hfmc_core::cone::cone_margin;
 use hfmc_core::constrained::ConstrainedRobot;
 use hfmc_core::constraints::Constraint;
-use hfmc_core::control::{ForceLaw, MotionLaw};
+use hfmc_core::control::{ForceLaw, MotionLaw, MotionObserver};
 
 use crate::error::{Error, Result};
 use crate::integrators::{
@@ -237,7 +237,18 @@ pub fn prepare(
         .into());
     }
     let mut reference = task.joint_reference_until(t_end)?;
-    let ctl = task.controller_with(&mut reference, &options.controller, t_end)?;
+    let ctl = match options.controller.motion_observer {
+        // the observer's delay is the loop's
+        Some(o) if o.delay != options.delay => {
+            let mut c = options.controller.clone();
+            c.motion_observer = Some(MotionObserver {
+                delay: options.delay,
+                ..o
+            });
+            task.controller_with(&mut reference, &c, t_end)?
+        }
+        _ => task.controller_with(&mut reference, &options.controller, t_end)?,
+    };
     let mut discontinuities: Vec<f64> = ctl
         .controller()
         .schedule()

@@ -28,7 +28,7 @@ use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
     AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
     ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference,
-    MotionIntegral, MotionLaw, PickAndPlace, WrenchField,
+    MotionIntegral, MotionLaw, MotionObserver, PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -368,6 +368,9 @@ pub struct ControllerOptions {
     /// Integral action on the motion error ([`MotionIntegral`]; `None`: off). Sampled
     /// control only.
     pub motion_integral: Option<MotionIntegral>,
+    /// A disturbance observer on the motion coordinates ([`MotionObserver`]; `None`: off).
+    /// Sampled control only; [`crate::simulate::simulate`] sets its `delay` to the run's.
+    pub motion_observer: Option<MotionObserver>,
     /// Laws of the user's own in place of the built-in ones (none).
     pub laws: CustomLaws,
 }
@@ -393,6 +396,7 @@ impl Default for ControllerOptions {
             force: ForceKind::ComputedTorque,
             friction_compensation: None,
             motion_integral: None,
+            motion_observer: None,
             laws: CustomLaws::default(),
         }
     }
@@ -438,6 +442,15 @@ pub fn check_sampling(
         && rate > 0.0
     {
         pi.law(1)?.check_sampled_stability(1.0 / rate, delay)?;
+    }
+    if options.motion_observer.is_some() && control_rate.is_none() {
+        return Err(hfmc_core::Error::InvalidParameter {
+            what: "motion_observer".into(),
+            reason: "needs sampled control (a control_rate): it compares the velocities of \
+                     successive controller samples"
+                .into(),
+        }
+        .into());
     }
     if options.motion_integral.is_some() && control_rate.is_none() {
         return Err(hfmc_core::Error::InvalidParameter {
@@ -681,6 +694,7 @@ impl Task {
         )?;
         controller.set_friction_compensation(options.friction_compensation)?;
         controller.set_motion_integral(options.motion_integral)?;
+        controller.set_motion_observer(options.motion_observer)?;
         Ok(TaskController {
             sys,
             controller,
