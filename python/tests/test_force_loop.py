@@ -195,3 +195,19 @@ def test_motion_integral_needs_sampled_control(task) -> None:
     # the PI gains are checked against the rate: K_I h = 1.5 with two samples of delay
     with pytest.raises(hfmc.InputError, match="K_I"):
         hfmc.simulate(task, controller={"force": "pi"}, control_rate=100.0, delay=2, t_end=0.05)
+
+
+def test_motion_observer_option(task) -> None:
+    with pytest.raises(hfmc.InputError, match="motion_observer"):
+        task.controller(motion_observer=-1.0)
+    with pytest.raises(hfmc.InputError, match="motion_observer"):
+        task.controller(motion_observer={"bandwidth": 250.0, "delay": 0.5})
+    with pytest.raises(hfmc.InputError, match="motion_observer"):
+        task.controller(motion_observer={"delay": 1})
+    task.controller(motion_observer={"bandwidth": 250.0, "delay": 1})
+    with pytest.raises(hfmc.InputError, match="motion_observer"):
+        hfmc.simulate(task, controller={"motion_observer": 250.0}, t_end=0.01)
+    res = hfmc.simulate(
+        task, controller={"motion_observer": 250.0}, control_rate=1000.0, delay=1, t_end=0.05
+    )
+    assert res.t[-1] == pytest.approx(0.05)

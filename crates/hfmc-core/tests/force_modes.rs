@@ -408,7 +408,7 @@ fn friction_feedforward_pushes_along_the_sliding_direction_and_leaves_lambda() {
 #[test]
 fn motion_observer_estimates_what_the_model_did_not_predict_over_the_last_sample() {
     let sys = paper_system();
-    let (h, w) = (1e-3, 200.0);
+    let (h, w): (f64, f64) = (1e-3, 200.0);
     let gain = 1.0 - (-w * h).exp();
     let x = DVector::from_column_slice(&[0.3, -0.2, 0.4, 0.1, -0.3, 0.2]);
     let qdd = [0.0; 6];

@@ -162,7 +162,8 @@ fn controller_step_does_not_allocate() {
         pi.force_law().integral().norm() > 0.0,
         "the integral was exercised"
     );
-    // contact loss (approach mode) and the friction feedforward
+    // contact loss (approach mode), the friction feedforward, the motion integral and the
+    // motion observer
     let mut lost = HybridController::new(
         &sys,
         ComputedTorque::new(Gains::paper(3)),
@@ -180,8 +181,16 @@ fn controller_step_does_not_allocate() {
     .unwrap();
     lost.set_friction_compensation(Some(FrictionCompensation::coulomb(0.3)))
         .unwrap();
+    lost.set_motion_integral(Some(MotionIntegral::new(100.0)))
+        .unwrap();
+    lost.set_motion_observer(Some(MotionObserver::new(250.0, 1)))
+        .unwrap();
     lost.set_measured_wrench(Some(Vector6::zeros()));
     check(&sys, &mut lost, &q);
+    assert!(
+        lost.motion_observer_estimate().unwrap().norm() > 0.0,
+        "the observer was exercised"
+    );
     assert_eq!(lost.output().force_mode, ForceMode::Approach);
     assert!(
         lost.output().tau_friction.norm() > 0.0,

@@ -443,21 +443,24 @@ pub fn check_sampling(
     {
         pi.law(1)?.check_sampled_stability(1.0 / rate, delay)?;
     }
-    if options.motion_observer.is_some() && control_rate.is_none() {
+    let sampled_only = [
+        (
+            options.motion_integral.is_some(),
+            "motion_integral",
+            "its integral is advanced once per controller sample",
+        ),
+        (
+            options.motion_observer.is_some(),
+            "motion_observer",
+            "it compares the velocities of successive controller samples",
+        ),
+    ];
+    if control_rate.is_none()
+        && let Some((_, what, why)) = sampled_only.iter().find(|(on, _, _)| *on)
+    {
         return Err(hfmc_core::Error::InvalidParameter {
-            what: "motion_observer".into(),
-            reason: "needs sampled control (a control_rate): it compares the velocities of \
-                     successive controller samples"
-                .into(),
-        }
-        .into());
-    }
-    if options.motion_integral.is_some() && control_rate.is_none() {
-        return Err(hfmc_core::Error::InvalidParameter {
-            what: "motion_integral".into(),
-            reason: "needs sampled control (a control_rate): its integral is advanced once \
-                     per controller sample"
-                .into(),
+            what: (*what).into(),
+            reason: format!("needs sampled control (a control_rate): {why}"),
         }
         .into());
     }

@@ -6,7 +6,10 @@
 //!   Gaussian noise σ = 0.5 N on the forces (0.01 N·m on the moments: 0.5 N at the disc's
 //!   2 cm rim), 1 kHz sampled control with one sample of delay, K_P = 400 I, K_D = 40 I.
 //!   The feedforward law (38), the PI law with its default gains, and the PI law with the
-//!   friction feedforward (μ = 0.3) are run; the figures are printed.
+//!   friction feedforward (μ = 0.3), the motion integral and the motion observer are run;
+//!   the figures are printed. Both errors are taken over [0.5, 3] s (the force window,
+//!   after the start-up); the path error is `max |a − a_d|` of the tool frame's origin,
+//!   with its RMS and its largest value in each quarter second (where it comes from).
 //! - **Target 3** (contact loss and recovery): the UR5 raster task of
 //!   `examples/ur5_raster.py` (15 N), a 20 ms pull of 60 N away from the table on the tool,
 //!   unilateral contact, 1 kHz, the PI law with contact loss.
@@ -137,6 +140,11 @@ fn target2_paper_run_against_a_heavier_plant_with_friction_and_noise() {
     // (docs/tasks.md), not fitted to this run: 250 rad/s at 1 kHz with one sample of delay
     let ob = Some(MotionObserver::new(0.5 * RATE / (DELAY + 1) as f64, DELAY));
     let none = Extras::default();
+    let both = Extras {
+        friction: fc,
+        observer: ob,
+        ..none
+    };
     let runs = [
         (
             "feedforward (38)",
@@ -188,31 +196,12 @@ fn target2_paper_run_against_a_heavier_plant_with_friction_and_noise() {
                 true,
             ),
         ),
-        (
-            "PI + friction ff + observer",
-            target2_run(
-                pi(),
-                Extras {
-                    friction: fc,
-                    observer: ob,
-                    ..none
-                },
-                true,
-            ),
-        ),
+        ("PI + friction ff + observer", target2_run(pi(), both, true)),
         // the same controller against the exact model (friction, noise and delay only):
         // what the delay and the sampling leave of the path error
         (
             "PI + friction ff + observer, exact model",
-            target2_run(
-                pi(),
-                Extras {
-                    friction: fc,
-                    observer: ob,
-                    ..none
-                },
-                false,
-            ),
+            target2_run(pi(), both, false),
         ),
     ];
     println!(
