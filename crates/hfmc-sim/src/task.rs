@@ -28,7 +28,7 @@ use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{
     AugmentedPd, ComputedTorque, ConePolicy, ContactLoss, ControlOutput, ForceComputedTorque,
     ForceLaw, ForcePi, FrictionCompensation, Gains, HybridController, JointReference,
-    MotionIntegral, MotionLaw, PickAndPlace, WrenchField,
+    MotionIntegral, MotionLaw, MotionObserver, PickAndPlace, WrenchField,
 };
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use hfmc_core::spatial::Se3;
@@ -368,6 +368,9 @@ pub struct ControllerOptions {
     /// Integral action on the motion error ([`MotionIntegral`]; `None`: off). Sampled
     /// control only.
     pub motion_integral: Option<MotionIntegral>,
+    /// A disturbance observer on the motion coordinates ([`MotionObserver`]; `None`: off).
+    /// Sampled control only; [`crate::simulate::simulate`] sets its `delay` to the run's.
+    pub motion_observer: Option<MotionObserver>,
     /// Laws of the user's own in place of the built-in ones (none).
     pub laws: CustomLaws,
 }
@@ -393,6 +396,7 @@ impl Default for ControllerOptions {
             force: ForceKind::ComputedTorque,
             friction_compensation: None,
             motion_integral: None,
+            motion_observer: None,
             laws: CustomLaws::default(),
         }
     }
@@ -439,12 +443,24 @@ pub fn check_sampling(
     {
         pi.law(1)?.check_sampled_stability(1.0 / rate, delay)?;
     }
-    if options.motion_integral.is_some() && control_rate.is_none() {
+    let sampled_only = [
+        (
+            options.motion_integral.is_some(),
+            "motion_integral",
+            "its integral is advanced once per controller sample",
+        ),
+        (
+            options.motion_observer.is_some(),
+            "motion_observer",
+            "it compares the velocities of successive controller samples",
+        ),
+    ];
+    if control_rate.is_none()
+        && let Some((_, what, why)) = sampled_only.iter().find(|(on, _, _)| *on)
+    {
         return Err(hfmc_core::Error::InvalidParameter {
-            what: "motion_integral".into(),
-            reason: "needs sampled control (a control_rate): its integral is advanced once \
-                     per controller sample"
-                .into(),
+            what: (*what).into(),
+            reason: format!("needs sampled control (a control_rate): {why}"),
         }
         .into());
     }
@@ -681,6 +697,7 @@ impl Task {
         )?;
         controller.set_friction_compensation(options.friction_compensation)?;
         controller.set_motion_integral(options.motion_integral)?;
+        controller.set_motion_observer(options.motion_observer)?;
         Ok(TaskController {
             sys,
             controller,
