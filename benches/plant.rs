@@ -3,14 +3,18 @@
 //! realistic plant: unilateral contact, Coulomb friction μ = 0.3 at the disc, and the
 //! controller sampled at 1 kHz with zero-order hold (each sample a restart of Adams).
 //! Goal: under 50 ms.
+//!
+//! With `HFMC_COUNT=N` in the environment the bench runs the simulation `N` times and exits
+//! without criterion: for instruction counts under `valgrind --tool=callgrind`
+//! (instructions per run = (count at 2N − count at N) / N).
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use hfmc_sim::plant::{ContactModel, Plant};
 use hfmc_sim::scenarios::{PolishSphere, Recording};
 
-fn bench(c: &mut Criterion) {
+fn setup() -> (hfmc_sim::Task, hfmc_sim::SimOptions) {
     let cfg = PolishSphere {
         recording: Recording::States,
         ..Default::default()
@@ -22,6 +26,11 @@ fn bench(c: &mut Criterion) {
         ..Plant::default()
     });
     options.control_rate = Some(1000.0);
+    (task, options)
+}
+
+fn bench(c: &mut Criterion) {
+    let (task, options) = setup();
     let r = hfmc_sim::simulate(&task, &options).unwrap();
     eprintln!(
         "polish_sphere_realistic: {} steps, {} rhs evaluations, {} restarts, {} events",
@@ -40,4 +49,30 @@ criterion_group! {
     config = Criterion::default().sample_size(10);
     targets = bench
 }
-criterion_main!(benches);
+fn main() {
+    if let Some(n) = std::env::var("HFMC_COUNT")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        let (task, mut options) = setup();
+        if let Ok(name) = std::env::var("HFMC_INTEGRATOR") {
+            options.integrator = hfmc_sim::simulate::IntegratorKind::from_name(&name).unwrap();
+        }
+        for _ in 0..n {
+            let r = black_box(hfmc_sim::simulate(&task, &options).unwrap());
+            if n == 1 {
+                eprintln!(
+                    "polish_sphere_realistic: {} steps, {} rejected, {} rhs evaluations, {} restarts, {} events",
+                    r.stats.steps,
+                    r.stats.rejected,
+                    r.stats.rhs_evals,
+                    r.stats.restarts,
+                    r.events.len()
+                );
+            }
+        }
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

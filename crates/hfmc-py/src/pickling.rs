@@ -462,6 +462,7 @@ pub fn sim_result_state<'py>(
         measured_wrench: _,
         tau_applied: _,
         friction_force: _,
+        plant_run: _,
         events: _,
         cone_check: _,
         stats: _,
@@ -503,6 +504,7 @@ pub fn sim_result_state<'py>(
             )
         })
         .collect();
+    d.set_item("plant_run", r.plant_run)?;
     d.set_item("events", events)?;
     let c = &r.cone_check;
     d.set_item(
@@ -575,6 +577,9 @@ pub fn sim_result_from_state(state: &Bound<'_, PyAny>) -> PyResult<hfmc_sim::res
         .map_err(|_| bad_state("force_mode"))?
         .as_bytes()
         .to_vec();
+    r.plant_run = item("plant_run")?
+        .extract()
+        .map_err(|_| bad_state("plant_run"))?;
     let events: Vec<(f64, String, f64, f64)> =
         item("events")?.extract().map_err(|_| bad_state("events"))?;
     r.events = events

@@ -99,6 +99,10 @@ pub struct SimResult {
     pub tau_applied: Table,
     /// The tangential (friction) force of the contact on the tool (k×3, tool frame).
     pub friction_force: Table,
+    /// Whether the run had a plant or sampled control ([`crate::SimOptions::plant`],
+    /// [`crate::SimOptions::control_rate`]): set by [`crate::simulate`], it makes the log
+    /// carry the plant's fields ([`Self::has_plant_record`]).
+    pub plant_run: bool,
     /// Lift-offs and touch-downs, in time order.
     pub events: Vec<crate::plant::PlantEvent>,
     /// The wrench-cone check at the control samples (runs with a plant and sampled
@@ -151,6 +155,7 @@ impl SimResult {
             tau_applied: Table::new(n),
             friction_force: Table::new(3),
             events: Vec::new(),
+            plant_run: false,
             cone_check: crate::plant::ConeCheck::default(),
             stats: RunStats::default(),
             metadata: Vec::new(),
@@ -325,37 +330,18 @@ impl SimResult {
         Ok(())
     }
 
-    /// Whether the plant's columns say something the ideal ones do not, so that the log gets
-    /// the plant's fields and `/hfmc/events` (`docs/mcap-log.md`): they are full and there
-    /// is an event, a sample in flight or in approach mode, a sensor reading other than the
-    /// true wrench, applied torques other than τ, or friction. The ideal plant records
-    /// exactly the ideal values (always in contact, a perfect sensor, τ applied, no
-    /// friction), so its log keeps the seven channels unchanged.
+    /// Whether the log gets the plant's fields and `/hfmc/events` (`docs/mcap-log.md`):
+    /// the run had a plant or sampled control ([`Self::plant_run`]) and its plant columns
+    /// are full. A run without a plant logs the seven ideal channels.
     pub fn has_plant_record(&self) -> bool {
         let k = self.len();
-        let full = self.contact_state.len() == k
+        self.plant_run
+            && k > 0
+            && self.contact_state.len() == k
             && self.force_mode.len() == k
             && self.measured_wrench.rows() == k
             && self.tau_applied.rows() == k
             && self.friction_force.rows() == k
-            && self.force.rows() == k
-            && self.torque.rows() == k;
-        if !full || k == 0 {
-            return false;
-        }
-        !self.events.is_empty()
-            || self.contact_state.iter().any(|&c| c != 1)
-            || self.force_mode.iter().any(|&m| m != 0)
-            || self.friction_force.data.iter().any(|&f| f != 0.0)
-            || self.tau_applied.data != self.tau.data
-            || (0..k).any(|i| {
-                let (w, f, l) = (
-                    self.measured_wrench.row(i),
-                    self.force.row(i),
-                    self.torque.row(i),
-                );
-                w[..3] != f[..3] || w[3..] != l[..3]
-            })
     }
 
     /// The events of `/hfmc/events` in time order: the plant's lift-offs and touch-downs,

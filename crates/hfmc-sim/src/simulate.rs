@@ -23,7 +23,7 @@ use crate::integrators::{
 };
 use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
-use crate::plant::run::{OutputSample, PlantLoop, Recorder};
+use crate::plant::run::{OutputSample, PlantLoop, Recorder, Stepwise};
 use crate::result::{RunStats, SimResult};
 use crate::simulation::{ClosedLoop, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
@@ -397,6 +397,27 @@ fn integration_error(e: IntegrationError) -> Error {
     }
 }
 
+/// The plant loop driven by the integrator `made` (or its construction error), with the
+/// integrator's statistics.
+fn drive_plant<I: Stepwise, R: Recorder>(
+    made: std::result::Result<I, IntegrationError>,
+    lp: &mut PlantLoop,
+    z0: &[f64],
+    outputs: &[f64],
+    discontinuities: &[f64],
+    events: &mut Vec<crate::plant::PlantEvent>,
+    rec: &mut R,
+) -> (Result<()>, Stats) {
+    match made {
+        Ok(mut integ) => {
+            let r =
+                crate::plant::run::drive(lp, &mut integ, z0, outputs, discontinuities, events, rec);
+            (r, *integ.statistics())
+        }
+        Err(e) => (Err(integration_error(e)), Stats::default()),
+    }
+}
+
 impl PreparedSimulation {
     /// The initial state `z0 = (q(0), q̇(0))`.
     pub fn initial_state(&self) -> &[f64] {
@@ -581,40 +602,30 @@ impl PreparedSimulation {
         };
         let mut events = Vec::new();
         let start = Instant::now();
+        let (z0, outputs, discs) = (&self.z0, &self.outputs, &self.discontinuities);
         let outcome = match self.options.integrator {
-            IntegratorKind::Adams => match Adams::new(n2, opts) {
-                Ok(mut a) => {
-                    let r = crate::plant::run::drive(
-                        lp,
-                        &mut a,
-                        &self.z0,
-                        &self.outputs,
-                        &self.discontinuities,
-                        &mut events,
-                        &mut rec,
-                    );
-                    (r, *a.stats())
-                }
-                Err(e) => (Err(integration_error(e)), Stats::default()),
-            },
-            IntegratorKind::Rk45 => match Dopri5::new(n2, opts) {
-                Ok(mut a) => {
-                    let r = crate::plant::run::drive(
-                        lp,
-                        &mut a,
-                        &self.z0,
-                        &self.outputs,
-                        &self.discontinuities,
-                        &mut events,
-                        &mut rec,
-                    );
-                    (r, *a.stats())
-                }
-                Err(e) => (Err(integration_error(e)), Stats::default()),
-            },
+            IntegratorKind::Adams => drive_plant(
+                Adams::new(n2, opts),
+                lp,
+                z0,
+                outputs,
+                discs,
+                &mut events,
+                &mut rec,
+            ),
+            IntegratorKind::Rk45 => drive_plant(
+                Dopri5::new(n2, opts),
+                lp,
+                z0,
+                outputs,
+                discs,
+                &mut events,
+                &mut rec,
+            ),
         };
         let wall_s = start.elapsed().as_secs_f64();
         let (outcome, stats) = outcome;
+        result.plant_run = true;
         result.events = events;
         result.cone_check = lp.cone_check();
         result.stats = RunStats {

@@ -14,7 +14,6 @@ use nalgebra::{DMatrix, DVector};
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{ControlOutput, ForceLaw, HybridController, JointReference, MotionLaw};
-use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, gram_rows};
 
 use crate::error::Result;
 use crate::integrators::{OdeSystem, RhsError};
@@ -199,24 +198,15 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             return Ok(());
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        let e = cd.e_q()?;
-        gram_rows(e, &mut self.eet);
-        cholesky_in_place(&mut self.eet, "E_q E_qᵀ")?;
-        let (dq, dv) = dz.split_at_mut(n);
-        self.tmp_m.copy_from(cd.residual()?);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
-            *d = vi - self.gamma * c;
-        }
-        let vv = nalgebra::DVectorView::from_slice(v, n);
-        e.mul_to(&vv, &mut self.tmp_m);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, a), c) in dv.iter_mut().zip(cd.qdd()?.iter()).zip(self.tmp_n.iter()) {
-            *d = a - self.gamma * c;
-        }
-        Ok(())
+        crate::plant::stabilise::stabilised_derivative(
+            cd,
+            v,
+            self.gamma,
+            &mut self.eet,
+            &mut self.tmp_m,
+            &mut self.tmp_n,
+            dz,
+        )
     }
 }
 

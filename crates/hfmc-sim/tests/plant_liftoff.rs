@@ -7,65 +7,20 @@
 //! a quadratic. Lift-off time, touch-down time and velocity are compared with that closed
 //! form, and the contact's own invariants (λ_n ≥ 0 in contact, no penetration) are checked.
 
-use std::sync::Arc;
+mod common;
 
-use hfmc_core::constraints::ImplicitSurface;
-use hfmc_core::urdf::{UrdfOptions, from_urdf_str};
-use hfmc_sim::paths::{TaskConstraint, WaypointOptions, waypoints};
+use common::cartesian::task as cartesian_task;
 use hfmc_sim::plant::{ContactModel, EventKind, Plant};
 use hfmc_sim::simulate::{SimOptions, simulate};
-use hfmc_sim::task::{Task, TaskWrench};
-use nalgebra::{Matrix3, Vector3, Vector6};
-
-const URDF: &str = r#"<robot name="cartesian">
-  <link name="base"/>
-  <link name="carriage_x"><inertial><mass value="3"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="carriage_y"><inertial><mass value="2"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tool"><inertial><mass value="1.5"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage_x"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="y" type="prismatic"><parent link="carriage_x"/><child link="carriage_y"/>
-    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="z" type="prismatic"><parent link="carriage_y"/><child link="tool"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-</robot>"#;
-
-/// The plane z = 0, ψ = z (outside: above).
-struct Floor;
-
-impl ImplicitSurface for Floor {
-    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
-        Ok(a.z)
-    }
-    fn gradient(&self, _: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
-        Ok(Vector3::z())
-    }
-    fn hessian(&self, _: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
-        Ok(Matrix3::zeros())
-    }
-}
+use hfmc_sim::task::Task;
+use nalgebra::Vector3;
 
 const T_PULL: f64 = 0.3;
 const T_PUSH: f64 = 0.5;
 const RATE: f64 = 1000.0;
 
 fn task() -> Task {
-    let model = from_urdf_str(URDF, &UrdfOptions::default()).unwrap();
-    let floor = TaskConstraint::point_on_surface(Arc::new(Floor));
-    let pts = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.04, 0.02, 0.0)];
-    let path = waypoints(&floor, &pts, &WaypointOptions::default()).unwrap();
-    let wrench = TaskWrench::Function(Arc::new(|t| {
-        let f = if (T_PULL..T_PUSH).contains(&t) {
-            -5.0
-        } else {
-            20.0
-        };
-        Ok(Vector6::new(0.0, 0.0, f, 0.0, 0.0, 0.0))
-    }));
-    Task::new(model, floor, Arc::new(path), "tool", wrench)
+    cartesian_task(Vector3::new(0.04, 0.02, 0.0), T_PULL..T_PUSH)
 }
 
 #[test]

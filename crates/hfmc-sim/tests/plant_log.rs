@@ -3,58 +3,17 @@
 //! measured wrench and friction, `/hfmc/torque` the applied torque — read back with the
 //! `mcap` crate and compared with the record.
 
-use std::sync::Arc;
+mod common;
 
-use hfmc_core::constraints::ImplicitSurface;
-use hfmc_core::urdf::{UrdfOptions, from_urdf_str};
-use hfmc_sim::paths::{TaskConstraint, WaypointOptions, waypoints};
 use hfmc_sim::plant::{ContactModel, EventKind, Plant};
 use hfmc_sim::simulate::{SimOptions, simulate};
-use hfmc_sim::task::{Task, TaskWrench};
-use nalgebra::{Matrix3, Vector3, Vector6};
+use hfmc_sim::task::Task;
+use nalgebra::Vector3;
 use serde_json::Value;
 
-const URDF: &str = r#"<robot name="cartesian">
-  <link name="base"/>
-  <link name="carriage_x"><inertial><mass value="3"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="carriage_y"><inertial><mass value="2"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tool"><inertial><mass value="1.5"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage_x"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="y" type="prismatic"><parent link="carriage_x"/><child link="carriage_y"/>
-    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="z" type="prismatic"><parent link="carriage_y"/><child link="tool"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-</robot>"#;
-
-struct Floor;
-
-impl ImplicitSurface for Floor {
-    fn value(&self, a: &Vector3<f64>) -> hfmc_core::Result<f64> {
-        Ok(a.z)
-    }
-    fn gradient(&self, _: &Vector3<f64>) -> hfmc_core::Result<Vector3<f64>> {
-        Ok(Vector3::z())
-    }
-    fn hessian(&self, _: &Vector3<f64>) -> hfmc_core::Result<Matrix3<f64>> {
-        Ok(Matrix3::zeros())
-    }
-}
-
+/// 20 N, −5 N on [0.1, 0.2) s (the tool lifts off), 20 N again (it lands).
 fn task() -> Task {
-    let model = from_urdf_str(URDF, &UrdfOptions::default()).unwrap();
-    let floor = TaskConstraint::point_on_surface(Arc::new(Floor));
-    let pts = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.02, 0.01, 0.0)];
-    let path = waypoints(&floor, &pts, &WaypointOptions::default()).unwrap();
-    // 20 N, −5 N on [0.1, 0.2) s (the tool lifts off), 20 N again (it lands)
-    let wrench = TaskWrench::Function(Arc::new(|t| {
-        let f = if (0.1..0.2).contains(&t) { -5.0 } else { 20.0 };
-        Ok(Vector6::new(0.0, 0.0, f, 0.0, 0.0, 0.0))
-    }));
-    Task::new(model, floor, Arc::new(path), "tool", wrench)
+    common::cartesian::task(Vector3::new(0.02, 0.01, 0.0), 0.1..0.2)
 }
 
 fn numbers(v: &Value) -> Vec<f64> {

@@ -283,6 +283,24 @@ impl Stepper for Dp5 {
         Ok(())
     }
 
+    fn start_keeping_step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        seg: &Segment,
+        stats: &mut Stats,
+    ) -> Result<(), IntegrationError> {
+        if self.opts.fixed_step.is_some() || !(self.h_abs > 0.0) {
+            return self.start(sys, seg, stats);
+        }
+        let n = self.n();
+        let t = self.t;
+        if !eval(sys, seg.eval_time(t), &self.y, &mut self.k[..n], stats)? {
+            return Err(IntegrationError::NonFinite { t, retries: 0 });
+        }
+        self.h_abs = self.h_abs.min(self.opts.h_max);
+        Ok(())
+    }
+
     fn step<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,

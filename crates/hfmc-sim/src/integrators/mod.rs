@@ -140,8 +140,26 @@ macro_rules! impl_integrator {
                 self.drv.seg_lo_disc = true;
                 self.drv.seg_hi = t_stop;
                 self.drv.needs_start = true;
+                self.drv.warm_start = false;
                 self.drv.active = false;
                 self.drv.stats.restarts += 1;
+                Ok(())
+            }
+
+            /// [`begin_segment`](Self::begin_segment) after a discontinuity that only
+            /// changes the right-hand side (a zero-order-hold sample): the first
+            /// derivative is evaluated anew, but a one-step method keeps the step size it
+            /// proposed last instead of choosing a first step again ([`Dopri5`]; Adams
+            /// restarts cold, at order 1: its history of derivatives is invalid across the
+            /// jump). Without a step taken before it is `begin_segment`. Does not allocate.
+            pub fn begin_segment_keeping_step(
+                &mut self,
+                t0: f64,
+                y0: &[f64],
+                t_stop: f64,
+            ) -> Result<(), $crate::integrators::IntegrationError> {
+                self.begin_segment(t0, y0, t_stop)?;
+                self.drv.warm_start = true;
                 Ok(())
             }
 
@@ -163,13 +181,23 @@ macro_rules! impl_integrator {
                     hi_disc: true,
                 };
                 if self.drv.needs_start {
-                    $crate::integrators::Stepper::start(
-                        &mut self.st,
-                        sys,
-                        &seg,
-                        &mut self.drv.stats,
-                    )?;
+                    if self.drv.warm_start {
+                        $crate::integrators::Stepper::start_keeping_step(
+                            &mut self.st,
+                            sys,
+                            &seg,
+                            &mut self.drv.stats,
+                        )?;
+                    } else {
+                        $crate::integrators::Stepper::start(
+                            &mut self.st,
+                            sys,
+                            &seg,
+                            &mut self.drv.stats,
+                        )?;
+                    }
                     self.drv.needs_start = false;
+                    self.drv.warm_start = false;
                 }
                 $crate::integrators::Stepper::step(&mut self.st, sys, &seg, &mut self.drv.stats)?;
                 Ok($crate::integrators::Stepper::t(&self.st))
@@ -754,6 +782,17 @@ pub(crate) trait Stepper {
         seg: &Segment,
         stats: &mut Stats,
     ) -> Result<(), IntegrationError>;
+    /// [`start`](Self::start) after a discontinuity of the right-hand side only: evaluates
+    /// the derivative but may keep the step size proposed last (a one-step method). The
+    /// default is a cold start.
+    fn start_keeping_step<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        seg: &Segment,
+        stats: &mut Stats,
+    ) -> Result<(), IntegrationError> {
+        self.start(sys, seg, stats)
+    }
     /// Takes one accepted step, not beyond `seg.hi` (landing on it exactly when shortened).
     fn step<S: OdeSystem + ?Sized>(
         &mut self,
@@ -786,6 +825,8 @@ pub(crate) struct Driver {
     pub seg_lo_disc: bool,
     /// Right end of a stepwise segment ([`Dopri5::begin_segment`]).
     pub seg_hi: f64,
+    /// Whether the next start may keep the step size ([`Dopri5::begin_segment_keeping_step`]).
+    pub warm_start: bool,
 }
 
 impl Driver {
@@ -802,6 +843,7 @@ impl Driver {
             seg_lo: 0.0,
             seg_lo_disc: false,
             seg_hi: 0.0,
+            warm_start: false,
         }
     }
 

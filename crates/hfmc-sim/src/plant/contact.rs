@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector, Vector3, Vector6};
 
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
-use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, gram_rows};
+use hfmc_core::linalg::cholesky_solve_slice;
 use hfmc_core::model::JointDynamics;
 
 use super::{DisturbanceFn, JOINT_VELOCITY_SCALE, Plant};
@@ -149,6 +149,18 @@ impl PlantSystem {
         self.last_t == t && self.last_z.as_slice() == z
     }
 
+    /// Whether the last evaluation was at the state `z` (at any time) with the current
+    /// phase and torques.
+    pub fn last_evaluated_state(&self, z: &[f64]) -> bool {
+        !self.last_t.is_nan() && self.last_z.as_slice() == z
+    }
+
+    /// Whether the right-hand side under held torques is independent of time (no
+    /// disturbance): an evaluation at the same state and another time is the same.
+    pub fn is_autonomous(&self) -> bool {
+        self.disturbance.is_none()
+    }
+
     /// Sets the motor torques held until the next call, saturated to the effort limits
     /// when the plant has them. Allocates nothing.
     pub fn set_motor_torque(&mut self, tau: &[f64]) {
@@ -255,21 +267,10 @@ impl PlantSystem {
             self.wrench = Vector6::zeros();
             self.last_t = t;
             self.last_z.copy_from_slice(z);
-            let Some(dz) = dz else { return Ok(()) };
-            // q̈ = M⁻¹ (τ_a − C q̇ − N)
-            for ((a, t), h) in self
-                .tmp_n
-                .iter_mut()
-                .zip(self.tau_applied.iter())
-                .zip(self.cd.nle()?.iter())
-            {
-                *a = t - h;
-            }
-            cholesky_solve_slice(self.cd.mass_factor()?, self.tmp_n.as_mut_slice());
-            let (dq, dv) = dz.split_at_mut(n);
-            dq.copy_from_slice(v);
-            dv.copy_from_slice(self.tmp_n.as_slice());
-            return Ok(());
+            return match dz {
+                Some(dz) => self.derivative(dz),
+                None => Ok(()),
+            };
         }
         // c: the normal force per unit λ, c_i = nᵀ (linear part of row i of E_g)
         for i in 0..self.c.len() {
@@ -309,27 +310,61 @@ impl PlantSystem {
         }
         self.last_t = t;
         self.last_z.copy_from_slice(z);
-        let Some(dz) = dz else { return Ok(()) };
-        // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        let cd = &self.cd;
-        let e = cd.e_q()?;
-        gram_rows(e, &mut self.eet);
-        cholesky_in_place(&mut self.eet, "E_q E_qᵀ")?;
-        let (dq, dv) = dz.split_at_mut(n);
-        self.tmp_m.copy_from(cd.residual()?);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
-            *d = vi - self.gamma * c;
+        match dz {
+            Some(dz) => self.derivative(dz),
+            None => Ok(()),
         }
-        let vv = nalgebra::DVectorView::from_slice(v, n);
-        e.mul_to(&vv, &mut self.tmp_m);
-        cholesky_solve_slice(&self.eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, a), c) in dv.iter_mut().zip(cd.qdd()?.iter()).zip(self.tmp_n.iter()) {
-            *d = a - self.gamma * c;
+    }
+
+    /// The state derivative `ż` (2n) at the last evaluation (its state, phase and torques)
+    /// into `dz`, from the quantities that evaluation left: in flight `q̈ = M⁻¹ (τ_a − C q̇ −
+    /// N)`, in contact the stabilised `ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇)`, `E⁺ = Eᵀ (E Eᵀ)⁻¹`.
+    /// Allocates nothing.
+    ///
+    /// # Errors
+    /// No evaluation since the last change of phase or torque, or `dz` of the wrong length.
+    pub fn derivative(&mut self, dz: &mut [f64]) -> Result<()> {
+        let n = self.robot.dof();
+        if self.last_t.is_nan() {
+            return Err(Error::Integration {
+                reason: "internal: the plant's derivative asked for before an evaluation".into(),
+            });
         }
-        Ok(())
+        if dz.len() != 2 * n {
+            return Err(hfmc_core::Error::DimensionMismatch {
+                what: "dz",
+                expected: 2 * n,
+                got: dz.len(),
+            }
+            .into());
+        }
+        let v = &self.last_z[n..];
+        match self.phase {
+            Phase::Free => {
+                for ((a, t), h) in self
+                    .tmp_n
+                    .iter_mut()
+                    .zip(self.tau_applied.iter())
+                    .zip(self.cd.nle()?.iter())
+                {
+                    *a = t - h;
+                }
+                cholesky_solve_slice(self.cd.mass_factor()?, self.tmp_n.as_mut_slice());
+                let (dq, dv) = dz.split_at_mut(n);
+                dq.copy_from_slice(v);
+                dv.copy_from_slice(self.tmp_n.as_slice());
+                Ok(())
+            }
+            Phase::Contact => super::stabilise::stabilised_derivative(
+                &self.cd,
+                v,
+                self.gamma,
+                &mut self.eet,
+                &mut self.tmp_m,
+                &mut self.tmp_n,
+                dz,
+            ),
+        }
     }
 
     /// The impact at touch-down, in place on `z = (q, q̇⁻)`:

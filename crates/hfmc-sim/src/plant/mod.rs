@@ -59,6 +59,7 @@
 pub mod contact;
 pub mod run;
 pub mod sensor;
+pub(crate) mod stabilise;
 
 use std::sync::Arc;
 

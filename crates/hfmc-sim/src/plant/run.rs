@@ -108,6 +108,12 @@ pub(crate) trait Stepwise {
         y0: &[f64],
         t_stop: f64,
     ) -> std::result::Result<(), IntegrationError>;
+    fn begin_segment_keeping_step(
+        &mut self,
+        t0: f64,
+        y0: &[f64],
+        t_stop: f64,
+    ) -> std::result::Result<(), IntegrationError>;
     fn step_segment<S: OdeSystem + ?Sized>(
         &mut self,
         sys: &mut S,
@@ -127,6 +133,14 @@ macro_rules! stepwise {
                 t_stop: f64,
             ) -> std::result::Result<(), IntegrationError> {
                 <$t>::begin_segment(self, t0, y0, t_stop)
+            }
+            fn begin_segment_keeping_step(
+                &mut self,
+                t0: f64,
+                y0: &[f64],
+                t_stop: f64,
+            ) -> std::result::Result<(), IntegrationError> {
+                <$t>::begin_segment_keeping_step(self, t0, y0, t_stop)
             }
             fn step_segment<S: OdeSystem + ?Sized>(
                 &mut self,
@@ -307,8 +321,25 @@ impl PlantLoop {
         Ok(self.controller.step(&self.sys, t, &z[..n], &z[n..], &r)?)
     }
 
+    /// Whether the plant's last evaluation holds at `(t, z)` under sampled control (the
+    /// controller is outside the right-hand side): at the same point, or at the same state
+    /// when the plant does not depend on time. The integrators evaluate a step's end and a
+    /// segment's start one ulp inside the segment (the discontinuity convention), the
+    /// sample, the event check and the next start at the stop itself: one evaluation.
+    fn sampled_evaluation_holds(&self, t: f64, z: &[f64]) -> bool {
+        self.period.is_some()
+            && (self.plant.last_evaluated_at(t, z)
+                || (self.plant.is_autonomous() && self.plant.last_evaluated_state(z)))
+    }
+
     /// Evaluates controller (continuous control) and plant at `(t, z)`.
     pub fn evaluate(&mut self, t: f64, z: &[f64], dz: Option<&mut [f64]>) -> Result<()> {
+        if self.sampled_evaluation_holds(t, z) {
+            return match dz {
+                Some(dz) => self.plant.derivative(dz),
+                None => Ok(()),
+            };
+        }
         if self.period.is_none() {
             let n = self.sys.dof();
             hfmc_core::error::check_vector("z", z, 2 * n)?;
@@ -328,7 +359,9 @@ impl PlantLoop {
             self.plant
                 .set_motor_torque(self.controller.output().tau.as_slice());
         }
-        self.plant.evaluate(t, z, None)?;
+        if !self.sampled_evaluation_holds(t, z) {
+            self.plant.evaluate(t, z, None)?;
+        }
         if self.plant.phase() == Phase::Contact {
             let lambda = self.plant.data().lambda()?;
             let margin = cone_margin(self.plant.robot().constraint().cone(), lambda.as_slice())?;
@@ -361,6 +394,8 @@ impl PlantLoop {
         // final evaluation, Dormand–Prince's FSAL stage): reuse it when (t, z) is the same
         // bit for bit
         if !self.plant.last_evaluated_at(t, z) {
+            // (under sampled control `evaluate` also reuses an evaluation at the same
+            // state one ulp away)
             self.evaluate(t, z, None)?;
         }
         match self.plant.phase() {
@@ -461,6 +496,9 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
         )?;
         oi += 1;
     }
+    // after a stop where only the held torque (or nothing) changed, the integrator keeps
+    // its step size (Dormand–Prince; Adams restarts cold); after an event it starts cold
+    let mut keep_step = false;
     for &(b, is_sample) in &merged {
         if b <= t {
             continue;
@@ -476,7 +514,13 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
                     ),
                 });
             }
-            integ.begin_segment(ta, &z, b).map_err(integration)?;
+            if keep_step {
+                integ.begin_segment_keeping_step(ta, &z, b)
+            } else {
+                integ.begin_segment(ta, &z, b)
+            }
+            .map_err(integration)?;
+            keep_step = false;
             let mut t_prev = ta;
             yprev.copy_from_slice(&z);
             let mut g_prev = if lp.unilateral {
@@ -556,6 +600,7 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
                 if t_new >= b {
                     z.copy_from_slice(&ybuf);
                     t = b;
+                    keep_step = true;
                     break 'interval;
                 }
                 t_prev = t_new;
@@ -565,7 +610,11 @@ pub(crate) fn drive<I: Stepwise, R: Recorder>(
         if is_sample {
             lp.sample(t, &z)?;
         }
+        let before = events.len();
         check_phase(lp, t, &mut z, events)?;
+        if events.len() != before {
+            keep_step = false;
+        }
         while oi < outputs.len() && outputs[oi] <= t + SAME_TIME {
             let stats = *integ.statistics();
             rec.record(

@@ -1,3 +1,4 @@
+pub mod cartesian;
 pub mod robots;
 pub mod surfaces;
 pub mod tasks;
