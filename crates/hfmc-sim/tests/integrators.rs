@@ -1078,3 +1078,55 @@ fn adams_restarts_at_order_one() {
     assert_eq!(orders[1], 1, "{orders:?}");
     assert_eq!(stats.restarts, 1);
 }
+
+/// A held input (zero-order hold, as the plant's sampled control): `x'' = u_k − x` with
+/// `u_k = sin(k h)` held over `[k h, (k+1) h)`, integrated segment by segment; `warm`
+/// keeps Dormand–Prince's step across the samples. Returns `x(1)` and the statistics.
+fn held_input_run(warm: bool) -> (f64, Stats) {
+    let h = 1e-3;
+    let u = std::cell::Cell::new(0.0);
+    let mut sys = system(2, |_t, y, dy| {
+        dy[0] = y[1];
+        dy[1] = u.get() - y[0];
+        Ok(())
+    });
+    let mut dp = Dopri5::new(2, tol(1e-8, 1e-10)).unwrap();
+    let mut y = [1.0, 0.0];
+    for k in 0..1000 {
+        let (a, b) = (k as f64 * h, (k + 1) as f64 * h);
+        u.set((k as f64 * h).sin());
+        if warm {
+            dp.begin_segment_keeping_step(a, &y, b).unwrap();
+        } else {
+            dp.begin_segment(a, &y, b).unwrap();
+        }
+        while dp.step_segment(&mut sys).unwrap() < b {}
+        y.copy_from_slice(dp.y());
+    }
+    (y[0], *dp.stats())
+}
+
+#[test]
+fn dopri5_keeps_its_step_across_held_input_samples() {
+    // the exact solution of x'' + x = u_k piece by piece (x, x' continuous at the samples)
+    let h = 1e-3;
+    let (mut x, mut v) = (1.0f64, 0.0f64);
+    for k in 0..1000 {
+        let uk = (k as f64 * h).sin();
+        let (c, s) = (h.cos(), h.sin());
+        let d = x - uk;
+        (x, v) = (uk + d * c + v * s, -d * s + v * c);
+    }
+    let (cold, cold_stats) = held_input_run(false);
+    let (warm, warm_stats) = held_input_run(true);
+    println!("cold: {cold_stats:?}, error {:.1e}", (cold - x).abs());
+    println!("warm: {warm_stats:?}, error {:.1e}", (warm - x).abs());
+    assert!((cold - x).abs() < 1e-7);
+    assert!((warm - x).abs() < 1e-7);
+    // both count a restart per segment; the warm start skips the initial-step probe and
+    // its small first steps
+    assert_eq!(warm_stats.restarts, 1000);
+    assert_eq!(cold_stats.restarts, 1000);
+    assert!(warm_stats.rhs_evals < cold_stats.rhs_evals);
+    assert!(warm_stats.steps <= cold_stats.steps);
+}

@@ -5,7 +5,12 @@
 //!   then), the controller gets it ([`hfmc_core::control::HybridController::set_measured_wrench`]) and steps;
 //!   its torque is applied `delay` samples later (the first torque until then) and held
 //!   over the sample (zero-order hold). Each sample is a declared discontinuity: the
-//!   integrator runs from sample to sample and restarts at each. At `t = 0` the controller
+//!   integrator runs from sample to sample and restarts at each (Dormand–Prince keeps its
+//!   step size across a sample, Adams restarts at order 1; after an event both start
+//!   cold). The plant's right-hand side does not depend on time without a disturbance, so
+//!   the evaluation at a step's end (one ulp inside the sample), the sensor reading at the
+//!   sample, the event check and the next start's derivative at the same state share one
+//!   evaluation per torque. At `t = 0` the controller
 //!   steps once without a reading, the sensor then reads the wrench under that torque and
 //!   the controller steps again with it (a sensor that was on before the run). An output
 //!   time on a sample is recorded after the sample (the new command, the new reading, and
