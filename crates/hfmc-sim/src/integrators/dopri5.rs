@@ -289,7 +289,7 @@ impl Stepper for Dp5 {
         seg: &Segment,
         stats: &mut Stats,
     ) -> Result<(), IntegrationError> {
-        if self.opts.fixed_step.is_some() || !(self.h_abs > 0.0) {
+        if self.opts.fixed_step.is_some() || self.h_abs.is_nan() || self.h_abs <= 0.0 {
             return self.start(sys, seg, stats);
         }
         let n = self.n();
