@@ -14,7 +14,6 @@ use nalgebra::DVector;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};
 use hfmc_core::constraints::Constraint;
 use hfmc_core::control::{ControlOutput, ForceLaw, HybridController, JointReference, MotionLaw};
-use hfmc_core::linalg::cholesky_solve_slice;
 
 use crate::error::Result;
 use crate::integrators::{OdeSystem, RhsError};
@@ -197,23 +196,14 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             return Ok(());
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        // (the factor of E_q E_qᵀ is the position update's, from its rank check)
-        let (e, eet) = (cd.e_q()?, cd.eet_factor()?);
-        let (dq, dv) = dz.split_at_mut(n);
-        self.tmp_m.copy_from(cd.residual()?);
-        cholesky_solve_slice(eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, vi), c) in dq.iter_mut().zip(v).zip(self.tmp_n.iter()) {
-            *d = vi - self.gamma * c;
-        }
-        let vv = nalgebra::DVectorView::from_slice(v, n);
-        e.mul_to(&vv, &mut self.tmp_m);
-        cholesky_solve_slice(eet, self.tmp_m.as_mut_slice());
-        e.tr_mul_to(&self.tmp_m, &mut self.tmp_n);
-        for ((d, a), c) in dv.iter_mut().zip(cd.qdd()?.iter()).zip(self.tmp_n.iter()) {
-            *d = a - self.gamma * c;
-        }
-        Ok(())
+        crate::plant::stabilise::stabilised_derivative(
+            cd,
+            v,
+            self.gamma,
+            &mut self.tmp_m,
+            &mut self.tmp_n,
+            dz,
+        )
     }
 }
 
