@@ -518,9 +518,8 @@ impl PyTask {
             z_max,
             contact_loss,
             friction_compensation,
-            motion_ki,
-            motion_observer,
         )?;
+        motion_options(&mut options, motion_ki, motion_observer)?;
         let task = &self.inner;
         let ctl = py.detach(|| task.controller(&options)).map_err(sim_err)?;
         let sys = py
@@ -637,9 +636,7 @@ fn controller_options(
     })
 }
 
-/// The PI law's keywords, the friction feedforward, the motion integral and the motion
-/// observer, on top of
-/// [`controller_options`].
+/// The PI law's keywords and the friction feedforward, on top of [`controller_options`].
 fn force_options(
     options: &mut ControllerOptions,
     kf: Option<f64>,
@@ -647,8 +644,6 @@ fn force_options(
     z_max: Option<f64>,
     contact_loss: Option<&Bound<'_, PyAny>>,
     friction_compensation: Option<&Bound<'_, PyAny>>,
-    motion_ki: Option<f64>,
-    motion_observer: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<()> {
     let contact_loss = crate::control::contact_loss_option(contact_loss)?;
     match &mut options.force {
@@ -670,6 +665,15 @@ fn force_options(
         }
     }
     options.friction_compensation = crate::control::friction_option(friction_compensation)?;
+    Ok(())
+}
+
+/// The motion integral and the motion observer, on top of [`controller_options`].
+fn motion_options(
+    options: &mut ControllerOptions,
+    motion_ki: Option<f64>,
+    motion_observer: Option<&Bound<'_, PyAny>>,
+) -> PyResult<()> {
     options.motion_integral = match motion_ki {
         Some(k) => {
             let mi = hfmc_core::control::MotionIntegral::new(k);
@@ -863,9 +867,8 @@ fn simulate_options(
                     f("z_max")?,
                     get("contact_loss")?.as_ref(),
                     get("friction_compensation")?.as_ref(),
-                    f("motion_ki")?,
-                    get("motion_observer")?.as_ref(),
                 )?;
+                motion_options(&mut o, f("motion_ki")?, get("motion_observer")?.as_ref())?;
                 o
             }
             Err(_) => match c.cast::<PyHybridController>() {

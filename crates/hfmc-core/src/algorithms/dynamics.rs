@@ -86,7 +86,7 @@ impl BlockInertia {
     /// `x = parent_from_body`. With `a' = R a Rᵀ` (and so on) and `T = [t]×`:
     /// `a_p = a'`, `b_p = b' − a' T`, `c_p = c' + T b' + (T b')ᵀ − T a' T`.
     #[inline]
-    fn to_parent(&self, x: &Se3) -> Self {
+    fn moved_to_parent(&self, x: &Se3) -> Self {
         let r = &x.rot;
         let t = &x.trans;
         let ar = r * self.a * r.transpose();
@@ -232,16 +232,16 @@ pub(crate) fn aba_unchecked(model: &Model, data: &mut Data, v: &[f64], tau: &[f6
                 lin: pa.lin + g.lin + u.lin * k,
                 ang: pa.ang + g.ang + u.ang * k,
             };
-            head[p].inertia += ia_a.to_parent(x);
+            head[p].inertia += ia_a.moved_to_parent(x);
             let fp = x.act_force(&pa);
             data.f[p] += fp;
         }
     }
     // root to leaves: accelerations; the base accelerates upwards at −g
     let base = Motion::new(-model.gravity(), Vector3::zeros());
-    for i in 0..n {
+    for (i, joint) in joints.iter().enumerate() {
         let x = &data.parent_from_body[i];
-        let ap = match joints[i].parent {
+        let ap = match joint.parent {
             Some(p) => x.act_inv_motion(&data.a[p]),
             None => x.act_inv_motion(&base),
         };
