@@ -100,7 +100,7 @@ pub struct SimResult {
     /// The tangential (friction) force of the contact on the tool (k×3, tool frame).
     pub friction_force: Table,
     /// Whether the run had a plant or sampled control ([`crate::SimOptions::plant`],
-    /// [`crate::SimOptions::control_rate`]): set by [`crate::simulate`], it makes the log
+    /// [`crate::SimOptions::control_rate`]): set by [`crate::simulate()`], it makes the log
     /// carry the plant's fields ([`Self::has_plant_record`]).
     pub plant_run: bool,
     /// Lift-offs and touch-downs, in time order.

@@ -149,7 +149,7 @@ macro_rules! impl_integrator {
             /// [`begin_segment`](Self::begin_segment) after a discontinuity that only
             /// changes the right-hand side (a zero-order-hold sample): the first
             /// derivative is evaluated anew, but a one-step method keeps the step size it
-            /// proposed last instead of choosing a first step again ([`Dopri5`]; Adams
+            /// proposed last instead of choosing a first step again (`Dopri5`; Adams
             /// restarts cold, at order 1: its history of derivatives is invalid across the
             /// jump). Without a step taken before it is `begin_segment`. Does not allocate.
             pub fn begin_segment_keeping_step(
