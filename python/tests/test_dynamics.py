@@ -15,8 +15,9 @@ quantities, at every frame of ``Case.frames`` (the tool frame and others). The e
 ``≤ TOL = 1e-13``: both libraries evaluate the same recursive algorithms in float64 on
 O(1)–O(100) numbers, so they agree to a few hundred ulps (measured ≤ 5.5e-15); 1e-13
 leaves room for different orders of summation, not for a wrong term. Forward dynamics
-solves with M, so its error scales with κ(M) ε: κ(M) reaches 6e6 on the paper arm (its
-massless wrist links), κ(M) ε ≈ 1.3e-9; measured 2.8e-12, limit ``TOL_FD = 1e-10``.
+solved with M used to lose digits with κ(M) ε: κ(M) reaches 6e6 on the paper arm (its
+massless wrist links), κ(M) ε ≈ 1.3e-9; measured 2.8e-12 then. The articulated-body
+algorithm does not form M (measured 4.9e-16 there); the limit stays ``TOL_FD = 1e-10``.
 
 Coordinates are matched by joint name. Pinocchio gives a continuous joint two coordinates
 (cos θ, sin θ) and one velocity; hfmc one angle — q is mapped accordingly. Pinocchio keeps
