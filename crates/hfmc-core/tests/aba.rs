@@ -63,40 +63,40 @@ fn aba_equals_the_mass_matrix_solve() {
     eprintln!("worst relative difference {worst:e}");
 }
 
-/// A massless leaf body leaves `M` singular: a typed error naming the joint, no NaN.
+/// A leaf that would leave `M` singular (no mass, or only a point mass on its revolute axis)
+/// is refused when the model is built (`MasslessSubtree`, naming the joint), so
+/// `forward_dynamics` never sees a singular `M` from a built model; its
+/// `NotPositiveDefinite` check stays as the defence for round-off.
 #[test]
-fn massless_leaf_is_not_positive_definite() {
-    let mut b = ModelBuilder::new("massless_leaf");
+fn singular_leaf_is_refused_when_the_model_is_built() {
     let body = Inertia::new(
         1.0,
         Vector3::new(0.1, 0.0, 0.0),
         nalgebra::Matrix3::identity() * 0.01,
     );
-    for (i, inertia) in [body, Inertia::zero()].into_iter().enumerate() {
-        b.add_joint(Joint {
-            name: format!("j{i}"),
-            body_name: format!("b{i}"),
-            parent: i.checked_sub(1),
-            parent_from_joint: Se3::new(nalgebra::Matrix3::identity(), Vector3::new(0.3, 0.0, 0.0)),
-            kind: JointKind::Revolute,
-            axis: Vector3::z(),
-            inertia,
-            limits: None,
-        })
-        .unwrap();
+    let point_on_axis = Inertia::new(1.0, Vector3::zeros(), nalgebra::Matrix3::zeros());
+    for leaf in [Inertia::zero(), point_on_axis] {
+        let mut b = ModelBuilder::new("singular_leaf");
+        for (i, inertia) in [body, leaf].into_iter().enumerate() {
+            b.add_joint(Joint {
+                name: format!("j{i}"),
+                body_name: format!("b{i}"),
+                parent: i.checked_sub(1),
+                parent_from_joint: Se3::new(
+                    nalgebra::Matrix3::identity(),
+                    Vector3::new(0.3, 0.0, 0.0),
+                ),
+                kind: JointKind::Revolute,
+                axis: Vector3::z(),
+                inertia,
+                limits: None,
+            })
+            .unwrap();
+        }
+        let e = b.build().unwrap_err();
+        assert!(
+            matches!(&e, Error::MasslessSubtree { joint } if joint == "j1"),
+            "{e:?}"
+        );
     }
-    let model = b.build().unwrap();
-    let mut d = Data::new(&model);
-    let e = forward_dynamics(&model, &mut d, &[0.1, 0.2], &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            Error::NotPositiveDefinite {
-                what: "mass matrix",
-                pivot: 1,
-                ..
-            }
-        ),
-        "{e:?}"
-    );
 }
