@@ -554,7 +554,7 @@ class SimResult:
         path: Union[str, os.PathLike[str]],
         *,
         compression: Literal["zstd", "lz4", "none"] = "zstd",
-        chunk_bytes: int = 1048576,
+        chunk_bytes: int = ...,  # 1 MiB: DEFAULT_CHUNK_BYTES in Rust
     ) -> None: ...
     def __len__(self) -> int: ...
 
