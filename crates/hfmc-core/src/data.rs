@@ -22,7 +22,7 @@ pub struct Data {
     pub f: Vec<Force>,
     /// Composite inertias (CRBA), in body coordinates.
     pub composite: Vec<OriginInertia>,
-    /// Joint axes `S` in world coordinates (Coriolis matrix).
+    /// Joint axes `S` in world coordinates (Coriolis matrix, CRBA).
     pub world_subspace: Vec<Motion>,
     /// `d/dt` of the world joint axes (Coriolis matrix).
     pub world_subspace_dot: Vec<Motion>,

@@ -290,6 +290,27 @@ impl AxisKind {
         m
     }
 
+    /// `Ad_x S`: the joint axis `s` (the joint's [`Model::subspace`]) moved by `x` (the
+    /// body's world pose gives the world axis), as [`Se3::act_motion`] without its products
+    /// with the exact zeros of `S = ±e_k`.
+    #[inline]
+    pub(crate) fn act_subspace(self, x: &Se3, s: &Motion) -> Motion {
+        match self {
+            AxisKind::Revolute { k, sign } => {
+                let ang = x.rot.column(k) * sign;
+                Motion {
+                    lin: x.trans.cross(&ang),
+                    ang,
+                }
+            }
+            AxisKind::Prismatic { k, sign } => Motion {
+                lin: x.rot.column(k) * sign,
+                ang: Vector3::zeros(),
+            },
+            AxisKind::General => x.act_motion(s),
+        }
+    }
+
     /// `I S`: the momentum of the unit joint motion, for an inertia about the body origin.
     #[inline]
     pub(crate) fn apply_inertia(
@@ -448,6 +469,12 @@ impl Model {
     #[inline]
     pub fn parent(&self, i: usize) -> Option<usize> {
         self.joints[i].parent
+    }
+
+    /// The motion subspaces of the joints in coordinate order.
+    #[inline]
+    pub(crate) fn subspaces(&self) -> &[Motion] {
+        &self.subspaces
     }
 
     /// Motion subspace of joint `i` in its body frame.

@@ -162,6 +162,89 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
+/// `(sin x, cos x)` for the joint angles of forward kinematics: the algorithm of FreeBSD's
+/// and musl's `sincos` (fdlibm; error < 1 ulp) inlined, about half the instructions of the
+/// C library's call. `|x| < 10⁶`: reduction by `n π/2` with `π/2` in three parts (Cody and
+/// Waite, exact for `|n| < 2²⁰`: correct to 151 bits, which covers every double there), then
+/// the degree-13 and -14 minimax kernels of sine and cosine on `[−π/4, π/4]` with the
+/// reduction's tail. Larger or non-finite `x`: [`f64::sin_cos`].
+#[inline]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() < 1.0e6) {
+        return x.sin_cos();
+    }
+    const TOINT: f64 = 1.5 / f64::EPSILON;
+    const PIO4: f64 = std::f64::consts::FRAC_PI_4;
+    const INVPIO2: f64 = 6.366_197_723_675_813_824_33e-1; // 0x3FE45F306DC9C883
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17; // 0x3FF921FB54400000, 33 bits
+    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11; // 0x3DD0B4611A626331
+    const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11; // 0x3DD0B4611A600000
+    const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21; // 0x3BA3198A2E037073
+    const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21; // 0x3BA3198A2E000000
+    const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32; // 0x397B839A252049C1
+    // n = round(x · 2/π) (round to nearest by adding and subtracting 1.5 · 2⁵²)
+    let mut f = x * INVPIO2 + TOINT - TOINT;
+    let mut r = x - f * PIO2_1;
+    let mut w = f * PIO2_1T;
+    if r - w < -PIO4 {
+        f -= 1.0;
+        r = x - f * PIO2_1;
+        w = f * PIO2_1T;
+    } else if r - w > PIO4 {
+        f += 1.0;
+        r = x - f * PIO2_1;
+        w = f * PIO2_1T;
+    }
+    let mut y0 = r - w;
+    let exponent = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
+    let ex = exponent(x);
+    if ex - exponent(y0) > 16 {
+        // cancellation: second round, good to 118 bits
+        let t = r;
+        w = f * PIO2_2;
+        r = t - w;
+        w = f * PIO2_2T - ((t - r) - w);
+        y0 = r - w;
+        if ex - exponent(y0) > 49 {
+            // third round, good to 151 bits
+            let t = r;
+            w = f * PIO2_3;
+            r = t - w;
+            w = f * PIO2_3T - ((t - r) - w);
+            y0 = r - w;
+        }
+    }
+    let y1 = (r - y0) - w;
+    // kernels on [−π/4, π/4] of y0 + y1 (fdlibm's __kernel_sin with iy = 1, __kernel_cos)
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1; // 0xBFC5555555555549
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3; // 0x3F8111111110F8A6
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4; // 0xBF2A01A019C161D5
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6; // 0x3EC71DE357B1FE7D
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8; // 0xBE5AE5E68A2B9CEB
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10; // 0x3DE5D93A5ACFD57C
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2; // 0x3FA555555555554C
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3; // 0xBF56C16C16C15177
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5; // 0x3EFA01A019CB1590
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7; // 0xBE927E4F809C52AD
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9; // 0x3E21EE9EBDB4B1C4
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11; // 0xBDA8FAE9BE8838D4
+    let z = y0 * y0;
+    let zz = z * z;
+    let v = z * y0;
+    let rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6);
+    let s = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1);
+    let rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let wc = 1.0 - hz;
+    let c = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1));
+    match (f as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// A twist or spatial acceleration `(v, ω)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {
@@ -608,6 +691,62 @@ pub fn se3_exp(xi: &Motion) -> Se3 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn sin_cos_is_within_one_ulp_of_the_c_library() {
+        // ulps between a and b (same sign or both tiny)
+        let ulps = |a: f64, b: f64| {
+            if a == b {
+                return 0.0;
+            }
+            (a - b).abs() / (f64::EPSILON * a.abs().max(b.abs()).max(f64::MIN_POSITIVE))
+        };
+        let mut xs: Vec<f64> = vec![
+            0.0,
+            -0.0,
+            1e-300,
+            1e-9,
+            0.3,
+            std::f64::consts::FRAC_PI_4,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+            3.0 * std::f64::consts::FRAC_PI_2,
+            2.0 * std::f64::consts::PI,
+            1e3,
+            999_999.0,
+            1e6,
+            1e7,
+            1e300,
+        ];
+        // multiples of π/2 (the cancellation of the reduction) and their neighbours
+        for k in 1..2000 {
+            let m = k as f64 * std::f64::consts::FRAC_PI_2;
+            xs.extend([m, f64::from_bits(m.to_bits() + 1), f64::from_bits(m.to_bits() - 1)]);
+        }
+        let mut u: u64 = 0x2545_f491_4f6c_dd1d;
+        for _ in 0..200_000 {
+            u ^= u << 13;
+            u ^= u >> 7;
+            u ^= u << 17;
+            let unit = (u >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push((unit * 2.0 - 1.0) * [4.0, 40.0, 4000.0][(u % 3) as usize]);
+        }
+        let mut worst = 0.0f64;
+        for &x in xs.iter().chain(xs.clone().iter().map(|x| -x).collect::<Vec<_>>().iter()) {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            // absolute error in ulps of 1 near the zeros, relative elsewhere
+            let es = ulps(s, s0).min((s - s0).abs() / f64::EPSILON);
+            let ec = ulps(c, c0).min((c - c0).abs() / f64::EPSILON);
+            worst = worst.max(es).max(ec);
+            assert!(es <= 1.0 && ec <= 1.0, "x = {x:e}: ({s:e}, {c:e}) vs ({s0:e}, {c0:e})");
+        }
+        assert!(worst > 0.0, "compares something");
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        let (s, c) = sin_cos(f64::INFINITY);
+        assert!(s.is_nan() && c.is_nan());
+    }
+
     #[test]
     fn origin_inertia_agrees_with_com_form() {
         let (x, m, _, i) = sample();

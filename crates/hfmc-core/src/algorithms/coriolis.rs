@@ -2,7 +2,8 @@ use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3};
 
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use crate::error::{Result, check_output};
+use super::check_output;
+use crate::error::Result;
 use crate::model::Model;
 use crate::spatial::{Force, Motion, OriginInertia};
 

@@ -4,7 +4,8 @@ use super::kinematics::{
     body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
 };
 use crate::data::Data;
-use crate::error::{Result, check_output};
+use super::check_output;
+use crate::error::Result;
 use crate::model::{AxisKind, FrameId, JointKind, Model};
 use crate::spatial::Motion;
 
@@ -99,7 +100,7 @@ pub fn frame_jdot_qdot_from_poses(
     frame: FrameId,
 ) -> Result<Vector6<f64>> {
     check_frame(model, frame)?;
-    crate::error::check_vector("v", v, model.dof())?;
+    super::check_vector("v", v, model.dof())?;
     let out = frame_jdot_qdot_unchecked(model, data, v, frame);
     let inputs = [("v", v, 2)];
     check_output(

@@ -1,5 +1,6 @@
 use crate::data::Data;
-use crate::error::{Result, check_output};
+use super::check_output;
+use crate::error::Result;
 use crate::model::{AxisKind, FrameId, Joint, Model};
 use crate::spatial::{Motion, Se3};
 
@@ -9,6 +10,13 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     forward_kinematics_unchecked(model, data, q);
     // a rotation is finite for every finite angle: only the translations can overflow
     // (prismatic joints, or offsets summed along a long chain)
+    let mut acc = 0.0;
+    for x in &data.world_from_body {
+        acc += (x.trans.x - x.trans.x) + (x.trans.y - x.trans.y) + (x.trans.z - x.trans.z);
+    }
+    if acc == 0.0 {
+        return Ok(());
+    }
     for x in &data.world_from_body {
         check_output(
             "forward_kinematics",
@@ -35,7 +43,7 @@ pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64) -> Se3 {
         1 => (2, 0),
         _ => (0, 1),
     };
-    let (s, c) = q.sin_cos();
+    let (s, c) = crate::spatial::sin_cos(q);
     let s = s * sign;
     let p = &joint.parent_from_joint.rot;
     let mut rot = *p;
