@@ -120,19 +120,25 @@ pub(crate) fn frame_jdot_qdot_unchecked(
     frame: FrameId,
 ) -> Vector6<f64> {
     // V_i = X_{i←p} V_p + S_i v_i, A_i = X_{i←p} A_p + V_i × S_i v_i (q̈ = 0), one pass
-    for (i, joint) in model.joints().iter().enumerate() {
-        let axis = model.axis_kind(i);
-        let s = model.subspace(i);
-        let (vp, ap) = match joint.parent {
+    let n = model.dof();
+    let joints = &model.joints()[..n];
+    let axes = &model.axis_kinds()[..n];
+    let subspaces = &model.subspaces()[..n];
+    let parent_from_body = &data.parent_from_body[..n];
+    let v = &v[..n];
+    let (dv, da) = (&mut data.v[..n], &mut data.a[..n]);
+    for i in 0..n {
+        let (axis, s) = (axes[i], &subspaces[i]);
+        let (vp, ap) = match joints[i].parent {
             Some(p) => {
-                let x = &data.parent_from_body[i];
-                (x.act_inv_motion(&data.v[p]), x.act_inv_motion(&data.a[p]))
+                let x = &parent_from_body[i];
+                (x.act_inv_motion(&dv[p]), x.act_inv_motion(&da[p]))
             }
             None => (Motion::zero(), Motion::zero()),
         };
         let vi = axis.add_to(vp, s, v[i]);
-        data.v[i] = vi;
-        data.a[i] = ap + axis.cross_motion(&vi, s, v[i]);
+        dv[i] = vi;
+        da[i] = ap + axis.cross_motion(&vi, s, v[i]);
     }
     let f = model.frame(frame);
     match f.body {

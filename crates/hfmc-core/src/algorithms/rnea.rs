@@ -42,12 +42,18 @@ pub(crate) fn rnea_unchecked(
     } else {
         Motion::zero()
     };
-    for (i, joint) in model.joints().iter().enumerate() {
-        let axis = model.axis_kind(i);
-        let s = model.subspace(i);
-        let x = &data.parent_from_body[i];
-        let (vp, ap) = match joint.parent {
-            Some(p) => (x.act_inv_motion(&data.v[p]), x.act_inv_motion(&data.a[p])),
+    let n = model.dof();
+    let joints = &model.joints()[..n];
+    let axes = &model.axis_kinds()[..n];
+    let subspaces = &model.subspaces()[..n];
+    let parent_from_body = &data.parent_from_body[..n];
+    let v = &v[..n];
+    let a = a.map(|a| &a[..n]);
+    let (dv, da, df) = (&mut data.v[..n], &mut data.a[..n], &mut data.f[..n]);
+    for i in 0..n {
+        let (axis, s, x) = (axes[i], &subspaces[i], &parent_from_body[i]);
+        let (vp, ap) = match joints[i].parent {
+            Some(p) => (x.act_inv_motion(&dv[p]), x.act_inv_motion(&da[p])),
             None => (Motion::zero(), x.act_inv_motion(&base_acc)),
         };
         let vi = axis.add_to(vp, s, v[i]);
@@ -55,22 +61,29 @@ pub(crate) fn rnea_unchecked(
         if let Some(a) = a {
             ai = axis.add_to(ai, s, a[i]);
         }
-        data.v[i] = vi;
-        data.a[i] = ai;
-        let inertia = &joint.inertia;
-        data.f[i] = inertia.apply(&ai) + vi.cross_force(&inertia.apply(&vi));
+        dv[i] = vi;
+        da[i] = ai;
+        let inertia = &joints[i].inertia;
+        df[i] = inertia.apply(&ai) + vi.cross_force(&inertia.apply(&vi));
     }
     backward_torques(model, data);
 }
 
 /// τᵢ = Sᵢ·fᵢ, then fₚ += X fᵢ, leaves first.
 fn backward_torques(model: &Model, data: &mut Data) {
-    for i in (0..model.dof()).rev() {
-        let fi = data.f[i];
-        data.tau[i] = model.axis_kind(i).dot_force(model.subspace(i), &fi);
-        if let Some(p) = model.parent(i) {
-            let fp = data.parent_from_body[i].act_force(&fi);
-            data.f[p] += fp;
+    let n = model.dof();
+    let joints = &model.joints()[..n];
+    let axes = &model.axis_kinds()[..n];
+    let subspaces = &model.subspaces()[..n];
+    let parent_from_body = &data.parent_from_body[..n];
+    let f = &mut data.f[..n];
+    let tau = &mut data.tau.as_mut_slice()[..n];
+    for i in (0..n).rev() {
+        let fi = f[i];
+        tau[i] = axes[i].dot_force(&subspaces[i], &fi);
+        if let Some(p) = joints[i].parent {
+            let fp = parent_from_body[i].act_force(&fi);
+            f[p] += fp;
         }
     }
 }
