@@ -546,17 +546,17 @@ impl OriginInertia {
         let p = &b_from_a.trans;
         let m = self.mass;
         let hy = r * self.first_moment;
-        // R I_o Rᵀ − (h pᵀ + p hᵀ) − m p pᵀ + (2 h·p + m |p|²) I, with h = R (m c): the
-        // upper triangle of the symmetric result, mirrored
+        // R I_o Rᵀ − (h pᵀ + p hᵀ) − m p pᵀ + (2 h·p + m |p|²) I, with h = R (m c), as
+        // R I_o Rᵀ − (u pᵀ + p uᵀ) + 2 (u·p) I with u = h + (m/2) p: the upper triangle of
+        // the symmetric result, mirrored
         let ri = r * self.inertia;
-        let d = 2.0 * hy.dot(p) + m * p.norm_squared();
+        let u = hy + p * (0.5 * m);
+        let d = 2.0 * u.dot(p);
         let mut io = Matrix3::zeros();
         for b in 0..3 {
             for a in 0..=b {
                 let rir = ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)];
-                let cross = hy[a] * p[b];
-                let mirrored = hy[b] * p[a];
-                let mut e = rir - (cross + mirrored + p[a] * p[b] * m);
+                let mut e = rir - (u[a] * p[b] + p[a] * u[b]);
                 if a == b {
                     e += d;
                 }
