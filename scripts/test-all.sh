@@ -5,7 +5,8 @@
 #   2. cargo fmt --check, cargo clippy on every target (hfmc-py included, built against
 #      the venv's python through PYO3_PYTHON) with warnings as errors, and cargo doc with
 #      warnings as errors;
-#   3. cargo test --release (workspace default members; hfmc-py is tested through pytest);
+#   3. cargo test --profile test-ci (release optimisation without LTO: see Cargo.toml;
+#      workspace default members; hfmc-py is tested through pytest);
 #   4. the wheel, built by maturin and installed into the venv together with the `test`
 #      extra of pyproject.toml (the one list of the Python test dependencies);
 #   5. python -m mypy.stubtest hfmc (the .pyi stubs against the built module) and pytest.
@@ -52,8 +53,8 @@ if [ ! -d "$EXAMPLE_ROBOT_DATA_DIR" ]; then
 fi
 echo "EXAMPLE_ROBOT_DATA_DIR=$EXAMPLE_ROBOT_DATA_DIR"
 
-step "cargo test --release --workspace --exclude hfmc-py"
-cargo test --release --workspace --exclude hfmc-py
+step "cargo test --profile test-ci --workspace --exclude hfmc-py"
+cargo test --profile test-ci --workspace --exclude hfmc-py
 
 step "python -m mypy.stubtest hfmc"
 # from a neutral directory, so that `hfmc` is the installed package; mypy's cache there too

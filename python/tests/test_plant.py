@@ -3,28 +3,25 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hfmc
 
-CARTESIAN = """<robot name="cartesian">
-  <link name="base"/>
-  <link name="carriage_x"><inertial><mass value="3"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="carriage_y"><inertial><mass value="2"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tool"><inertial><mass value="1.5"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage_x"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="y" type="prismatic"><parent link="carriage_x"/><child link="carriage_y"/>
-    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/>
-    <dynamics damping="2.0" friction="0.5"/></joint>
-  <joint name="z" type="prismatic"><parent link="carriage_y"/><child link="tool"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-</robot>"""
+# models/cartesian_xyz.urdf (the Rust plant tests' robot too), with joint friction on y
+CARTESIAN = (
+    (Path(__file__).resolve().parents[2] / "models" / "cartesian_xyz.urdf")
+    .read_text()
+    .replace(
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/>',
+        '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/>\n'
+        '    <dynamics damping="2.0" friction="0.5"/>',
+        1,
+    )
+)
+assert "<dynamics" in CARTESIAN
 
 
 class Floor:

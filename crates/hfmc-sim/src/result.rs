@@ -95,7 +95,11 @@ pub struct SimResult {
     /// under sampled control; the true contact wrench for the ideal plant).
     pub measured_wrench: Table,
     /// The motor torques acting on the plant (k×n): the controller's, delayed and held
-    /// under sampled control, saturated with torque limits.
+    /// under sampled control, saturated with torque limits. Motor torques only: the
+    /// plant's joint friction (the URDF's `<dynamics>`), the contact's tangential force
+    /// ([`Self::friction_force`]) and a disturbance wrench act besides them, so
+    /// `M q̈ + C q̇ + N = tau_applied − τ_joint_friction + Jᵀ (w + w_disturbance)` with `w`
+    /// the contact wrench ([`Self::force`], [`Self::torque`]; friction included).
     pub tau_applied: Table,
     /// The tangential (friction) force of the contact on the tool (k×3, tool frame).
     pub friction_force: Table,

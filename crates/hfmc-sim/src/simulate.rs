@@ -199,7 +199,11 @@ impl LastSampleReference {
 impl JointReferenceSource for LastSampleReference {
     fn eval(&mut self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) -> Result<()> {
         let n = self.q.len();
-        if t.to_bits() == self.t.to_bits() && q.len() == n && qd.len() == n && qdd.len() == n {
+        if q.len() != n || qd.len() != n || qdd.len() != n {
+            // not buffers of the run's n: nothing to keep; the inner reference reports them
+            return JointReferenceSource::eval(&mut self.inner, t, q, qd, qdd);
+        }
+        if t.to_bits() == self.t.to_bits() {
             q.copy_from_slice(&self.q);
             qd.copy_from_slice(&self.qd);
             qdd.copy_from_slice(&self.qdd);
@@ -207,12 +211,10 @@ impl JointReferenceSource for LastSampleReference {
         }
         self.t = f64::NAN;
         JointReferenceSource::eval(&mut self.inner, t, q, qd, qdd)?;
-        if q.len() == n && qd.len() == n && qdd.len() == n {
-            self.q.copy_from_slice(q);
-            self.qd.copy_from_slice(qd);
-            self.qdd.copy_from_slice(qdd);
-            self.t = t;
-        }
+        self.q.copy_from_slice(q);
+        self.qd.copy_from_slice(qd);
+        self.qdd.copy_from_slice(qdd);
+        self.t = t;
         Ok(())
     }
 }
@@ -290,18 +292,19 @@ pub fn prepare(
         .into());
     }
     let mut reference = task.joint_reference_until(t_end)?;
-    let ctl = match options.controller.motion_observer {
-        // the observer's delay is the loop's
+    // the observer's delay is the loop's
+    let controller_options = match options.controller.motion_observer {
         Some(o) if o.delay != options.delay => {
             let mut c = options.controller.clone();
             c.motion_observer = Some(MotionObserver {
                 delay: options.delay,
                 ..o
             });
-            task.controller_with(&mut reference, &c, t_end)?
+            std::borrow::Cow::Owned(c)
         }
-        _ => task.controller_with(&mut reference, &options.controller, t_end)?,
+        _ => std::borrow::Cow::Borrowed(&options.controller),
     };
+    let ctl = task.controller_with(&mut reference, &controller_options, t_end)?;
     let mut discontinuities: Vec<f64> = ctl
         .controller()
         .schedule()
@@ -438,6 +441,24 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
         ("path_duration".into(), task.path.duration().to_string()),
     ]);
     v
+}
+
+/// `$body` with `$made` bound to the integrator of kind `$kind` for a state of `$dim`
+/// (`Result<Adams | Dopri5, IntegrationError>`): the one place that maps an
+/// [`IntegratorKind`] to its type (a closure can't be generic over it).
+macro_rules! with_integrator {
+    ($kind:expr, $dim:expr, $opts:expr, |$made:ident| $body:expr) => {
+        match $kind {
+            IntegratorKind::Adams => {
+                let $made = Adams::new($dim, $opts);
+                $body
+            }
+            IntegratorKind::Rk45 => {
+                let $made = Dopri5::new($dim, $opts);
+                $body
+            }
+        }
+    };
 }
 
 /// Runs `solve` and returns its outcome with the statistics reached (also on failure).
@@ -582,36 +603,19 @@ impl PreparedSimulation {
             ControlFlow::Continue(())
         };
         let start = Instant::now();
-        let (outcome, stats) = match self.options.integrator {
-            IntegratorKind::Adams => {
-                let mut a = match Adams::new(2 * n, opts) {
-                    Ok(a) => a,
-                    Err(e) => return Err(empty(integration_error(e))),
-                };
-                integrate(
-                    &mut a,
+        let (outcome, stats) = with_integrator!(self.options.integrator, 2 * n, opts, |made| {
+            match made {
+                Ok(mut integ) => integrate(
+                    &mut integ,
                     closed_loop,
                     &self.z0,
                     &self.outputs,
                     &self.discontinuities,
                     callback,
-                )
+                ),
+                Err(e) => return Err(empty(integration_error(e))),
             }
-            IntegratorKind::Rk45 => {
-                let mut a = match Dopri5::new(2 * n, opts) {
-                    Ok(a) => a,
-                    Err(e) => return Err(empty(integration_error(e))),
-                };
-                integrate(
-                    &mut a,
-                    closed_loop,
-                    &self.z0,
-                    &self.outputs,
-                    &self.discontinuities,
-                    callback,
-                )
-            }
-        };
+        });
         let wall_s = start.elapsed().as_secs_f64();
         let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
@@ -668,26 +672,9 @@ impl PreparedSimulation {
         let mut events = Vec::new();
         let start = Instant::now();
         let (z0, outputs, discs) = (&self.z0, &self.outputs, &self.discontinuities);
-        let outcome = match self.options.integrator {
-            IntegratorKind::Adams => drive_plant(
-                Adams::new(n2, opts),
-                lp,
-                z0,
-                outputs,
-                discs,
-                &mut events,
-                &mut rec,
-            ),
-            IntegratorKind::Rk45 => drive_plant(
-                Dopri5::new(n2, opts),
-                lp,
-                z0,
-                outputs,
-                discs,
-                &mut events,
-                &mut rec,
-            ),
-        };
+        let outcome = with_integrator!(self.options.integrator, n2, opts, |made| {
+            drive_plant(made, lp, z0, outputs, discs, &mut events, &mut rec)
+        });
         let wall_s = start.elapsed().as_secs_f64();
         let (outcome, stats) = outcome;
         result.plant_run = true;

@@ -111,11 +111,13 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
         .map(|c| c.uncompressed_size)
         .sum();
     let mut messages: BTreeMap<String, usize> = BTreeMap::new();
+    let mut topic_bytes: BTreeMap<String, usize> = BTreeMap::new();
     let mut tf_frames: BTreeSet<String> = ["world".to_string()].into();
     let mut robot: Option<Value> = None;
     for m in mcap::MessageStream::new(&data).unwrap() {
         let m = m.unwrap();
         *messages.entry(m.channel.topic.clone()).or_default() += 1;
+        *topic_bytes.entry(m.channel.topic.clone()).or_default() += m.data.len();
         if m.channel.topic == TOPIC_TF && tf_frames.len() == 1 {
             let v: Value = serde_json::from_slice(&m.data).unwrap();
             for tr in v["transforms"].as_array().unwrap() {
@@ -161,6 +163,13 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
         meshes.0 as f64 / MB,
         meshes.1,
     );
+    let mut by_topic: Vec<(usize, String)> = topic_bytes.into_iter().map(|(t, b)| (b, t)).collect();
+    by_topic.sort_unstable_by(|a, b| b.cmp(a));
+    let by_topic: Vec<String> = by_topic
+        .iter()
+        .map(|(b, t)| format!("{t} {:.1}", *b as f64 / MB))
+        .collect();
+    println!("{name}: MB of messages by topic: {}", by_topic.join(", "));
     // the same run in the other compressions (printed for the docs)
     let mut others = String::new();
     for c in [LogCompression::Lz4, LogCompression::None] {
@@ -175,7 +184,9 @@ fn save_and_read(name: &str, r: &SimResult) -> Log {
             );
         }
     }
-    std::fs::remove_file(&path).ok();
+    if std::env::var_os("HFMC_KEEP_LOG").is_none() {
+        std::fs::remove_file(&path).ok();
+    }
     println!("{name}: zstd {:.2} MB{others}", data.len() as f64 / MB);
     Log {
         bytes: data.len(),
@@ -236,6 +247,11 @@ fn the_panda_log_embeds_its_meshes() {
     // its whole task (9.3 s at 1 ms, 7 joints, 10.6 MB of meshes) under 20 MB too
     assert_eq!(r.len(), 9300);
     assert!(log.bytes < 20_000_000, "{} bytes", log.bytes);
+    // and so would 10 s of it be: the same per-sample bytes over 10 001 samples, the
+    // meshes once (an upper bound: the meshes' compressed share is taken as nothing)
+    let ten_s = log.bytes as f64 * 10_001.0 / 9300.0;
+    println!("panda_sphere scaled to 10 s: ≤ {:.2} MB", ten_s / MB);
+    assert!(ten_s < 20e6, "{ten_s} bytes for 10 s");
 }
 
 #[test]

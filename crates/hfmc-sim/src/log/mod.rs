@@ -112,7 +112,7 @@ pub use schemas::{
     SCHEMA_JOINT_STATES, SCHEMA_REFERENCE, SCHEMA_SCENE_UPDATE, SCHEMA_SOLVER, SCHEMA_STATE,
     SCHEMA_TORQUE, SCHEMA_TORQUE_PLANT, SCHEMA_TRACKING,
 };
-pub use writer::{DEFAULT_CHUNK_BYTES, LogCompression, LogOptions, McapLogger};
+pub use writer::{DEFAULT_CHUNK_BYTES, LogCompression, LogOptions, McapLogger, ZSTD_LEVEL};
 
 /// Topic of the joint state.
 pub const TOPIC_STATE: &str = "/hfmc/state";

@@ -24,7 +24,7 @@ use crate::error::{Error, Result};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum LogCompression {
-    /// zstd at its default level (3), single-threaded: the default, the smallest file.
+    /// zstd at level [`ZSTD_LEVEL`] (6), single-threaded: the default, the smallest file.
     #[default]
     Zstd,
     /// lz4 frames: faster to write and to read, larger.
@@ -59,6 +59,14 @@ impl LogCompression {
             .find(|c| c.name() == name)
     }
 
+    /// The compressor's level (0: the compressor's own default).
+    fn level(self) -> u32 {
+        match self {
+            Self::Zstd => ZSTD_LEVEL,
+            Self::Lz4 | Self::None => 0,
+        }
+    }
+
     fn to_mcap(self) -> Option<mcap::Compression> {
         match self {
             Self::Zstd => Some(mcap::Compression::Zstd),
@@ -67,6 +75,11 @@ impl LogCompression {
         }
     }
 }
+
+/// The zstd level of [`LogCompression::Zstd`]. Measured on the Panda's 9.3 s log
+/// (`tests/log_size.rs`, 82.5 MB of messages): level 3 (zstd's default) 19.81 MB, level 6
+/// 18.42 MB, level 9 18.13 MB; 6 takes about 1.3× the writing time of 3, 9 about 2×.
+pub const ZSTD_LEVEL: u32 = 6;
 
 /// Options of [`McapLogger::create_with_options`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -181,6 +194,7 @@ impl McapLogger {
             // one thread, in the caller's: no worker threads per log (run_batch saves
             // logs from its own pool), and the bytes do not depend on the machine
             .compression_threads(0)
+            .compression_level(options.compression.level())
             .use_chunks(true)
             // Chunks are closed by `log` at sample boundaries (`chunk_bytes`,
             // `samples_per_chunk`), never by the mcap writer in the middle of a sample.

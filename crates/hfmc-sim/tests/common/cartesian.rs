@@ -10,22 +10,9 @@ use hfmc_sim::paths::{TaskConstraint, WaypointOptions, waypoints};
 use hfmc_sim::task::{Task, TaskWrench};
 use nalgebra::{Matrix3, Vector3, Vector6};
 
-/// Carriages of 3 kg and 2 kg, a 1.5 kg tool (the mass `m_z` of the closed form).
-pub const URDF: &str = r#"<robot name="cartesian">
-  <link name="base"/>
-  <link name="carriage_x"><inertial><mass value="3"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="carriage_y"><inertial><mass value="2"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="tool"><inertial><mass value="1.5"/>
-    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage_x"/>
-    <axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="y" type="prismatic"><parent link="carriage_x"/><child link="carriage_y"/>
-    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-  <joint name="z" type="prismatic"><parent link="carriage_y"/><child link="tool"/>
-    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1000" velocity="1"/></joint>
-</robot>"#;
+/// `models/cartesian_xyz.urdf`: carriages of 3 kg and 2 kg, a 1.5 kg tool (the mass `m_z`
+/// of the closed form).
+pub const URDF: &str = include_str!("../../../../models/cartesian_xyz.urdf");
 
 /// The plane z = 0, ψ = z (outside: above).
 pub struct Floor;
