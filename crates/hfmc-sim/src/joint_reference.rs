@@ -372,16 +372,16 @@ impl PathJointReference {
             sigma: Vec::new(),
             duration,
         };
+        // a knot at t with the path's sample `s` there
         let push = |out: &mut Self,
                     dyn_: &mut Dynamics,
                     ik: &mut IkSolver,
                     t: f64,
-                    left: bool,
+                    s: &PoseSample,
                     q: &[f64],
                     qd: &[f64]|
          -> Result<()> {
-            let s = sample(path, t, left)?;
-            let a = dyn_.qdd(t, &s, q, qd)?;
+            let a = dyn_.qdd(t, s, q, qd)?;
             // J(q) of the q̈ just computed
             let (j, _) = dyn_.jacobian_pinv(q, t)?;
             let sigma = ik.sigma_min_of(&j);
@@ -399,7 +399,7 @@ impl PathJointReference {
             out.sigma.push(sigma);
             Ok(())
         };
-        push(&mut out, &mut dynamics, &mut ik, 0.0, false, &q, &qd)?;
+        push(&mut out, &mut dynamics, &mut ik, 0.0, &s0, &q, &qd)?;
         let nn = n;
         'pieces: for (pi, w) in pieces.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
@@ -412,16 +412,13 @@ impl PathJointReference {
                     a + (b - a) * (k as f64) / (steps as f64)
                 };
                 let h = t1 - t0;
-                // RK4 on (q, q̇); the stage at t1 takes the left limit of the path
-                let f = |dy: &mut Dynamics,
-                         t: f64,
-                         left: bool,
-                         q: &[f64],
-                         v: &[f64]|
-                 -> Result<DVector<f64>> {
-                    let s = sample(path, t, left)?;
-                    dy.qdd(t, &s, q, v)
-                };
+                // RK4 on (q, q̇); the stage at t1 takes the left limit of the path. The
+                // path is sampled once per time: at the midpoint (stages 2 and 3) and at
+                // t1 (stage 4, the projection and, where the left limit is the sample,
+                // the knot)
+                let t_half = t0 + 0.5 * h;
+                let s_half = sample(path, t_half, false)?;
+                let s1 = sample(path, t1, true)?;
                 let add = |x: &[f64], d: &[f64], c: f64| -> Vec<f64> {
                     x.iter().zip(d).map(|(a, b)| a + c * b).collect()
                 };
@@ -431,26 +428,34 @@ impl PathJointReference {
                 let k1a = DVector::from_column_slice(&out.qdd[out.qdd.len() - nn..]);
                 let q2 = add(&q, &k1v, 0.5 * h);
                 let v2 = add(&qd, k1a.as_slice(), 0.5 * h);
-                let k2a = f(&mut dynamics, t0 + 0.5 * h, false, &q2, &v2)?;
+                let k2a = dynamics.qdd(t_half, &s_half, &q2, &v2)?;
                 let q3 = add(&q, &v2, 0.5 * h);
                 let v3 = add(&qd, k2a.as_slice(), 0.5 * h);
-                let k3a = f(&mut dynamics, t0 + 0.5 * h, false, &q3, &v3)?;
+                let k3a = dynamics.qdd(t_half, &s_half, &q3, &v3)?;
                 let q4 = add(&q, &v3, h);
                 let v4 = add(&qd, k3a.as_slice(), h);
-                let k4a = f(&mut dynamics, t1, true, &q4, &v4)?;
+                let k4a = dynamics.qdd(t1, &s1, &q4, &v4)?;
                 for i in 0..nn {
                     q[i] += h / 6.0 * (k1v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
                     qd[i] += h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i]);
                 }
                 // project on the path's pose and twist at t1
-                let s1 = sample(path, t1, true)?;
                 ik.solve(&s1.pose, &mut q).map_err(|e| unreachable(t1, e))?;
                 dynamics.project_velocity(t1, &s1, &q, &mut qd)?;
                 let last_of_piece = k == steps && pi + 2 < pieces.len();
-                push(&mut out, &mut dynamics, &mut ik, t1, last_of_piece, &q, &qd)?;
+                // the knot's sample: the left limit at the end of a piece, else the value
+                // at t1 (the same as s1 unless t1 is a breakpoint, such as the path's end)
+                let at_breakpoint = t1 > 0.0 && path.breakpoints().contains(&t1);
+                if last_of_piece || !at_breakpoint {
+                    push(&mut out, &mut dynamics, &mut ik, t1, &s1, &q, &qd)?;
+                } else {
+                    let s = sample(path, t1, false)?;
+                    push(&mut out, &mut dynamics, &mut ik, t1, &s, &q, &qd)?;
+                }
                 if last_of_piece {
                     // the right limit at the breakpoint
-                    push(&mut out, &mut dynamics, &mut ik, t1, false, &q, &qd)?;
+                    let s = sample(path, t1, false)?;
+                    push(&mut out, &mut dynamics, &mut ik, t1, &s, &q, &qd)?;
                 }
                 if t1 >= t_stop {
                     break 'pieces;
