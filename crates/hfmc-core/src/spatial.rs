@@ -720,7 +720,11 @@ mod tests {
         // multiples of π/2 (the cancellation of the reduction) and their neighbours
         for k in 1..2000 {
             let m = k as f64 * std::f64::consts::FRAC_PI_2;
-            xs.extend([m, f64::from_bits(m.to_bits() + 1), f64::from_bits(m.to_bits() - 1)]);
+            xs.extend([
+                m,
+                f64::from_bits(m.to_bits() + 1),
+                f64::from_bits(m.to_bits() - 1),
+            ]);
         }
         let mut u: u64 = 0x2545_f491_4f6c_dd1d;
         for _ in 0..200_000 {
@@ -731,14 +735,20 @@ mod tests {
             xs.push((unit * 2.0 - 1.0) * [4.0, 40.0, 4000.0][(u % 3) as usize]);
         }
         let mut worst = 0.0f64;
-        for &x in xs.iter().chain(xs.clone().iter().map(|x| -x).collect::<Vec<_>>().iter()) {
+        for &x in xs
+            .iter()
+            .chain(xs.clone().iter().map(|x| -x).collect::<Vec<_>>().iter())
+        {
             let (s, c) = sin_cos(x);
             let (s0, c0) = x.sin_cos();
             // absolute error in ulps of 1 near the zeros, relative elsewhere
             let es = ulps(s, s0).min((s - s0).abs() / f64::EPSILON);
             let ec = ulps(c, c0).min((c - c0).abs() / f64::EPSILON);
             worst = worst.max(es).max(ec);
-            assert!(es <= 1.0 && ec <= 1.0, "x = {x:e}: ({s:e}, {c:e}) vs ({s0:e}, {c0:e})");
+            assert!(
+                es <= 1.0 && ec <= 1.0,
+                "x = {x:e}: ({s:e}, {c:e}) vs ({s0:e}, {c0:e})"
+            );
         }
         assert!(worst > 0.0, "compares something");
         let (s, c) = sin_cos(f64::NAN);

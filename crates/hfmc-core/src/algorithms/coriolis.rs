@@ -1,8 +1,8 @@
 use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3};
 
+use super::check_output;
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use super::check_output;
 use crate::error::Result;
 use crate::model::Model;
 use crate::spatial::{Force, Motion, OriginInertia};

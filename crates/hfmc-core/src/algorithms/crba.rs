@@ -1,8 +1,8 @@
 use nalgebra::DMatrix;
 
+use super::check_output;
 use super::kinematics::forward_kinematics_unchecked;
 use crate::data::Data;
-use super::check_output;
 use crate::error::Result;
 use crate::model::Model;
 

@@ -1,8 +1,8 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::kinematics::forward_kinematics_unchecked;
-use crate::data::Data;
 use super::{check_output, check_vector};
+use crate::data::Data;
 use crate::error::{Error, Result};
 use crate::model::{JointKind, Model};
 use crate::spatial::{Force, Motion, OriginInertia, Se3};

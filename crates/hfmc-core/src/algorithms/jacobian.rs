@@ -1,10 +1,10 @@
 use nalgebra::{Matrix6xX, Vector3, Vector6};
 
+use super::check_output;
 use super::kinematics::{
     body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
 };
 use crate::data::Data;
-use super::check_output;
 use crate::error::Result;
 use crate::model::{AxisKind, FrameId, JointKind, Model};
 use crate::spatial::Motion;

@@ -1,5 +1,5 @@
-use crate::data::Data;
 use super::check_output;
+use crate::data::Data;
 use crate::error::Result;
 use crate::model::{AxisKind, FrameId, Joint, Model};
 use crate::spatial::{Motion, Se3};

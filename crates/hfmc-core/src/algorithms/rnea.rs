@@ -1,8 +1,8 @@
 use nalgebra::DVector;
 
 use super::kinematics::forward_kinematics_unchecked;
-use crate::data::Data;
 use super::{check_output, check_vector};
+use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
 use crate::spatial::Motion;
