@@ -170,18 +170,19 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 /// reduction's tail. Larger or non-finite `x`: [`f64::sin_cos`].
 #[inline]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1.0e6) {
+    let reducible = x.abs() < 1.0e6; // false for NaN
+    if !reducible {
         return x.sin_cos();
     }
     const TOINT: f64 = 1.5 / f64::EPSILON;
     const PIO4: f64 = std::f64::consts::FRAC_PI_4;
-    const INVPIO2: f64 = 6.366_197_723_675_813_824_33e-1; // 0x3FE45F306DC9C883
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17; // 0x3FF921FB54400000, 33 bits
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11; // 0x3DD0B4611A626331
-    const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11; // 0x3DD0B4611A600000
-    const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21; // 0x3BA3198A2E037073
-    const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21; // 0x3BA3198A2E000000
-    const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32; // 0x397B839A252049C1
+    const INVPIO2: f64 = f64::from_bits(0x3FE45F306DC9C883); // 6.366_197_723_675_813_824_33e-1
+    const PIO2_1: f64 = f64::from_bits(0x3FF921FB54400000); // 1.570_796_326_734_125_614_17, 33 bits
+    const PIO2_1T: f64 = f64::from_bits(0x3DD0B4611A626331); // 6.077_100_506_506_192_249_32e-11
+    const PIO2_2: f64 = f64::from_bits(0x3DD0B4611A600000); // 6.077_100_506_303_965_976_60e-11
+    const PIO2_2T: f64 = f64::from_bits(0x3BA3198A2E037073); // 2.022_266_248_795_950_631_54e-21
+    const PIO2_3: f64 = f64::from_bits(0x3BA3198A2E000000); // 2.022_266_248_711_166_455_80e-21
+    const PIO2_3T: f64 = f64::from_bits(0x397B839A252049C1); // 8.478_427_660_368_899_569_97e-32
     // n = round(x · 2/π) (round to nearest by adding and subtracting 1.5 · 2⁵²)
     let mut f = x * INVPIO2 + TOINT - TOINT;
     let mut r = x - f * PIO2_1;
@@ -216,18 +217,18 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     }
     let y1 = (r - y0) - w;
     // kernels on [−π/4, π/4] of y0 + y1 (fdlibm's __kernel_sin with iy = 1, __kernel_cos)
-    const S1: f64 = -1.666_666_666_666_663_243_48e-1; // 0xBFC5555555555549
-    const S2: f64 = 8.333_333_333_322_489_461_24e-3; // 0x3F8111111110F8A6
-    const S3: f64 = -1.984_126_982_985_794_931_34e-4; // 0xBF2A01A019C161D5
-    const S4: f64 = 2.755_731_370_707_006_767_89e-6; // 0x3EC71DE357B1FE7D
-    const S5: f64 = -2.505_076_025_340_686_341_95e-8; // 0xBE5AE5E68A2B9CEB
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10; // 0x3DE5D93A5ACFD57C
-    const C1: f64 = 4.166_666_666_666_660_190_37e-2; // 0x3FA555555555554C
-    const C2: f64 = -1.388_888_888_887_410_957_49e-3; // 0xBF56C16C16C15177
-    const C3: f64 = 2.480_158_728_947_672_941_78e-5; // 0x3EFA01A019CB1590
-    const C4: f64 = -2.755_731_435_139_066_330_35e-7; // 0xBE927E4F809C52AD
-    const C5: f64 = 2.087_572_321_298_174_827_90e-9; // 0x3E21EE9EBDB4B1C4
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11; // 0xBDA8FAE9BE8838D4
+    const S1: f64 = f64::from_bits(0xBFC5555555555549); // -1.666_666_666_666_663_243_48e-1
+    const S2: f64 = f64::from_bits(0x3F8111111110F8A6); // 8.333_333_333_322_489_461_24e-3
+    const S3: f64 = f64::from_bits(0xBF2A01A019C161D5); // -1.984_126_982_985_794_931_34e-4
+    const S4: f64 = f64::from_bits(0x3EC71DE357B1FE7D); // 2.755_731_370_707_006_767_89e-6
+    const S5: f64 = f64::from_bits(0xBE5AE5E68A2B9CEB); // -2.505_076_025_340_686_341_95e-8
+    const S6: f64 = f64::from_bits(0x3DE5D93A5ACFD57C); // 1.589_690_995_211_550_102_21e-10
+    const C1: f64 = f64::from_bits(0x3FA555555555554C); // 4.166_666_666_666_660_190_37e-2
+    const C2: f64 = f64::from_bits(0xBF56C16C16C15177); // -1.388_888_888_887_410_957_49e-3
+    const C3: f64 = f64::from_bits(0x3EFA01A019CB1590); // 2.480_158_728_947_672_941_78e-5
+    const C4: f64 = f64::from_bits(0xBE927E4F809C52AD); // -2.755_731_435_139_066_330_35e-7
+    const C5: f64 = f64::from_bits(0x3E21EE9EBDB4B1C4); // 2.087_572_321_298_174_827_90e-9
+    const C6: f64 = f64::from_bits(0xBDA8FAE9BE8838D4); // -1.135_964_755_778_819_482_65e-11
     let z = y0 * y0;
     let zz = z * z;
     let v = z * y0;

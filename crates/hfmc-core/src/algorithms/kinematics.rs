@@ -12,7 +12,10 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
     // (prismatic joints, or offsets summed along a long chain)
     let mut acc = 0.0;
     for x in &data.world_from_body {
-        acc += (x.trans.x - x.trans.x) + (x.trans.y - x.trans.y) + (x.trans.z - x.trans.z);
+        // x − x: 0 if finite, NaN otherwise
+        #[allow(clippy::eq_op)]
+        let e = (x.trans.x - x.trans.x) + (x.trans.y - x.trans.y) + (x.trans.z - x.trans.z);
+        acc += e;
     }
     if acc == 0.0 {
         return Ok(());

@@ -40,6 +40,7 @@ use crate::model::Model;
 /// when all are finite (the checks of the algorithms' inputs and outputs: their typed errors
 /// come from [`crate::error`] when this fails).
 #[inline]
+#[allow(clippy::eq_op)] // x − x is the test
 pub(crate) fn all_finite(x: &[f64]) -> bool {
     let mut acc = [0.0f64; 4];
     let mut chunks = x.chunks_exact(4);
