@@ -1,6 +1,6 @@
 //! The preallocated workspace of the algorithms.
 
-use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX};
+use nalgebra::{DMatrix, DVector, Matrix6xX};
 
 use crate::model::Model;
 use crate::spatial::{Force, Motion, OriginInertia, Se3};
@@ -28,10 +28,6 @@ pub struct Data {
     pub world_subspace_dot: Vec<Motion>,
     /// Body twists in world coordinates (Coriolis matrix).
     pub world_v: Vec<Motion>,
-    /// Composite inertias in world coordinates, as 6×6 matrices (Coriolis matrix).
-    pub world_composite: Vec<Matrix6<f64>>,
-    /// Composite Coriolis operators `B` in world coordinates (Coriolis matrix).
-    pub world_b: Vec<Matrix6<f64>>,
     /// Joint torques (RNEA output).
     pub tau: DVector<f64>,
     /// Gravity torques `N(q)`.
@@ -76,8 +72,6 @@ impl Data {
             world_subspace: vec![Motion::zero(); n],
             world_subspace_dot: vec![Motion::zero(); n],
             world_v: vec![Motion::zero(); n],
-            world_composite: vec![Matrix6::zeros(); n],
-            world_b: vec![Matrix6::zeros(); n],
             tau: DVector::zeros(n),
             gravity: DVector::zeros(n),
             nle: DVector::zeros(n),

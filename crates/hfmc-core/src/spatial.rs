@@ -162,88 +162,13 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
-/// `(sin x, cos x)` for the joint angles of forward kinematics: the algorithm of FreeBSD's
-/// and musl's `sincos` (fdlibm; error < 1 ulp) inlined, about half the instructions of the
-/// C library's call. `|x| < 10⁶`: reduction by `n π/2` with `π/2` in three parts (Cody and
-/// Waite, exact for `|n| < 2²⁰`: correct to 151 bits, which covers every double there), then
-/// the degree-13 and -14 minimax kernels of sine and cosine on `[−π/4, π/4]` with the
-/// reduction's tail. Larger or non-finite `x`: [`f64::sin_cos`].
+/// `(sin x, cos x)` for the joint angles of forward kinematics, by the `libm` crate's
+/// `sincos` (pure Rust, error < 1 ulp): it inlines into the kinematics loop, about half
+/// the instructions of a call of the C library's `sincos` (callgrind). Non-finite `x`
+/// gives NaN for both, as the C library does.
 #[inline]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    let reducible = x.abs() < 1.0e6; // false for NaN
-    if !reducible {
-        return x.sin_cos();
-    }
-    const TOINT: f64 = 1.5 / f64::EPSILON;
-    const PIO4: f64 = std::f64::consts::FRAC_PI_4;
-    const INVPIO2: f64 = f64::from_bits(0x3FE45F306DC9C883); // 6.366_197_723_675_813_824_33e-1
-    const PIO2_1: f64 = f64::from_bits(0x3FF921FB54400000); // 1.570_796_326_734_125_614_17, 33 bits
-    const PIO2_1T: f64 = f64::from_bits(0x3DD0B4611A626331); // 6.077_100_506_506_192_249_32e-11
-    const PIO2_2: f64 = f64::from_bits(0x3DD0B4611A600000); // 6.077_100_506_303_965_976_60e-11
-    const PIO2_2T: f64 = f64::from_bits(0x3BA3198A2E037073); // 2.022_266_248_795_950_631_54e-21
-    const PIO2_3: f64 = f64::from_bits(0x3BA3198A2E000000); // 2.022_266_248_711_166_455_80e-21
-    const PIO2_3T: f64 = f64::from_bits(0x397B839A252049C1); // 8.478_427_660_368_899_569_97e-32
-    // n = round(x · 2/π) (round to nearest by adding and subtracting 1.5 · 2⁵²)
-    let mut f = x * INVPIO2 + TOINT - TOINT;
-    let mut r = x - f * PIO2_1;
-    let mut w = f * PIO2_1T;
-    if r - w < -PIO4 {
-        f -= 1.0;
-        r = x - f * PIO2_1;
-        w = f * PIO2_1T;
-    } else if r - w > PIO4 {
-        f += 1.0;
-        r = x - f * PIO2_1;
-        w = f * PIO2_1T;
-    }
-    let mut y0 = r - w;
-    let exponent = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
-    let ex = exponent(x);
-    if ex - exponent(y0) > 16 {
-        // cancellation: second round, good to 118 bits
-        let t = r;
-        w = f * PIO2_2;
-        r = t - w;
-        w = f * PIO2_2T - ((t - r) - w);
-        y0 = r - w;
-        if ex - exponent(y0) > 49 {
-            // third round, good to 151 bits
-            let t = r;
-            w = f * PIO2_3;
-            r = t - w;
-            w = f * PIO2_3T - ((t - r) - w);
-            y0 = r - w;
-        }
-    }
-    let y1 = (r - y0) - w;
-    // kernels on [−π/4, π/4] of y0 + y1 (fdlibm's __kernel_sin with iy = 1, __kernel_cos)
-    const S1: f64 = f64::from_bits(0xBFC5555555555549); // -1.666_666_666_666_663_243_48e-1
-    const S2: f64 = f64::from_bits(0x3F8111111110F8A6); // 8.333_333_333_322_489_461_24e-3
-    const S3: f64 = f64::from_bits(0xBF2A01A019C161D5); // -1.984_126_982_985_794_931_34e-4
-    const S4: f64 = f64::from_bits(0x3EC71DE357B1FE7D); // 2.755_731_370_707_006_767_89e-6
-    const S5: f64 = f64::from_bits(0xBE5AE5E68A2B9CEB); // -2.505_076_025_340_686_341_95e-8
-    const S6: f64 = f64::from_bits(0x3DE5D93A5ACFD57C); // 1.589_690_995_211_550_102_21e-10
-    const C1: f64 = f64::from_bits(0x3FA555555555554C); // 4.166_666_666_666_660_190_37e-2
-    const C2: f64 = f64::from_bits(0xBF56C16C16C15177); // -1.388_888_888_887_410_957_49e-3
-    const C3: f64 = f64::from_bits(0x3EFA01A019CB1590); // 2.480_158_728_947_672_941_78e-5
-    const C4: f64 = f64::from_bits(0xBE927E4F809C52AD); // -2.755_731_435_139_066_330_35e-7
-    const C5: f64 = f64::from_bits(0x3E21EE9EBDB4B1C4); // 2.087_572_321_298_174_827_90e-9
-    const C6: f64 = f64::from_bits(0xBDA8FAE9BE8838D4); // -1.135_964_755_778_819_482_65e-11
-    let z = y0 * y0;
-    let zz = z * z;
-    let v = z * y0;
-    let rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6);
-    let s = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * S1);
-    let rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let wc = 1.0 - hz;
-    let c = wc + (((1.0 - wc) - hz) + (z * rc - y0 * y1));
-    match (f as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    libm::sincos(x)
 }
 
 /// A twist or spatial acceleration `(v, ω)`.

@@ -1,4 +1,4 @@
-use nalgebra::{DMatrix, Matrix3, Matrix6, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use super::check_output;
 use super::kinematics::forward_kinematics_unchecked;
@@ -15,7 +15,8 @@ use crate::spatial::{Force, Motion, OriginInertia};
 /// is the body's world Jacobian, `I_b` its spatial inertia and
 /// `B_b = ½ (v_b ×* I_b − I_b v_b× + (I_b v_b) ×̄)` with `(h ×̄) v = v ×* h`, so that
 /// `B_b v_b = v_b ×* I_b v_b` and `B_b + B_bᵀ = İ_b`. Writes the forward kinematics,
-/// `data.v`, the `data.world_*` buffers and `data.coriolis`; returns `data.coriolis`.
+/// `data.v`, `data.world_subspace`, `data.world_subspace_dot`, `data.world_v` and
+/// `data.coriolis`; returns `data.coriolis`.
 pub fn coriolis_matrix<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -92,22 +93,6 @@ impl CoriolisOperator {
     fn tr_apply_ang(&self, s: &Motion) -> Vector3<f64> {
         self.f.cross(&s.lin) + self.b.tr_mul(&s.ang)
     }
-
-    /// The 6×6 matrix.
-    #[inline]
-    fn to_matrix(self) -> Matrix6<f64> {
-        let f = &self.f;
-        let mut x = Matrix6::zeros();
-        // −[f]×
-        x[(0, 4)] = f.z;
-        x[(0, 5)] = -f.y;
-        x[(1, 3)] = -f.z;
-        x[(1, 5)] = f.x;
-        x[(2, 3)] = f.y;
-        x[(2, 4)] = -f.x;
-        x.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.b);
-        x
-    }
 }
 
 impl std::ops::AddAssign for CoriolisOperator {
@@ -136,30 +121,6 @@ impl CoriolisBody {
             },
         }
     }
-}
-
-/// The 6×6 matrix of an inertia about the frame origin: `[[m 1, −[h]×], [[h]×, I_o]]`.
-#[inline]
-fn origin_inertia_matrix(i: &OriginInertia) -> Matrix6<f64> {
-    let h = &i.first_moment;
-    let mut x = Matrix6::zeros();
-    x[(0, 0)] = i.mass;
-    x[(1, 1)] = i.mass;
-    x[(2, 2)] = i.mass;
-    x[(0, 4)] = h.z;
-    x[(0, 5)] = -h.y;
-    x[(1, 3)] = -h.z;
-    x[(1, 5)] = h.x;
-    x[(2, 3)] = h.y;
-    x[(2, 4)] = -h.x;
-    x[(4, 0)] = h.z;
-    x[(5, 0)] = -h.y;
-    x[(3, 1)] = -h.z;
-    x[(5, 1)] = h.x;
-    x[(3, 2)] = h.y;
-    x[(4, 2)] = -h.x;
-    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&i.inertia);
-    x
 }
 
 /// Coriolis matrix from the poses of the last forward kinematics.
@@ -203,8 +164,6 @@ pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64
             c[j + k * n] = sj.dot_force(&f1);
             c[k + j * n] = r1.dot(&sj.ang) + sdj.dot_force(&isk);
         }
-        data.world_composite[k] = origin_inertia_matrix(&body.inertia);
-        data.world_b[k] = body.b.to_matrix();
         if let Some(p) = model.parent(k) {
             let parent = &mut data.coriolis_bodies[p];
             parent.inertia += body.inertia;
