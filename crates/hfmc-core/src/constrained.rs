@@ -33,14 +33,17 @@
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector6};
 
 use crate::algorithms::{
-    coriolis_matrix_unchecked, forward_kinematics_unchecked, frame_jacobian_dot_unchecked,
-    frame_jacobian_unchecked, gravity_unchecked, mass_matrix_unchecked, rnea_unchecked,
-    world_from_frame,
+    SubtreeMass, coriolis_matrix_unchecked, forward_kinematics_unchecked,
+    frame_jacobian_dot_unchecked, frame_jacobian_unchecked, gravity_from_poses_unchecked,
+    mass_matrix_unchecked, rnea_unchecked, world_from_frame,
 };
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
 use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
-use crate::linalg::{cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice, gram_rows};
+use crate::linalg::{
+    cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice, frobenius, mul_add_into,
+    mul_into, tr_mul_into, transpose_into,
+};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
 
@@ -226,16 +229,20 @@ impl<C: Constraint> ConstrainedRobot<C> {
         self.check_data(cd)?;
         cd.fresh = Fresh::NONE;
         let model = &self.model;
+        let (n, m) = (cd.n, cd.m);
         cd.q.copy_from_slice(q);
         let d = &mut cd.data;
         forward_kinematics_unchecked(model, d, q);
         cd.pose = world_from_frame(model, d, self.frame);
         frame_jacobian_unchecked(model, d, self.frame);
-        cd.jacobian.copy_from(&d.jacobian);
+        // J moves to `cd` without a copy (`d.jacobian` gets the old buffer; the full
+        // velocity update lends J back to `d` for J̇)
+        std::mem::swap(&mut cd.jacobian, &mut d.jacobian);
         self.constraint
             .residual(&cd.pose, cd.residual.as_mut_slice())?;
         self.constraint.jacobian(&cd.pose, &mut cd.e_g)?;
-        cd.e_g.mul_to(&cd.jacobian, &mut cd.e_q);
+        let (e_g, jac) = (cd.e_g.as_slice(), cd.jacobian.as_slice());
+        mul_into(e_g, m, 6, jac, n, cd.e_q.as_mut_slice());
         let inputs: [CheckedInput<'_>; 1] = [("q", q, 1)];
         const F: &str = "ConstrainedRobot::update_position";
         check_output(F, "pose translation", cd.pose.trans.as_slice(), &inputs)?;
@@ -245,8 +252,11 @@ impl<C: Constraint> ConstrainedRobot<C> {
         check_output(F, "E_q", cd.e_q.as_slice(), &inputs)?;
         // E_q = E_g J must keep rank m relative to ‖E_g‖ ‖J‖ (else M_λ blows up): the
         // Cholesky pivots of its rows' Gram matrix bound σ_min(E_q) from above
-        gram_rows(&cd.e_q, &mut cd.eet_factor);
-        let scale = cd.e_g.norm() * cd.jacobian.norm();
+        // (E_q E_qᵀ from the columns of E_qᵀ, which becomes M⁻¹ E_qᵀ below)
+        transpose_into(cd.e_q.as_slice(), m, n, cd.minv_eqt.as_mut_slice());
+        let e_qt = cd.minv_eqt.as_slice();
+        tr_mul_into(e_qt, n, m, e_qt, m, cd.eet_factor.as_mut_slice());
+        let scale = frobenius(cd.e_g.as_slice()) * frobenius(cd.jacobian.as_slice());
         let rank_condition = match cholesky_in_place(&mut cd.eet_factor, "E_q E_qᵀ") {
             Ok(()) => scale / min_diagonal(&cd.eet_factor),
             Err(_) => f64::INFINITY,
@@ -258,7 +268,12 @@ impl<C: Constraint> ConstrainedRobot<C> {
         d.mass_factor.copy_from(&d.mass);
         let mass_condition = match cholesky_in_place(&mut d.mass_factor, "mass matrix") {
             Ok(()) => {
-                let max_m = (0..cd.n).map(|i| d.mass[(i, i)]).fold(0.0, f64::max);
+                let max_m = d
+                    .mass
+                    .as_slice()
+                    .iter()
+                    .step_by(n + 1)
+                    .fold(0.0, |a, &b| f64::max(a, b));
                 let min_l = min_diagonal(&d.mass_factor);
                 max_m / (min_l * min_l)
             }
@@ -266,16 +281,16 @@ impl<C: Constraint> ConstrainedRobot<C> {
         };
         cd.conditions.mass = mass_condition;
         self.check_condition("M", mass_condition, self.limits.mass)?;
-        cd.e_q.transpose_to(&mut cd.minv_eqt);
         cholesky_solve_columns(&d.mass_factor, &mut cd.minv_eqt);
         // M_λ⁻¹ = E_q M⁻¹ E_qᵀ, factor, and invert
-        cd.e_q.mul_to(&cd.minv_eqt, &mut cd.m_lambda_factor);
-        let a_norm = cd.m_lambda_factor.norm();
+        let (e_q, minv_eqt) = (cd.e_q.as_slice(), cd.minv_eqt.as_slice());
+        mul_into(e_q, m, n, minv_eqt, m, cd.m_lambda_factor.as_mut_slice());
+        let a_norm = frobenius(cd.m_lambda_factor.as_slice());
         let factored = cholesky_in_place(&mut cd.m_lambda_factor, "E_q M⁻¹ E_qᵀ").is_ok();
         let constraint_condition = if factored {
             cd.m_lambda.fill_with_identity();
             cholesky_solve_columns(&cd.m_lambda_factor, &mut cd.m_lambda);
-            a_norm * cd.m_lambda.norm()
+            a_norm * frobenius(cd.m_lambda.as_slice())
         } else {
             f64::INFINITY
         };
@@ -315,11 +330,12 @@ impl<C: Constraint> ConstrainedRobot<C> {
             ..Fresh::NONE
         };
         let model = &self.model;
+        let (n, m) = (cd.n, cd.m);
         let d = &mut cd.data;
         cd.qd.copy_from_slice(v);
-        gravity_unchecked(model, d);
+        gravity_from_poses_unchecked(model, d, &mut cd.subtree);
         rnea_unchecked(model, d, v, None, true);
-        d.nle.copy_from(&d.tau);
+        d.nle.as_mut_slice().copy_from_slice(d.tau.as_slice());
         // J̇ q̇ is the frame's acceleration at q̈ = 0 without gravity: RNEA's body
         // accelerations carry the base's upward −g, (−Rᵀg, 0) in body coordinates
         let frame = model.frame(self.frame);
@@ -332,21 +348,27 @@ impl<C: Constraint> ConstrainedRobot<C> {
             .body_from_frame
             .act_inv_motion(&(d.a[b] - g_body))
             .to_vector();
-        let vv = &cd.jacobian * &cd.qd;
-        cd.twist = Motion::from_vector(&Vector6::from_column_slice(vv.as_slice()));
+        let mut tw = Vector6::zeros();
+        mul_into(cd.jacobian.as_slice(), 6, n, v, 1, tw.as_mut_slice());
+        cd.twist = Motion::from_vector(&tw);
         self.constraint
             .jacobian_dot(&cd.pose, &cd.twist, &mut cd.e_g_dot)?;
         // Ė_q q̇ = Ė_g V + E_g J̇ q̇
-        let tw = cd.twist.to_vector();
-        cd.e_g_dot.mul_to(&tw, &mut cd.e_q_dot_qdot);
-        cd.e_q_dot_qdot.gemv(1.0, &cd.e_g, &cd.jdot_qdot, 1.0);
+        let (e_g, e_g_dot) = (cd.e_g.as_slice(), cd.e_g_dot.as_slice());
+        let e_q_dot_qdot = cd.e_q_dot_qdot.as_mut_slice();
+        mul_into(e_g_dot, m, 6, tw.as_slice(), 1, e_q_dot_qdot);
+        mul_add_into(e_g, m, 6, cd.jdot_qdot.as_slice(), 1, e_q_dot_qdot);
         if full {
             coriolis_matrix_unchecked(model, d, v);
+            // J̇ reads J from `d`: lend it back for the call, and take J̇ the same way
+            std::mem::swap(&mut cd.jacobian, &mut d.jacobian);
             frame_jacobian_dot_unchecked(model, d, v, self.frame);
-            cd.jacobian_dot.copy_from(&d.jacobian_dot);
+            std::mem::swap(&mut cd.jacobian, &mut d.jacobian);
+            std::mem::swap(&mut cd.jacobian_dot, &mut d.jacobian_dot);
             // Ė_q = Ė_g J + E_g J̇
-            cd.e_g_dot.mul_to(&cd.jacobian, &mut cd.e_q_dot);
-            cd.e_q_dot.gemm(1.0, &cd.e_g, &cd.jacobian_dot, 1.0);
+            let e_q_dot = cd.e_q_dot.as_mut_slice();
+            mul_into(e_g_dot, m, 6, cd.jacobian.as_slice(), n, e_q_dot);
+            mul_add_into(e_g, m, 6, cd.jacobian_dot.as_slice(), n, e_q_dot);
         }
         let inputs: [CheckedInput<'_>; 2] = [("q", cd.q.as_slice(), 1), ("v", v, 2)];
         const F: &str = "ConstrainedRobot::update_velocity";
@@ -408,13 +430,16 @@ impl<C: Constraint> ConstrainedRobot<C> {
             *w = nle - t;
         }
         cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
+        let (n, m) = (cd.n, cd.m);
         // t = E_q w − Ė_q q̇ ; λ = M_λ t
-        cd.e_q.mul_to(&cd.tmp_n, &mut cd.tmp_m);
-        cd.tmp_m -= &cd.e_q_dot_qdot;
-        cd.m_lambda.mul_to(&cd.tmp_m, &mut cd.lambda);
+        lambda_of_w(cd);
+        cd.lambda.copy_from(&cd.tmp_m2);
         // q̈ = −w + M⁻¹ E_qᵀ λ
-        cd.qdd.copy_from(&cd.tmp_n);
-        cd.qdd.gemv(1.0, &cd.minv_eqt, &cd.lambda, -1.0);
+        for (a, w) in cd.qdd.iter_mut().zip(cd.tmp_n.iter()) {
+            *a = -w;
+        }
+        let (minv_eqt, lambda) = (cd.minv_eqt.as_slice(), cd.lambda.as_slice());
+        mul_add_into(minv_eqt, n, m, lambda, 1, cd.qdd.as_mut_slice());
         let inputs = [
             ("tau", tau, 1),
             ("v", cd.qd.as_slice(), 2),
@@ -523,9 +548,13 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Self::need_position(cd)?;
         crate::error::check_finite("wrench", wrench.as_slice())?;
         cd.fresh.lambda_d = false;
-        cd.jacobian.tr_mul_to(wrench, &mut cd.tmp_n);
-        cd.minv_eqt.tr_mul_to(&cd.tmp_n, &mut cd.tmp_m);
-        cd.m_lambda.mul_to(&cd.tmp_m, &mut cd.lambda_d);
+        let (n, m) = (cd.n, cd.m);
+        let jac = cd.jacobian.as_slice();
+        tr_mul_into(jac, 6, n, wrench.as_slice(), 1, cd.tmp_n.as_mut_slice());
+        let (minv_eqt, tmp_n) = (cd.minv_eqt.as_slice(), cd.tmp_n.as_slice());
+        tr_mul_into(minv_eqt, n, m, tmp_n, 1, cd.tmp_m.as_mut_slice());
+        let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());
+        mul_into(m_lambda, m, m, tmp_m, 1, cd.lambda_d.as_mut_slice());
         let inputs = [("wrench", wrench.as_slice(), 1), ("q", cd.q.as_slice(), 1)];
         let out = cd.lambda_d.as_slice();
         check_output("ConstrainedRobot::lambda_desired", "lambda_d", out, &inputs)?;
@@ -554,9 +583,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         Self::need_velocity(cd)?;
         cd.tmp_n.copy_from(&cd.data.nle);
         cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
-        cd.e_q.mul_to(&cd.tmp_n, &mut cd.tmp_m);
-        cd.tmp_m -= &cd.e_q_dot_qdot;
-        cd.m_lambda.mul_to(&cd.tmp_m, out);
+        lambda_of_w(cd);
+        out.copy_from(&cd.tmp_m2);
         let inputs = [("v", cd.qd.as_slice(), 2), ("q", cd.q.as_slice(), 1)];
         let f = "ConstrainedRobot::c_lambda_qdot_plus_n_lambda";
         check_output(f, "out", out.as_slice(), &inputs)?;
@@ -719,17 +747,46 @@ impl<C: Constraint> ConstrainedRobot<C> {
 
 /// The smallest diagonal entry of `l` (a Cholesky factor: positive diagonal).
 fn min_diagonal(l: &DMatrix<f64>) -> f64 {
-    (0..l.nrows())
-        .map(|i| l[(i, i)])
-        .fold(f64::INFINITY, f64::min)
+    l.as_slice()
+        .iter()
+        .step_by(l.nrows() + 1)
+        .fold(f64::INFINITY, |a, &b| f64::min(a, b))
+}
+
+/// `cd.tmp_m = E_q w − Ė_q q̇` and `cd.tmp_m2 = M_λ cd.tmp_m` for `w = cd.tmp_n` (the
+/// contact parameters (26) for `w = M⁻¹ (C q̇ + N − τ)`).
+fn lambda_of_w(cd: &mut ConstrainedData) {
+    let (n, m) = (cd.n, cd.m);
+    mul_into(
+        cd.e_q.as_slice(),
+        m,
+        n,
+        cd.tmp_n.as_slice(),
+        1,
+        cd.tmp_m.as_mut_slice(),
+    );
+    for (t, e) in cd.tmp_m.iter_mut().zip(cd.e_q_dot_qdot.iter()) {
+        *t -= e;
+    }
+    let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());
+    mul_into(m_lambda, m, m, tmp_m, 1, cd.tmp_m2.as_mut_slice());
 }
 
 /// `cd.tmp_n = β_qᵀ τ = E_qᵀ M_λ (M⁻¹E_qᵀ)ᵀ τ`.
 fn beta_t_apply(cd: &mut ConstrainedData, tau: &[f64]) {
-    let tau_v = nalgebra::DVectorView::from_slice(tau, tau.len());
-    cd.minv_eqt.tr_mul_to(&tau_v, &mut cd.tmp_m);
-    cd.m_lambda.mul_to(&cd.tmp_m, &mut cd.tmp_m2);
-    cd.e_q.tr_mul_to(&cd.tmp_m2, &mut cd.tmp_n);
+    let (n, m) = (cd.n, cd.m);
+    tr_mul_into(
+        cd.minv_eqt.as_slice(),
+        n,
+        m,
+        tau,
+        1,
+        cd.tmp_m.as_mut_slice(),
+    );
+    let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());
+    mul_into(m_lambda, m, m, tmp_m, 1, cd.tmp_m2.as_mut_slice());
+    let (e_q, tmp_m2) = (cd.e_q.as_slice(), cd.tmp_m2.as_slice());
+    tr_mul_into(e_q, m, n, tmp_m2, 1, cd.tmp_n.as_mut_slice());
 }
 
 /// Which groups of quantities of a [`ConstrainedData`] are current.
@@ -794,6 +851,7 @@ pub struct ConstrainedData {
     tmp_n: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_m2: DVector<f64>,
+    subtree: Vec<SubtreeMass>,
 }
 
 /// Accessors, each `Err(StaleData)` unless its group is current.
@@ -955,6 +1013,7 @@ impl ConstrainedData {
             tmp_n: DVector::zeros(n),
             tmp_m: DVector::zeros(m),
             tmp_m2: DVector::zeros(m),
+            subtree: vec![(0.0, nalgebra::Vector3::zeros()); n],
         }
     }
 

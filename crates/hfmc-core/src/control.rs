@@ -18,7 +18,7 @@ use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin, project_exact}
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
-use crate::linalg::cholesky_solve_slice;
+use crate::linalg::{cholesky_solve_slice, mul_add_into, mul_into, tr_mul_into};
 use crate::partition::{PartitionData, PartitionSchedule};
 use crate::spatial::Se3;
 
@@ -188,8 +188,18 @@ impl Gains {
 
     /// `out = −K_D ė − K_P e`.
     fn feedback(&self, e: &DVector<f64>, e_dot: &DVector<f64>, out: &mut DVector<f64>) {
-        self.kp.mul_to(e, out);
-        out.gemv(-1.0, &self.kd, e_dot, -1.0);
+        let f = self.kp.nrows();
+        let out = &mut out.as_mut_slice()[..f];
+        mul_into(self.kp.as_slice(), f, f, e.as_slice(), 1, out);
+        for o in out.iter_mut() {
+            *o = -*o;
+        }
+        // − K_D ė, column by column
+        for (col, &x) in self.kd.as_slice().chunks_exact(f).zip(e_dot.as_slice()) {
+            for (o, k) in out.iter_mut().zip(col) {
+                *o -= k * x;
+            }
+        }
     }
 }
 
@@ -227,8 +237,10 @@ impl MotionLaw for ComputedTorque {
         check_law_size(self.name(), self.gains.dim(), ctx.u.len())?;
         self.gains.feedback(ctx.e_u, ctx.e_u_dot, &mut self.tmp);
         self.tmp += ctx.u_ddot_ref;
-        ctx.m_u.mul_to(&self.tmp, tau_u);
-        *tau_u += ctx.c_u_u_dot_plus_n_u;
+        let f = self.tmp.len();
+        let tau = tau_u.as_mut_slice();
+        tau.copy_from_slice(ctx.c_u_u_dot_plus_n_u.as_slice());
+        mul_add_into(ctx.m_u.as_slice(), f, f, self.tmp.as_slice(), 1, tau);
         Ok(())
     }
 }
@@ -1243,9 +1255,10 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         let qv = nalgebra::DVectorView::from_slice(reference.q, n);
         let qdv = nalgebra::DVectorView::from_slice(reference.qd, n);
         let qddv = nalgebra::DVectorView::from_slice(reference.qdd, n);
-        a.mul_to(&qv, &mut out.u_ref);
-        a.mul_to(&qdv, &mut out.u_dot_ref);
-        a.mul_to(&qddv, &mut out.u_ddot_ref);
+        let (f, a_s) = (a.nrows(), a.as_slice());
+        mul_into(a_s, f, n, qv.as_slice(), 1, out.u_ref.as_mut_slice());
+        mul_into(a_s, f, n, qdv.as_slice(), 1, out.u_dot_ref.as_mut_slice());
+        mul_into(a_s, f, n, qddv.as_slice(), 1, out.u_ddot_ref.as_mut_slice());
         out.e_u.copy_from(&self.pd.u);
         out.e_u -= &out.u_ref;
         out.e_u_dot.copy_from(&self.pd.u_dot);
@@ -1294,10 +1307,9 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         if let Some(w) = &self.measured_wrench {
             sys.lambda_from_wrench(&self.cd, w, &mut self.lambda_measured)?;
         }
-        self.cd.e_q()?.mul_to(
-            &nalgebra::DVectorView::from_slice(qd, n),
-            &mut self.residual_rate,
-        );
+        let m = sys.dim();
+        let rate = self.residual_rate.as_mut_slice();
+        mul_into(self.cd.e_q()?.as_slice(), m, n, qd, 1, rate);
         let fctx = ForceContext {
             t,
             q,
@@ -1383,12 +1395,14 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         // τ_motion = M B_u M_u⁻¹ τ_u
         self.tmp_f.copy_from(&out.tau_u);
         cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
-        self.pd.b_u.mul_to(&self.tmp_f, &mut self.tmp_n);
-        self.cd.mass()?.mul_to(&self.tmp_n, &mut out.tau_motion);
+        let (b_u, tmp_f) = (self.pd.b_u.as_slice(), self.tmp_f.as_slice());
+        mul_into(b_u, n, f, tmp_f, 1, self.tmp_n.as_mut_slice());
+        let (mass, tmp_n) = (self.cd.mass()?.as_slice(), self.tmp_n.as_slice());
+        mul_into(mass, n, n, tmp_n, 1, out.tau_motion.as_mut_slice());
         // τ_force = E_qᵀ τ_λ
-        self.cd
-            .e_q()?
-            .tr_mul_to(&out.tau_lambda, &mut out.tau_force);
+        let e_q = self.cd.e_q()?.as_slice();
+        let tau_force = out.tau_force.as_mut_slice();
+        tr_mul_into(e_q, m, n, out.tau_lambda.as_slice(), 1, tau_force);
         if let (Some(fc), Some(row)) = (&self.friction, self.normal_row) {
             friction_feedforward(
                 fc,

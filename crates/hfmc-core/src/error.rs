@@ -379,14 +379,43 @@ pub fn check_vector(what: &'static str, x: &[f64], expected: usize) -> Result<()
 /// Checks that every entry of `x` is finite.
 #[inline]
 pub fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
-    match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(Error::NonFiniteInput {
-            what,
-            index,
-            value: x[index],
-        }),
-        None => Ok(()),
+    if all_finite(x) {
+        return Ok(());
     }
+    let index = first_non_finite(x);
+    Err(Error::NonFiniteInput {
+        what,
+        index,
+        value: x[index],
+    })
+}
+
+/// Whether every entry of `x` is finite, in one branch-free pass: `0 · x` is `±0` for a
+/// finite `x` and NaN for an infinity or a NaN, so the sum of `0 · x` is zero exactly when
+/// every entry is finite (it cannot overflow, unlike the sum of `x`). Four independent sums
+/// (the compiler keeps them in SIMD lanes). Where the entry is, [`first_non_finite`] finds
+/// out, on the failure path only.
+#[inline]
+pub fn all_finite(x: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += v * 0.0;
+        }
+    }
+    for (a, v) in acc.iter_mut().zip(rest) {
+        *a += v * 0.0;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0
+}
+
+/// The index of the first non-finite entry of `x` (`x.len()` if there is none).
+#[cold]
+#[inline(never)]
+pub fn first_non_finite(x: &[f64]) -> usize {
+    x.iter().position(|v| !v.is_finite()).unwrap_or(x.len())
 }
 
 // --- numbers that must not come back silently (issue 7) ---
@@ -407,9 +436,11 @@ pub fn check_output(
     x: &[f64],
     inputs: &[CheckedInput<'_>],
 ) -> Result<()> {
-    match x.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(non_finite_result(function, output, index, x[index], inputs)),
+    if all_finite(x) {
+        Ok(())
+    } else {
+        let index = first_non_finite(x);
+        Err(non_finite_result(function, output, index, x[index], inputs))
     }
 }
 
@@ -442,5 +473,40 @@ pub fn non_finite_result(
         input,
         input_index,
         input_value,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-pass test agrees with the entry-by-entry one at every length and position,
+    /// for every kind of non-finite entry, and large finite entries (whose plain sum would
+    /// overflow) pass.
+    #[test]
+    fn all_finite_finds_every_non_finite_entry() {
+        for len in 0..12 {
+            let big = vec![f64::MAX; len];
+            assert!(all_finite(&big), "len {len}");
+            assert!(check_finite("x", &big).is_ok());
+            for pos in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut x: Vec<f64> = (0..len).map(|i| i as f64 - 3.5).collect();
+                    x[pos] = bad;
+                    assert!(!all_finite(&x), "len {len}, pos {pos}, {bad}");
+                    assert_eq!(first_non_finite(&x), pos);
+                    match check_output("f", "out", &x, &[("q", &[2.0, -5.0], 1)]) {
+                        Err(Error::NonFiniteResult {
+                            index, input_index, ..
+                        }) => assert_eq!((index, input_index), (pos, 1)),
+                        other => panic!("{other:?}"),
+                    }
+                    match check_finite("x", &x) {
+                        Err(Error::NonFiniteInput { index, .. }) => assert_eq!(index, pos),
+                        other => panic!("{other:?}"),
+                    }
+                }
+            }
+        }
     }
 }

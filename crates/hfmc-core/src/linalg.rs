@@ -143,7 +143,11 @@ pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
 /// below `1e-13` times the largest entry (numerically singular).
 pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str) -> Result<()> {
     let n = a.nrows();
-    let scale = a.amax().max(f64::MIN_POSITIVE);
+    let scale = a
+        .as_slice()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
     let data = a.as_mut_slice();
     match n {
         1 => lu_kernel(1, data, perm, scale, what),
@@ -263,6 +267,127 @@ fn lu_solve_kernel(n: usize, data: &[f64], perm: &[usize], b: &mut [f64], work: 
     b.copy_from_slice(w);
 }
 
+// --- small dense products on column-major slices (the hot paths' matrices are at most
+// 9×9): plain loops that the size dispatch lets the optimiser unroll, instead of nalgebra's
+// generic dynamic-size gemm/gemv with its shape bookkeeping ---
+
+/// Dispatches `$n` to a constant 1..=9 (else passes it through) for an `#[inline(always)]`
+/// kernel call `$call` in which `$c` stands for the constant.
+macro_rules! dispatch {
+    ($n:expr, $c:ident => $call:expr) => {
+        match $n {
+            1 => {
+                let $c = 1;
+                $call
+            }
+            2 => {
+                let $c = 2;
+                $call
+            }
+            3 => {
+                let $c = 3;
+                $call
+            }
+            4 => {
+                let $c = 4;
+                $call
+            }
+            5 => {
+                let $c = 5;
+                $call
+            }
+            6 => {
+                let $c = 6;
+                $call
+            }
+            7 => {
+                let $c = 7;
+                $call
+            }
+            _ => {
+                let $c = $n;
+                $call
+            }
+        }
+    };
+}
+
+/// `out = a b` for `a` (r×k), `b` (k×c), `out` (r×c), column-major slices. Each column of
+/// `out` is `Σ_l a_l b_lj` summed in increasing `l` (the order of nalgebra's `mul_to`).
+#[inline]
+pub fn mul_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
+    dispatch!(r, rr => mul_kernel(a, rr, k, b, c, out, false))
+}
+
+/// `out += a b` (shapes as [`mul_into`]).
+#[inline]
+pub fn mul_add_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
+    dispatch!(r, rr => mul_kernel(a, rr, k, b, c, out, true))
+}
+
+#[inline(always)]
+fn mul_kernel(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64], add: bool) {
+    let (a, b, out) = (&a[..r * k], &b[..k * c], &mut out[..r * c]);
+    if !add {
+        out.fill(0.0);
+    }
+    if r == 0 || k == 0 {
+        return;
+    }
+    for (oc, bc) in out.chunks_exact_mut(r).zip(b.chunks_exact(k)) {
+        for (ac, &blj) in a.chunks_exact(r).zip(bc) {
+            for (o, x) in oc.iter_mut().zip(ac) {
+                *o += x * blj;
+            }
+        }
+    }
+}
+
+/// `out = aᵀ b` for `a` (k×r), `b` (k×c), `out` (r×c), column-major slices: entry `(i, j)`
+/// is the dot product of columns `i` of `a` and `j` of `b`, summed in increasing index.
+#[inline]
+pub fn tr_mul_into(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [f64]) {
+    dispatch!(k, kk => tr_mul_kernel(a, kk, r, b, c, out))
+}
+
+#[inline(always)]
+fn tr_mul_kernel(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [f64]) {
+    let (a, b, out) = (&a[..k * r], &b[..k * c], &mut out[..r * c]);
+    if k == 0 {
+        out.fill(0.0);
+        return;
+    }
+    if r == 0 {
+        return;
+    }
+    for (oc, bc) in out.chunks_exact_mut(r).zip(b.chunks_exact(k)) {
+        for (o, ac) in oc.iter_mut().zip(a.chunks_exact(k)) {
+            let mut s = 0.0;
+            for (x, y) in ac.iter().zip(bc) {
+                s += x * y;
+            }
+            *o = s;
+        }
+    }
+}
+
+/// `out = aᵀ` for `a` (r×c) into `out` (c×r), column-major slices.
+#[inline]
+pub fn transpose_into(a: &[f64], r: usize, c: usize, out: &mut [f64]) {
+    let (a, out) = (&a[..r * c], &mut out[..r * c]);
+    for j in 0..c {
+        for i in 0..r {
+            out[j + i * c] = a[i + j * r];
+        }
+    }
+}
+
+/// The Frobenius norm `sqrt(Σ x²)` of the entries of `x`.
+#[inline]
+pub fn frobenius(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -326,6 +451,33 @@ mod tests {
             gram_rows(&rect, &mut gram);
             assert!((gram - &rect * rect.transpose()).amax() < 1e-13, "n = {n}");
         }
+    }
+
+    /// The product kernels against nalgebra's, every shape up to 8 (the dispatched sizes
+    /// and the generic arm, empty ones included).
+    #[test]
+    fn product_kernels_match_nalgebra() {
+        for r in 0..=8 {
+            for k in 0..=8 {
+                for c in 0..=3 {
+                    let a = DMatrix::from_fn(r, k, |i, j| (i as f64 + 0.3) * (j as f64 - 1.7));
+                    let b = DMatrix::from_fn(k, c, |i, j| 0.5 * i as f64 - j as f64 + 0.1);
+                    let mut out = DMatrix::from_element(r, c, 7.0);
+                    mul_into(a.as_slice(), r, k, b.as_slice(), c, out.as_mut_slice());
+                    assert!((&out - &a * &b).amax() < 1e-12, "{r}×{k}×{c}");
+                    mul_add_into(a.as_slice(), r, k, b.as_slice(), c, out.as_mut_slice());
+                    assert!((&out - &a * &b * 2.0).amax() < 1e-12, "{r}×{k}×{c}");
+                    let at = a.transpose();
+                    let mut out2 = DMatrix::from_element(r, c, 7.0);
+                    tr_mul_into(at.as_slice(), k, r, b.as_slice(), c, out2.as_mut_slice());
+                    assert!((&out2 - &a * &b).amax() < 1e-12, "{r}×{k}×{c}");
+                    let mut t = DMatrix::zeros(k, r);
+                    transpose_into(a.as_slice(), r, k, t.as_mut_slice());
+                    assert_eq!(t, at);
+                }
+            }
+        }
+        assert_eq!(frobenius(&[3.0, 4.0]), 5.0);
     }
 
     #[test]

@@ -14,7 +14,9 @@ use nalgebra::{DMatrix, DVector};
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{CheckedInput, Error, Result, check_output};
-use crate::linalg::{cholesky_in_place, lu_in_place, lu_solve_slice};
+use crate::linalg::{
+    cholesky_in_place, lu_in_place, lu_solve_slice, mul_add_into, mul_into, tr_mul_into,
+};
 
 /// `σ_max / σ_m` of `E_q` beyond which [`Partition::from_constraint_jacobian`] reports a
 /// loss of rank.
@@ -269,8 +271,18 @@ impl PartitionData {
         let (e_q, e_q_dot_qdot, q, qd) = (cd.e_q()?, cd.e_q_dot_qdot()?, cd.q()?, cd.qd()?);
         let (mass, gravity, nle) = (cd.mass()?, cd.gravity()?, cd.nle()?);
         self.has_full = false;
-        self.k_lu.view_mut((0, 0), (f, n)).copy_from(a);
-        self.k_lu.view_mut((f, 0), (m, n)).copy_from(e_q);
+        // K = [A; E_q], column by column (column-major: rows 0..f from A, f..n from E_q)
+        let (a_s, e_s) = (a.as_slice(), e_q.as_slice());
+        for ((kc, ac), ec) in self
+            .k_lu
+            .as_mut_slice()
+            .chunks_exact_mut(n)
+            .zip(a_s.chunks_exact(f))
+            .zip(e_s.chunks_exact(m))
+        {
+            kc[..f].copy_from_slice(ac);
+            kc[f..].copy_from_slice(ec);
+        }
         lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
         // B_u = K⁻¹ [I; 0]
         // (solved in place in B_u's columns: column-major, each n contiguous entries)
@@ -291,18 +303,21 @@ impl PartitionData {
             self.work.as_mut_slice(),
         );
         self.b_u_dot_u_dot.copy_from(&self.rhs);
-        a.mul_to(q, &mut self.u);
-        a.mul_to(qd, &mut self.u_dot);
+        mul_into(a_s, f, n, q.as_slice(), 1, self.u.as_mut_slice());
+        mul_into(a_s, f, n, qd.as_slice(), 1, self.u_dot.as_mut_slice());
         // M_u = B_uᵀ M B_u
-        mass.mul_to(&self.b_u, &mut self.nf);
-        self.b_u.tr_mul_to(&self.nf, &mut self.m_u);
+        let (mass_s, b_u) = (mass.as_slice(), self.b_u.as_slice());
+        mul_into(mass_s, n, n, b_u, f, self.nf.as_mut_slice());
+        tr_mul_into(b_u, n, f, self.nf.as_slice(), f, self.m_u.as_mut_slice());
         self.m_u_factor.copy_from(&self.m_u);
         cholesky_in_place(&mut self.m_u_factor, "M_u")?;
-        self.b_u.tr_mul_to(gravity, &mut self.n_u);
+        tr_mul_into(b_u, n, f, gravity.as_slice(), 1, self.n_u.as_mut_slice());
         // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)
         self.work.copy_from(nle);
-        self.work.gemv(1.0, mass, &self.b_u_dot_u_dot, 1.0);
-        self.b_u.tr_mul_to(&self.work, &mut self.c_u_u_dot_plus_n_u);
+        let work = self.work.as_mut_slice();
+        mul_add_into(mass_s, n, n, self.b_u_dot_u_dot.as_slice(), 1, work);
+        let out = self.c_u_u_dot_plus_n_u.as_mut_slice();
+        tr_mul_into(b_u, n, f, self.work.as_slice(), 1, out);
         let inputs: [CheckedInput<'_>; 2] = [("q", q.as_slice(), 1), ("v", qd.as_slice(), 2)];
         const F: &str = "PartitionData::update";
         check_output(F, "B_u", self.b_u.as_slice(), &inputs)?;

@@ -15,6 +15,7 @@ mod dynamics;
 mod jacobian;
 mod kinematics;
 mod rnea;
+mod subtree_gravity;
 
 pub use coriolis::coriolis_matrix;
 pub use crba::mass_matrix;
@@ -30,7 +31,8 @@ pub(crate) use crba::mass_matrix_unchecked;
 pub(crate) use dynamics::AbaBody;
 pub(crate) use jacobian::{frame_jacobian_dot_unchecked, frame_jacobian_unchecked};
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
-pub(crate) use rnea::{gravity_unchecked, rnea_unchecked};
+pub(crate) use rnea::rnea_unchecked;
+pub(crate) use subtree_gravity::{SubtreeMass, gravity_from_poses_unchecked};
 
 use crate::error::{Result, check_vector};
 use crate::model::Model;
