@@ -39,7 +39,7 @@ use crate::algorithms::{
 };
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
-use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
+use crate::error::{CheckedInput, Error, Result, check_output, check_outputs, check_vector};
 use crate::linalg::{
     cholesky_in_place, cholesky_solve_columns, cholesky_solve_slice, frobenius, mul_add_into,
     mul_into, tr_mul_into, transpose_into,
@@ -245,11 +245,14 @@ impl<C: Constraint> ConstrainedRobot<C> {
         mul_into(e_g, m, 6, jac, n, cd.e_q.as_mut_slice());
         let inputs: [CheckedInput<'_>; 1] = [("q", q, 1)];
         const F: &str = "ConstrainedRobot::update_position";
-        check_output(F, "pose translation", cd.pose.trans.as_slice(), &inputs)?;
-        check_output(F, "J", cd.jacobian.as_slice(), &inputs)?;
-        check_output(F, "residual", cd.residual.as_slice(), &inputs)?;
-        check_output(F, "E_g", cd.e_g.as_slice(), &inputs)?;
-        check_output(F, "E_q", cd.e_q.as_slice(), &inputs)?;
+        let outputs = [
+            ("pose translation", cd.pose.trans.as_slice()),
+            ("J", cd.jacobian.as_slice()),
+            ("residual", cd.residual.as_slice()),
+            ("E_g", cd.e_g.as_slice()),
+            ("E_q", cd.e_q.as_slice()),
+        ];
+        check_outputs(F, &outputs, &inputs)?;
         // E_q = E_g J must keep rank m relative to ‖E_g‖ ‖J‖ (else M_λ blows up): the
         // Cholesky pivots of its rows' Gram matrix bound σ_min(E_q) from above
         // (E_q E_qᵀ from the columns of E_qᵀ, which becomes M⁻¹ E_qᵀ below)
@@ -265,7 +268,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
         self.check_condition("E_q relative to ‖E_g‖‖J‖", rank_condition, self.limits.rank)?;
         mass_matrix_unchecked(model, d);
         check_output(F, "M", d.mass.as_slice(), &inputs)?;
-        d.mass_factor.copy_from(&d.mass);
+        d.mass_factor.as_mut_slice().copy_from_slice(d.mass.as_slice());
         let mass_condition = match cholesky_in_place(&mut d.mass_factor, "mass matrix") {
             Ok(()) => {
                 let max_m = d
@@ -296,8 +299,11 @@ impl<C: Constraint> ConstrainedRobot<C> {
         };
         cd.conditions.constraint = constraint_condition;
         self.check_condition("E_q M⁻¹ E_qᵀ", constraint_condition, self.limits.constraint)?;
-        check_output(F, "M⁻¹ E_qᵀ", cd.minv_eqt.as_slice(), &inputs)?;
-        check_output(F, "M_λ", cd.m_lambda.as_slice(), &inputs)?;
+        let outputs = [
+            ("M⁻¹ E_qᵀ", cd.minv_eqt.as_slice()),
+            ("M_λ", cd.m_lambda.as_slice()),
+        ];
+        check_outputs(F, &outputs, &inputs)?;
         cd.fresh.position = true;
         Ok(())
     }
@@ -372,16 +378,22 @@ impl<C: Constraint> ConstrainedRobot<C> {
         }
         let inputs: [CheckedInput<'_>; 2] = [("q", cd.q.as_slice(), 1), ("v", v, 2)];
         const F: &str = "ConstrainedRobot::update_velocity";
-        check_output(F, "C q̇ + N", d.nle.as_slice(), &inputs)?;
-        check_output(F, "N", d.gravity.as_slice(), &inputs)?;
-        check_output(F, "V", cd.twist.to_vector().as_slice(), &inputs)?;
-        check_output(F, "J̇ q̇", cd.jdot_qdot.as_slice(), &inputs)?;
-        check_output(F, "Ė_g", cd.e_g_dot.as_slice(), &inputs)?;
-        check_output(F, "Ė_q q̇", cd.e_q_dot_qdot.as_slice(), &inputs)?;
+        let outputs = [
+            ("C q̇ + N", d.nle.as_slice()),
+            ("N", d.gravity.as_slice()),
+            ("V", tw.as_slice()),
+            ("J̇ q̇", cd.jdot_qdot.as_slice()),
+            ("Ė_g", cd.e_g_dot.as_slice()),
+            ("Ė_q q̇", cd.e_q_dot_qdot.as_slice()),
+        ];
+        check_outputs(F, &outputs, &inputs)?;
         if full {
-            check_output(F, "C", d.coriolis.as_slice(), &inputs)?;
-            check_output(F, "J̇", cd.jacobian_dot.as_slice(), &inputs)?;
-            check_output(F, "Ė_q", cd.e_q_dot.as_slice(), &inputs)?;
+            let outputs = [
+                ("C", d.coriolis.as_slice()),
+                ("J̇", cd.jacobian_dot.as_slice()),
+                ("Ė_q", cd.e_q_dot.as_slice()),
+            ];
+            check_outputs(F, &outputs, &inputs)?;
         }
         cd.fresh.velocity = true;
         cd.fresh.full = full;
@@ -446,8 +458,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
             ("q", cd.q.as_slice(), 1),
         ];
         const F: &str = "ConstrainedRobot::dynamics";
-        check_output(F, "lambda", cd.lambda.as_slice(), &inputs)?;
-        check_output(F, "qdd", cd.qdd.as_slice(), &inputs)?;
+        let outputs = [("lambda", cd.lambda.as_slice()), ("qdd", cd.qdd.as_slice())];
+        check_outputs(F, &outputs, &inputs)?;
         cd.fresh.dynamics = true;
         Ok(())
     }

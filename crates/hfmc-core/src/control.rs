@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector, Vector6};
 use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin, project_exact};
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
-use crate::error::{CheckedInput, Error, Result, check_output, check_vector};
+use crate::error::{CheckedInput, Error, Result, check_outputs, check_vector};
 use crate::linalg::{cholesky_solve_slice, mul_add_into, mul_into, tr_mul_into};
 use crate::partition::{PartitionData, PartitionSchedule};
 use crate::spatial::Se3;
@@ -1378,6 +1378,9 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             out.tau_u -= &self.tmp_f2;
         }
         for (what, x) in [("tau_u", &out.tau_u), ("tau_lambda", &out.tau_lambda)] {
+            if crate::error::all_finite(x.as_slice()) {
+                continue;
+            }
             if let Some(i) = x.iter().position(|v| !v.is_finite()) {
                 return Err(Error::Law {
                     law: format!(
@@ -1439,19 +1442,18 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             ("qdd_ref", reference.qdd, 1),
         ];
         const F: &str = "HybridController::step";
-        for (what, x) in [
-            ("tau", &out.tau),
-            ("lambda_ref", &out.lambda_ref),
-            ("e_u", &out.e_u),
-            ("e_u_dot", &out.e_u_dot),
-            ("u_ddot_ref", &out.u_ddot_ref),
+        let outputs = [
+            ("tau", out.tau.as_slice()),
+            ("lambda_ref", out.lambda_ref.as_slice()),
+            ("e_u", out.e_u.as_slice()),
+            ("e_u_dot", out.e_u_dot.as_slice()),
+            ("u_ddot_ref", out.u_ddot_ref.as_slice()),
             (
                 "c_lambda_q_dot_plus_n_lambda",
-                &out.c_lambda_q_dot_plus_n_lambda,
+                out.c_lambda_q_dot_plus_n_lambda.as_slice(),
             ),
-        ] {
-            check_output(F, what, x.as_slice(), &inputs)?;
-        }
+        ];
+        check_outputs(F, &outputs, &inputs)?;
         Ok(&self.out)
     }
 }

@@ -392,23 +392,11 @@ pub fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
 
 /// Whether every entry of `x` is finite, in one branch-free pass: `0 · x` is `±0` for a
 /// finite `x` and NaN for an infinity or a NaN, so the sum of `0 · x` is zero exactly when
-/// every entry is finite (it cannot overflow, unlike the sum of `x`). Four independent sums
-/// (the compiler keeps them in SIMD lanes). Where the entry is, [`first_non_finite`] finds
+/// every entry is finite (it cannot overflow, unlike the sum of `x`). Where the entry is, [`first_non_finite`] finds
 /// out, on the failure path only.
 #[inline]
 pub fn all_finite(x: &[f64]) -> bool {
-    let mut acc = [0.0f64; 4];
-    let chunks = x.chunks_exact(4);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for (a, v) in acc.iter_mut().zip(c) {
-            *a += v * 0.0;
-        }
-    }
-    for (a, v) in acc.iter_mut().zip(rest) {
-        *a += v * 0.0;
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0
+    zero_sum(x) == 0.0
 }
 
 /// The index of the first non-finite entry of `x` (`x.len()` if there is none).
@@ -442,6 +430,56 @@ pub fn check_output(
         let index = first_non_finite(x);
         Err(non_finite_result(function, output, index, x[index], inputs))
     }
+}
+
+/// [`check_output`] for several outputs of `function` at once: one pass over all of them
+/// (the sum of `0 · x`, see [`all_finite`]) and one test; only when it fails are the
+/// outputs scanned, in order, for the first non-finite entry, which the error names
+/// (output and index) as [`check_output`] would.
+#[inline]
+pub fn check_outputs(
+    function: &'static str,
+    outputs: &[(&'static str, &[f64])],
+    inputs: &[CheckedInput<'_>],
+) -> Result<()> {
+    let mut acc = 0.0;
+    for (_, x) in outputs {
+        acc += zero_sum(x);
+    }
+    if acc == 0.0 {
+        return Ok(());
+    }
+    locate_non_finite(function, outputs, inputs)
+}
+
+/// `Σ 0 · x_i`: zero exactly when every entry is finite, NaN otherwise.
+#[inline]
+fn zero_sum(x: &[f64]) -> f64 {
+    let (mut a, mut b) = (0.0, 0.0);
+    let pairs = x.chunks_exact(2);
+    if let [v] = pairs.remainder() {
+        a += v * 0.0;
+    }
+    for p in pairs {
+        a += p[0] * 0.0;
+        b += p[1] * 0.0;
+    }
+    a + b
+}
+
+#[cold]
+#[inline(never)]
+fn locate_non_finite(
+    function: &'static str,
+    outputs: &[(&'static str, &[f64])],
+    inputs: &[CheckedInput<'_>],
+) -> Result<()> {
+    for &(output, x) in outputs {
+        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+            return Err(non_finite_result(function, output, index, x[index], inputs));
+        }
+    }
+    Ok(())
 }
 
 /// The [`Error::NonFiniteResult`] for entry `index` (`value`) of `output`.
@@ -489,6 +527,8 @@ mod tests {
             let big = vec![f64::MAX; len];
             assert!(all_finite(&big), "len {len}");
             assert!(check_finite("x", &big).is_ok());
+            let outputs = [("a", &big[..]), ("b", &big[..])];
+            assert!(check_outputs("f", &outputs, &[]).is_ok());
             for pos in 0..len {
                 for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                     let mut x: Vec<f64> = (0..len).map(|i| i as f64 - 3.5).collect();
@@ -499,6 +539,17 @@ mod tests {
                         Err(Error::NonFiniteResult {
                             index, input_index, ..
                         }) => assert_eq!((index, input_index), (pos, 1)),
+                        other => panic!("{other:?}"),
+                    }
+                    let ok = [1.0, 2.0];
+                    let outputs = [("first", &ok[..]), ("second", &x[..]), ("third", &x[..])];
+                    match check_outputs("f", &outputs, &[("q", &[2.0, -5.0], 1)]) {
+                        Err(Error::NonFiniteResult {
+                            output,
+                            index,
+                            input_index,
+                            ..
+                        }) => assert_eq!((output, index, input_index), ("second", pos, 1)),
                         other => panic!("{other:?}"),
                     }
                     match check_finite("x", &x) {

@@ -62,6 +62,54 @@ fn cholesky_kernel(n: usize, data: &mut [f64], what: &'static str) -> Result<()>
     Ok(())
 }
 
+/// [`cholesky_solve_kernel`] with `n = N` a constant.
+#[inline(always)]
+fn cholesky_solve_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
+    let l = &data[..N * N];
+    let b = &mut b[..N];
+    for k in 0..N {
+        let y = b[k] / l[k * N + k];
+        b[k] = y;
+        for i in k + 1..N {
+            b[i] -= l[k * N + i] * y;
+        }
+    }
+    for i in (0..N).rev() {
+        let mut s = 0.0;
+        for j in i + 1..N {
+            s += l[i * N + j] * b[j];
+        }
+        b[i] = (b[i] - s) / l[i * N + i];
+    }
+}
+
+/// [`lu_solve_kernel`] with `n = N` a constant (its scratch on the stack).
+#[inline(always)]
+fn lu_solve_fixed<const N: usize>(data: &[f64], perm: &[usize], b: &mut [f64]) {
+    let lu = &data[..N * N];
+    let (perm, b) = (&perm[..N], &mut b[..N]);
+    let mut w = [0.0f64; N];
+    for (wi, &p) in w.iter_mut().zip(perm) {
+        *wi = b[p];
+    }
+    for k in 0..N {
+        let y = w[k];
+        if y != 0.0 {
+            for i in k + 1..N {
+                w[i] -= lu[k * N + i] * y;
+            }
+        }
+    }
+    for k in (0..N).rev() {
+        let x = w[k] / lu[k * N + k];
+        w[k] = x;
+        for i in 0..k {
+            w[i] -= lu[k * N + i] * x;
+        }
+    }
+    b.copy_from_slice(&w);
+}
+
 /// Solves `L Lᵀ x = b` in place (`b` becomes `x`) with the factor of [`cholesky_in_place`].
 pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     cholesky_solve_slice(l, b.as_mut_slice());
@@ -80,15 +128,15 @@ pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     let data = l.as_slice();
     match n {
-        1 => cholesky_solve_kernel(1, data, b),
-        2 => cholesky_solve_kernel(2, data, b),
-        3 => cholesky_solve_kernel(3, data, b),
-        4 => cholesky_solve_kernel(4, data, b),
-        5 => cholesky_solve_kernel(5, data, b),
-        6 => cholesky_solve_kernel(6, data, b),
-        7 => cholesky_solve_kernel(7, data, b),
-        8 => cholesky_solve_kernel(8, data, b),
-        9 => cholesky_solve_kernel(9, data, b),
+        1 => cholesky_solve_fixed::<1>(data, b),
+        2 => cholesky_solve_fixed::<2>(data, b),
+        3 => cholesky_solve_fixed::<3>(data, b),
+        4 => cholesky_solve_fixed::<4>(data, b),
+        5 => cholesky_solve_fixed::<5>(data, b),
+        6 => cholesky_solve_fixed::<6>(data, b),
+        7 => cholesky_solve_fixed::<7>(data, b),
+        8 => cholesky_solve_fixed::<8>(data, b),
+        9 => cholesky_solve_fixed::<9>(data, b),
         _ => cholesky_solve_kernel(n, data, b),
     }
 }
@@ -224,15 +272,15 @@ pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &m
     let n = lu.nrows();
     let data = lu.as_slice();
     match n {
-        1 => lu_solve_kernel(1, data, perm, b, work),
-        2 => lu_solve_kernel(2, data, perm, b, work),
-        3 => lu_solve_kernel(3, data, perm, b, work),
-        4 => lu_solve_kernel(4, data, perm, b, work),
-        5 => lu_solve_kernel(5, data, perm, b, work),
-        6 => lu_solve_kernel(6, data, perm, b, work),
-        7 => lu_solve_kernel(7, data, perm, b, work),
-        8 => lu_solve_kernel(8, data, perm, b, work),
-        9 => lu_solve_kernel(9, data, perm, b, work),
+        1 => lu_solve_fixed::<1>(data, perm, b),
+        2 => lu_solve_fixed::<2>(data, perm, b),
+        3 => lu_solve_fixed::<3>(data, perm, b),
+        4 => lu_solve_fixed::<4>(data, perm, b),
+        5 => lu_solve_fixed::<5>(data, perm, b),
+        6 => lu_solve_fixed::<6>(data, perm, b),
+        7 => lu_solve_fixed::<7>(data, perm, b),
+        8 => lu_solve_fixed::<8>(data, perm, b),
+        9 => lu_solve_fixed::<9>(data, perm, b),
         _ => lu_solve_kernel(n, data, perm, b, work),
     }
 }
@@ -271,43 +319,95 @@ fn lu_solve_kernel(n: usize, data: &[f64], perm: &[usize], b: &mut [f64], work: 
 // 9×9): plain loops that the size dispatch lets the optimiser unroll, instead of nalgebra's
 // generic dynamic-size gemm/gemv with its shape bookkeeping ---
 
-/// Dispatches `$n` to a constant 1..=9 (else passes it through) for an `#[inline(always)]`
-/// kernel call `$call` in which `$c` stands for the constant.
-macro_rules! dispatch {
-    ($n:expr, $c:ident => $call:expr) => {
-        match $n {
-            1 => {
-                let $c = 1;
-                $call
-            }
-            2 => {
-                let $c = 2;
-                $call
-            }
-            3 => {
-                let $c = 3;
-                $call
-            }
-            4 => {
-                let $c = 4;
-                $call
-            }
-            5 => {
-                let $c = 5;
-                $call
-            }
-            6 => {
-                let $c = 6;
-                $call
-            }
-            7 => {
-                let $c = 7;
-                $call
-            }
-            _ => {
-                let $c = $n;
-                $call
-            }
+/// Dispatches the shape `($r, $k)` to the const-generic kernel `$f::<R, K>` for
+/// `1 ≤ R, K ≤ 9` (every product of the hot paths of robots up to n = 9, e.g. the Panda with
+/// its fingers: m ≤ 6, f, n and the 6 of twists and wrenches), where
+/// the loops unroll and the bounds checks go; any other shape runs `$generic`.
+macro_rules! dispatch_rk {
+    ($r:expr, $k:expr, $f:ident, ($($arg:expr),*), $generic:expr) => {
+        match ($r, $k) {
+            (1, 1) => $f::<1, 1>($($arg),*),
+            (1, 2) => $f::<1, 2>($($arg),*),
+            (1, 3) => $f::<1, 3>($($arg),*),
+            (1, 4) => $f::<1, 4>($($arg),*),
+            (1, 5) => $f::<1, 5>($($arg),*),
+            (1, 6) => $f::<1, 6>($($arg),*),
+            (1, 7) => $f::<1, 7>($($arg),*),
+            (1, 8) => $f::<1, 8>($($arg),*),
+            (1, 9) => $f::<1, 9>($($arg),*),
+            (2, 1) => $f::<2, 1>($($arg),*),
+            (2, 2) => $f::<2, 2>($($arg),*),
+            (2, 3) => $f::<2, 3>($($arg),*),
+            (2, 4) => $f::<2, 4>($($arg),*),
+            (2, 5) => $f::<2, 5>($($arg),*),
+            (2, 6) => $f::<2, 6>($($arg),*),
+            (2, 7) => $f::<2, 7>($($arg),*),
+            (2, 8) => $f::<2, 8>($($arg),*),
+            (2, 9) => $f::<2, 9>($($arg),*),
+            (3, 1) => $f::<3, 1>($($arg),*),
+            (3, 2) => $f::<3, 2>($($arg),*),
+            (3, 3) => $f::<3, 3>($($arg),*),
+            (3, 4) => $f::<3, 4>($($arg),*),
+            (3, 5) => $f::<3, 5>($($arg),*),
+            (3, 6) => $f::<3, 6>($($arg),*),
+            (3, 7) => $f::<3, 7>($($arg),*),
+            (3, 8) => $f::<3, 8>($($arg),*),
+            (3, 9) => $f::<3, 9>($($arg),*),
+            (4, 1) => $f::<4, 1>($($arg),*),
+            (4, 2) => $f::<4, 2>($($arg),*),
+            (4, 3) => $f::<4, 3>($($arg),*),
+            (4, 4) => $f::<4, 4>($($arg),*),
+            (4, 5) => $f::<4, 5>($($arg),*),
+            (4, 6) => $f::<4, 6>($($arg),*),
+            (4, 7) => $f::<4, 7>($($arg),*),
+            (4, 8) => $f::<4, 8>($($arg),*),
+            (4, 9) => $f::<4, 9>($($arg),*),
+            (5, 1) => $f::<5, 1>($($arg),*),
+            (5, 2) => $f::<5, 2>($($arg),*),
+            (5, 3) => $f::<5, 3>($($arg),*),
+            (5, 4) => $f::<5, 4>($($arg),*),
+            (5, 5) => $f::<5, 5>($($arg),*),
+            (5, 6) => $f::<5, 6>($($arg),*),
+            (5, 7) => $f::<5, 7>($($arg),*),
+            (5, 8) => $f::<5, 8>($($arg),*),
+            (5, 9) => $f::<5, 9>($($arg),*),
+            (6, 1) => $f::<6, 1>($($arg),*),
+            (6, 2) => $f::<6, 2>($($arg),*),
+            (6, 3) => $f::<6, 3>($($arg),*),
+            (6, 4) => $f::<6, 4>($($arg),*),
+            (6, 5) => $f::<6, 5>($($arg),*),
+            (6, 6) => $f::<6, 6>($($arg),*),
+            (6, 7) => $f::<6, 7>($($arg),*),
+            (6, 8) => $f::<6, 8>($($arg),*),
+            (6, 9) => $f::<6, 9>($($arg),*),
+            (7, 1) => $f::<7, 1>($($arg),*),
+            (7, 2) => $f::<7, 2>($($arg),*),
+            (7, 3) => $f::<7, 3>($($arg),*),
+            (7, 4) => $f::<7, 4>($($arg),*),
+            (7, 5) => $f::<7, 5>($($arg),*),
+            (7, 6) => $f::<7, 6>($($arg),*),
+            (7, 7) => $f::<7, 7>($($arg),*),
+            (7, 8) => $f::<7, 8>($($arg),*),
+            (7, 9) => $f::<7, 9>($($arg),*),
+            (8, 1) => $f::<8, 1>($($arg),*),
+            (8, 2) => $f::<8, 2>($($arg),*),
+            (8, 3) => $f::<8, 3>($($arg),*),
+            (8, 4) => $f::<8, 4>($($arg),*),
+            (8, 5) => $f::<8, 5>($($arg),*),
+            (8, 6) => $f::<8, 6>($($arg),*),
+            (8, 7) => $f::<8, 7>($($arg),*),
+            (8, 8) => $f::<8, 8>($($arg),*),
+            (8, 9) => $f::<8, 9>($($arg),*),
+            (9, 1) => $f::<9, 1>($($arg),*),
+            (9, 2) => $f::<9, 2>($($arg),*),
+            (9, 3) => $f::<9, 3>($($arg),*),
+            (9, 4) => $f::<9, 4>($($arg),*),
+            (9, 5) => $f::<9, 5>($($arg),*),
+            (9, 6) => $f::<9, 6>($($arg),*),
+            (9, 7) => $f::<9, 7>($($arg),*),
+            (9, 8) => $f::<9, 8>($($arg),*),
+            (9, 9) => $f::<9, 9>($($arg),*),
+            _ => $generic,
         }
     };
 }
@@ -316,29 +416,91 @@ macro_rules! dispatch {
 /// `out` is `Σ_l a_l b_lj` summed in increasing `l` (the order of nalgebra's `mul_to`).
 #[inline]
 pub fn mul_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch!(r, rr => mul_kernel(a, rr, k, b, c, out, false))
+    dispatch_rk!(r, k, mul_fixed, (a, b, c, out, false), mul_kernel(a, r, k, b, c, out, false))
 }
 
 /// `out += a b` (shapes as [`mul_into`]).
 #[inline]
 pub fn mul_add_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch!(r, rr => mul_kernel(a, rr, k, b, c, out, true))
+    dispatch_rk!(r, k, mul_fixed, (a, b, c, out, true), mul_kernel(a, r, k, b, c, out, true))
 }
 
 #[inline(always)]
 fn mul_kernel(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64], add: bool) {
     let (a, b, out) = (&a[..r * k], &b[..k * c], &mut out[..r * c]);
-    if !add {
-        out.fill(0.0);
-    }
-    if r == 0 || k == 0 {
+    if k == 0 {
+        if !add {
+            out.fill(0.0);
+        }
         return;
     }
-    for (oc, bc) in out.chunks_exact_mut(r).zip(b.chunks_exact(k)) {
-        for (ac, &blj) in a.chunks_exact(r).zip(bc) {
-            for (o, x) in oc.iter_mut().zip(ac) {
-                *o += x * blj;
+    for j in 0..c {
+        let (bc, oc) = (&b[j * k..(j + 1) * k], &mut out[j * r..(j + 1) * r]);
+        // the first term assigned (= 0 + a_0 b_0j), then the others added in order
+        let (a0, b0) = (&a[..r], bc[0]);
+        if add {
+            for i in 0..r {
+                oc[i] += a0[i] * b0;
             }
+        } else {
+            for i in 0..r {
+                oc[i] = a0[i] * b0;
+            }
+        }
+        for l in 1..k {
+            let (al, blj) = (&a[l * r..(l + 1) * r], bc[l]);
+            for i in 0..r {
+                oc[i] += al[i] * blj;
+            }
+        }
+    }
+}
+
+/// [`mul_kernel`] with the shape as constants.
+#[inline(always)]
+fn mul_fixed<const R: usize, const K: usize>(
+    a: &[f64],
+    b: &[f64],
+    c: usize,
+    out: &mut [f64],
+    add: bool,
+) {
+    let a = &a[..R * K];
+    for j in 0..c {
+        let (bc, oc) = (&b[j * K..(j + 1) * K], &mut out[j * R..(j + 1) * R]);
+        let mut acc = [0.0f64; R];
+        if add {
+            acc.copy_from_slice(oc);
+            for i in 0..R {
+                acc[i] += a[i] * bc[0];
+            }
+        } else {
+            for i in 0..R {
+                acc[i] = a[i] * bc[0];
+            }
+        }
+        for l in 1..K {
+            let blj = bc[l];
+            for i in 0..R {
+                acc[i] += a[l * R + i] * blj;
+            }
+        }
+        oc.copy_from_slice(&acc);
+    }
+}
+
+/// [`tr_mul_kernel`] with the shape as constants (`a` is K×R).
+#[inline(always)]
+fn tr_mul_fixed<const R: usize, const K: usize>(a: &[f64], b: &[f64], c: usize, out: &mut [f64]) {
+    let a = &a[..K * R];
+    for j in 0..c {
+        let (bc, oc) = (&b[j * K..(j + 1) * K], &mut out[j * R..(j + 1) * R]);
+        for i in 0..R {
+            let mut s = 0.0;
+            for l in 0..K {
+                s += a[i * K + l] * bc[l];
+            }
+            oc[i] = s;
         }
     }
 }
@@ -347,24 +509,19 @@ fn mul_kernel(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64
 /// is the dot product of columns `i` of `a` and `j` of `b`, summed in increasing index.
 #[inline]
 pub fn tr_mul_into(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch!(k, kk => tr_mul_kernel(a, kk, r, b, c, out))
+    dispatch_rk!(r, k, tr_mul_fixed, (a, b, c, out), tr_mul_kernel(a, k, r, b, c, out))
 }
 
 #[inline(always)]
 fn tr_mul_kernel(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [f64]) {
     let (a, b, out) = (&a[..k * r], &b[..k * c], &mut out[..r * c]);
-    if k == 0 {
-        out.fill(0.0);
-        return;
-    }
-    if r == 0 {
-        return;
-    }
-    for (oc, bc) in out.chunks_exact_mut(r).zip(b.chunks_exact(k)) {
-        for (o, ac) in oc.iter_mut().zip(a.chunks_exact(k)) {
+    for j in 0..c {
+        let (bc, oc) = (&b[j * k..(j + 1) * k], &mut out[j * r..(j + 1) * r]);
+        for (i, o) in oc.iter_mut().enumerate() {
+            let ac = &a[i * k..(i + 1) * k];
             let mut s = 0.0;
-            for (x, y) in ac.iter().zip(bc) {
-                s += x * y;
+            for l in 0..k {
+                s += ac[l] * bc[l];
             }
             *o = s;
         }

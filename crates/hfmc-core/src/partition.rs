@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
-use crate::error::{CheckedInput, Error, Result, check_output};
+use crate::error::{CheckedInput, Error, Result, check_output, check_outputs};
 use crate::linalg::{
     cholesky_in_place, lu_in_place, lu_solve_slice, mul_add_into, mul_into, tr_mul_into,
 };
@@ -309,7 +309,7 @@ impl PartitionData {
         let (mass_s, b_u) = (mass.as_slice(), self.b_u.as_slice());
         mul_into(mass_s, n, n, b_u, f, self.nf.as_mut_slice());
         tr_mul_into(b_u, n, f, self.nf.as_slice(), f, self.m_u.as_mut_slice());
-        self.m_u_factor.copy_from(&self.m_u);
+        self.m_u_factor.as_mut_slice().copy_from_slice(self.m_u.as_slice());
         cholesky_in_place(&mut self.m_u_factor, "M_u")?;
         tr_mul_into(b_u, n, f, gravity.as_slice(), 1, self.n_u.as_mut_slice());
         // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)
@@ -320,18 +320,16 @@ impl PartitionData {
         tr_mul_into(b_u, n, f, self.work.as_slice(), 1, out);
         let inputs: [CheckedInput<'_>; 2] = [("q", q.as_slice(), 1), ("v", qd.as_slice(), 2)];
         const F: &str = "PartitionData::update";
-        check_output(F, "B_u", self.b_u.as_slice(), &inputs)?;
-        check_output(F, "Ḃ_u u̇", self.b_u_dot_u_dot.as_slice(), &inputs)?;
-        check_output(F, "u", self.u.as_slice(), &inputs)?;
-        check_output(F, "u̇", self.u_dot.as_slice(), &inputs)?;
-        check_output(F, "M_u", self.m_u.as_slice(), &inputs)?;
-        check_output(F, "N_u", self.n_u.as_slice(), &inputs)?;
-        check_output(
-            F,
-            "C_u u̇ + N_u",
-            self.c_u_u_dot_plus_n_u.as_slice(),
-            &inputs,
-        )?;
+        let outputs = [
+            ("B_u", self.b_u.as_slice()),
+            ("Ḃ_u u̇", self.b_u_dot_u_dot.as_slice()),
+            ("u", self.u.as_slice()),
+            ("u̇", self.u_dot.as_slice()),
+            ("M_u", self.m_u.as_slice()),
+            ("N_u", self.n_u.as_slice()),
+            ("C_u u̇ + N_u", self.c_u_u_dot_plus_n_u.as_slice()),
+        ];
+        check_outputs(F, &outputs, &inputs)?;
         if cd.has_full_update() {
             let (e_q_dot, coriolis) = (cd.e_q_dot()?, cd.coriolis()?);
             // Ḃ_u = −K⁻¹ [0; Ė_q B_u]
@@ -356,8 +354,11 @@ impl PartitionData {
             coriolis.mul_to(&self.b_u, &mut self.nf);
             self.nf.gemm(1.0, mass, &self.b_u_dot, 1.0);
             self.b_u.tr_mul_to(&self.nf, &mut self.c_u);
-            check_output(F, "Ḃ_u", self.b_u_dot.as_slice(), &inputs)?;
-            check_output(F, "C_u", self.c_u.as_slice(), &inputs)?;
+            let outputs = [
+                ("Ḃ_u", self.b_u_dot.as_slice()),
+                ("C_u", self.c_u.as_slice()),
+            ];
+            check_outputs(F, &outputs, &inputs)?;
             self.has_full = true;
         }
         Ok(())
