@@ -268,7 +268,9 @@ impl<C: Constraint> ConstrainedRobot<C> {
         self.check_condition("E_q relative to ‖E_g‖‖J‖", rank_condition, self.limits.rank)?;
         mass_matrix_unchecked(model, d);
         check_output(F, "M", d.mass.as_slice(), &inputs)?;
-        d.mass_factor.as_mut_slice().copy_from_slice(d.mass.as_slice());
+        d.mass_factor
+            .as_mut_slice()
+            .copy_from_slice(d.mass.as_slice());
         let mass_condition = match cholesky_in_place(&mut d.mass_factor, "mass matrix") {
             Ok(()) => {
                 let max_m = d

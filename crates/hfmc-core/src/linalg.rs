@@ -416,13 +416,25 @@ macro_rules! dispatch_rk {
 /// `out` is `Σ_l a_l b_lj` summed in increasing `l` (the order of nalgebra's `mul_to`).
 #[inline]
 pub fn mul_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch_rk!(r, k, mul_fixed, (a, b, c, out, false), mul_kernel(a, r, k, b, c, out, false))
+    dispatch_rk!(
+        r,
+        k,
+        mul_fixed,
+        (a, b, c, out, false),
+        mul_kernel(a, r, k, b, c, out, false)
+    )
 }
 
 /// `out += a b` (shapes as [`mul_into`]).
 #[inline]
 pub fn mul_add_into(a: &[f64], r: usize, k: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch_rk!(r, k, mul_fixed, (a, b, c, out, true), mul_kernel(a, r, k, b, c, out, true))
+    dispatch_rk!(
+        r,
+        k,
+        mul_fixed,
+        (a, b, c, out, true),
+        mul_kernel(a, r, k, b, c, out, true)
+    )
 }
 
 #[inline(always)]
@@ -509,7 +521,13 @@ fn tr_mul_fixed<const R: usize, const K: usize>(a: &[f64], b: &[f64], c: usize, 
 /// is the dot product of columns `i` of `a` and `j` of `b`, summed in increasing index.
 #[inline]
 pub fn tr_mul_into(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [f64]) {
-    dispatch_rk!(r, k, tr_mul_fixed, (a, b, c, out), tr_mul_kernel(a, k, r, b, c, out))
+    dispatch_rk!(
+        r,
+        k,
+        tr_mul_fixed,
+        (a, b, c, out),
+        tr_mul_kernel(a, k, r, b, c, out)
+    )
 }
 
 #[inline(always)]

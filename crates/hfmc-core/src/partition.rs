@@ -309,7 +309,9 @@ impl PartitionData {
         let (mass_s, b_u) = (mass.as_slice(), self.b_u.as_slice());
         mul_into(mass_s, n, n, b_u, f, self.nf.as_mut_slice());
         tr_mul_into(b_u, n, f, self.nf.as_slice(), f, self.m_u.as_mut_slice());
-        self.m_u_factor.as_mut_slice().copy_from_slice(self.m_u.as_slice());
+        self.m_u_factor
+            .as_mut_slice()
+            .copy_from_slice(self.m_u.as_slice());
         cholesky_in_place(&mut self.m_u_factor, "M_u")?;
         tr_mul_into(b_u, n, f, gravity.as_slice(), 1, self.n_u.as_mut_slice());
         // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)

@@ -36,7 +36,9 @@ fn compare(model: &Model, frame: &str, seed: u64) -> usize {
             "{}: N {n} vs {n_ref}",
             model.name()
         );
-        let nle_ref = nonlinear_effects(model, &mut d, &s.q, &s.v).unwrap().clone();
+        let nle_ref = nonlinear_effects(model, &mut d, &s.q, &s.v)
+            .unwrap()
+            .clone();
         let nle = cd.nle().unwrap();
         let scale = nle_ref.amax().max(1.0);
         assert!((nle - &nle_ref).amax() <= 1e-13 * scale, "{}", model.name());
