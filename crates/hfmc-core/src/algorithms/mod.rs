@@ -34,52 +34,11 @@ pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
 pub(crate) use rnea::rnea_unchecked;
 pub(crate) use subtree_gravity::{SubtreeMass, gravity_from_poses_unchecked};
 
-use crate::error::{CheckedInput, Result};
+use crate::error::Result;
 use crate::model::Model;
 
-/// Whether every entry of `x` is finite, without a branch per entry: `x − x` is `0` for a
-/// finite entry and NaN for an infinite or NaN one, and the sum of four lanes is `0` exactly
-/// when all are finite (the checks of the algorithms' inputs and outputs: their typed errors
-/// come from [`crate::error`] when this fails).
-#[inline]
-#[allow(clippy::eq_op)] // x − x is the test
-pub(crate) fn all_finite(x: &[f64]) -> bool {
-    let mut acc = [0.0f64; 4];
-    let mut chunks = x.chunks_exact(4);
-    for c in &mut chunks {
-        for k in 0..4 {
-            acc[k] += c[k] - c[k];
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for v in chunks.remainder() {
-        s += v - v;
-    }
-    s == 0.0
-}
-
-/// [`crate::error::check_vector`] with a branch-free fast path for the usual valid input.
-#[inline]
-pub(crate) fn check_vector(what: &'static str, x: &[f64], expected: usize) -> Result<()> {
-    if x.len() == expected && all_finite(x) {
-        return Ok(());
-    }
-    crate::error::check_vector(what, x, expected)
-}
-
-/// [`crate::error::check_output`] with a branch-free fast path for the usual finite output.
-#[inline]
-pub(crate) fn check_output(
-    function: &'static str,
-    output: &'static str,
-    x: &[f64],
-    inputs: &[CheckedInput<'_>],
-) -> Result<()> {
-    if all_finite(x) {
-        return Ok(());
-    }
-    crate::error::check_output(function, output, x, inputs)
-}
+// the checks with a branch-free fast path for the usual valid input, and the typed errors
+pub(crate) use crate::error::{check_output, check_vector};
 
 pub(crate) fn check_q(model: &Model, q: &[f64]) -> Result<()> {
     check_vector("q", q, model.dof())
