@@ -166,26 +166,6 @@ fn cholesky_solve_kernel(n: usize, data: &[f64], b: &mut [f64]) {
     }
 }
 
-/// `out = a aᵀ` (the Gram matrix of the rows of `a`), without allocating.
-pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    let (m, n) = a.shape();
-    if m == 0 {
-        return;
-    }
-    let (a, out) = (a.as_slice(), out.as_mut_slice());
-    // column-major: a[(i, k)] = a[i + k m]; the same sums, in the same order, as indexing
-    for i in 0..m {
-        for j in 0..=i {
-            let mut s = 0.0;
-            for col in a.chunks_exact(m).take(n) {
-                s += col[i] * col[j];
-            }
-            out[i + j * m] = s;
-            out[j + i * m] = s;
-        }
-    }
-}
-
 /// LU factorisation with partial pivoting in place: `P a = L U`, `L` unit lower (below the
 /// diagonal), `U` upper; `perm[i]` is the original row now at row `i`. Fails on a pivot
 /// below `1e-13` times the largest entry (numerically singular).
@@ -621,10 +601,6 @@ mod tests {
             let mut work = vec![0.0; n];
             lu_solve_slice(&lu, &perm, y.as_mut_slice(), &mut work);
             assert!((&g * &y - &rhs).amax() < 1e-10, "n = {n}");
-            let rect = DMatrix::from_fn(n.min(6), n, |i, j| (i + 2 * j) as f64 * 0.1 - 0.3);
-            let mut gram = DMatrix::zeros(rect.nrows(), rect.nrows());
-            gram_rows(&rect, &mut gram);
-            assert!((gram - &rect * rect.transpose()).amax() < 1e-13, "n = {n}");
         }
     }
 
