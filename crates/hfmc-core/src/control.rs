@@ -1395,13 +1395,11 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
                 });
             }
         }
-        // τ_motion = M B_u M_u⁻¹ τ_u
+        // τ_motion = (M B_u) M_u⁻¹ τ_u, with the M B_u of the partition update
         self.tmp_f.copy_from(&out.tau_u);
         cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
-        let (b_u, tmp_f) = (self.pd.b_u.as_slice(), self.tmp_f.as_slice());
-        mul_into(b_u, n, f, tmp_f, 1, self.tmp_n.as_mut_slice());
-        let (mass, tmp_n) = (self.cd.mass()?.as_slice(), self.tmp_n.as_slice());
-        mul_into(mass, n, n, tmp_n, 1, out.tau_motion.as_mut_slice());
+        let (m_b_u, tmp_f) = (self.pd.mass_b_u().as_slice(), self.tmp_f.as_slice());
+        mul_into(m_b_u, n, f, tmp_f, 1, out.tau_motion.as_mut_slice());
         // τ_force = E_qᵀ τ_λ
         let e_q = self.cd.e_q()?.as_slice();
         let tau_force = out.tau_force.as_mut_slice();

@@ -4,23 +4,70 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result};
 
+/// [`cholesky_kernel`] for `n = N`, one [`cholesky_column`] per column with `N` and the
+/// column's index as constants.
+macro_rules! chol_unrolled {
+    ($data:expr, $what:expr, $n:literal; $($j:literal)*) => {{
+        let data = &mut $data[..$n * $n];
+        $(cholesky_column::<$n, $j>(data, $what)?;)*
+        Ok(())
+    }};
+}
+
+/// Column `J` of the left-looking Cholesky factorisation of the `N` columns `cols` (the
+/// operations of [`cholesky_kernel`] in its order, without its skip of a zero `l_jk`:
+/// subtracting `0 · l` leaves an entry unchanged, the factor's entries being finite).
+#[inline(always)]
+fn cholesky_column<const N: usize, const J: usize>(
+    data: &mut [f64],
+    what: &'static str,
+) -> Result<()> {
+    // column-major: a[(i, j)] = data[i + j N]
+    let (done, rest) = data[..N * N].split_at_mut(J * N);
+    let col = &mut rest[..N];
+    for ck in done.chunks_exact(N) {
+        let l_jk = ck[J];
+        for i in J..N {
+            col[i] -= l_jk * ck[i];
+        }
+    }
+    let d = col[J];
+    if d.is_nan() || d <= 0.0 || !d.is_finite() {
+        return Err(Error::NotPositiveDefinite {
+            what,
+            pivot: J,
+            value: d,
+        });
+    }
+    let d = d.sqrt();
+    col[J] = d;
+    let inv = 1.0 / d;
+    for i in J + 1..N {
+        col[i] *= inv;
+    }
+    for x in &mut col[..J] {
+        *x = 0.0;
+    }
+    Ok(())
+}
+
 /// Overwrites the lower triangle of the symmetric matrix `a` with its Cholesky factor `L`
 /// (`a = L Lᵀ`); the strict upper triangle is zeroed. Fails on a non-positive pivot.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()> {
     let n = a.nrows();
     let data = a.as_mut_slice();
-    // the same arithmetic for every n; the arms give the optimiser the robots' sizes as
-    // constants (unrolled loops, no bounds checks), so the results are bit-identical
+    // the same arithmetic for every n; the arms give the optimiser the robots' sizes and
+    // each column's index as constants (unrolled loops, no bounds checks)
     match n {
-        1 => cholesky_kernel(1, data, what),
-        2 => cholesky_kernel(2, data, what),
-        3 => cholesky_kernel(3, data, what),
-        4 => cholesky_kernel(4, data, what),
-        5 => cholesky_kernel(5, data, what),
-        6 => cholesky_kernel(6, data, what),
-        7 => cholesky_kernel(7, data, what),
-        8 => cholesky_kernel(8, data, what),
-        9 => cholesky_kernel(9, data, what),
+        1 => chol_unrolled!(data, what, 1; 0),
+        2 => chol_unrolled!(data, what, 2; 0 1),
+        3 => chol_unrolled!(data, what, 3; 0 1 2),
+        4 => chol_unrolled!(data, what, 4; 0 1 2 3),
+        5 => chol_unrolled!(data, what, 5; 0 1 2 3 4),
+        6 => chol_unrolled!(data, what, 6; 0 1 2 3 4 5),
+        7 => chol_unrolled!(data, what, 7; 0 1 2 3 4 5 6),
+        8 => chol_unrolled!(data, what, 8; 0 1 2 3 4 5 6 7),
+        9 => chol_unrolled!(data, what, 9; 0 1 2 3 4 5 6 7 8),
         _ => cholesky_kernel(n, data, what),
     }
 }
@@ -166,6 +213,22 @@ fn cholesky_solve_kernel(n: usize, data: &[f64], b: &mut [f64]) {
     }
 }
 
+/// [`lu_kernel`] for `n = N`, one [`lu_step`] per pivot with `N` and the pivot's index `K`
+/// as constants (loops of constant length: unrolled, no bounds checks); the same
+/// operations in the same order, without the `u ≠ 0` skip of the trailing update
+/// (subtracting `l · 0` leaves an entry unchanged: the pivots bound `l`, so it is finite).
+macro_rules! lu_unrolled {
+    ($data:expr, $perm:expr, $tiny:expr, $what:expr, $n:literal; $($k:literal)*) => {{
+        let data = &mut $data[..$n * $n];
+        let perm = &mut $perm[..$n];
+        for (i, p) in perm.iter_mut().enumerate() {
+            *p = i;
+        }
+        $(lu_step::<$n, $k>(data, perm, $tiny, $what)?;)*
+        Ok(())
+    }};
+}
+
 /// LU factorisation with partial pivoting in place: `P a = L U`, `L` unit lower (below the
 /// diagonal), `U` upper; `perm[i]` is the original row now at row `i`. Fails on a pivot
 /// below `1e-13` times the largest entry (numerically singular).
@@ -177,18 +240,67 @@ pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str)
         .fold(0.0f64, |m, v| m.max(v.abs()))
         .max(f64::MIN_POSITIVE);
     let data = a.as_mut_slice();
+    let tiny = 1e-13 * scale;
     match n {
-        1 => lu_kernel(1, data, perm, scale, what),
-        2 => lu_kernel(2, data, perm, scale, what),
-        3 => lu_kernel(3, data, perm, scale, what),
-        4 => lu_kernel(4, data, perm, scale, what),
-        5 => lu_kernel(5, data, perm, scale, what),
-        6 => lu_kernel(6, data, perm, scale, what),
-        7 => lu_kernel(7, data, perm, scale, what),
-        8 => lu_kernel(8, data, perm, scale, what),
-        9 => lu_kernel(9, data, perm, scale, what),
+        1 => lu_unrolled!(data, perm, tiny, what, 1; 0),
+        2 => lu_unrolled!(data, perm, tiny, what, 2; 0 1),
+        3 => lu_unrolled!(data, perm, tiny, what, 3; 0 1 2),
+        4 => lu_unrolled!(data, perm, tiny, what, 4; 0 1 2 3),
+        5 => lu_unrolled!(data, perm, tiny, what, 5; 0 1 2 3 4),
+        6 => lu_unrolled!(data, perm, tiny, what, 6; 0 1 2 3 4 5),
+        7 => lu_unrolled!(data, perm, tiny, what, 7; 0 1 2 3 4 5 6),
+        8 => lu_unrolled!(data, perm, tiny, what, 8; 0 1 2 3 4 5 6 7),
+        9 => lu_unrolled!(data, perm, tiny, what, 9; 0 1 2 3 4 5 6 7 8),
         _ => lu_kernel(n, data, perm, scale, what),
     }
+}
+
+/// Pivot `K` of the LU factorisation of the `N` columns `cols`: partial pivoting, the
+/// multipliers below the diagonal, the rank-1 update of the trailing block.
+#[inline(always)]
+fn lu_step<const N: usize, const K: usize>(
+    data: &mut [f64],
+    perm: &mut [usize],
+    tiny: f64,
+    what: &'static str,
+) -> Result<()> {
+    // column-major: a[(i, j)] = data[i + j N]
+    let data = &mut data[..N * N];
+    let perm = &mut perm[..N];
+    let (mut piv, mut best) = (K, data[K * N + K].abs());
+    for i in K + 1..N {
+        let v = data[K * N + i].abs();
+        if v > best {
+            best = v;
+            piv = i;
+        }
+    }
+    if best.is_nan() || best <= tiny {
+        return Err(Error::Singular {
+            what,
+            pivot: K,
+            value: best,
+        });
+    }
+    if piv != K {
+        for c in data.chunks_exact_mut(N) {
+            c.swap(K, piv);
+        }
+        perm.swap(K, piv);
+    }
+    let inv = 1.0 / data[K * N + K];
+    for i in K + 1..N {
+        data[K * N + i] *= inv;
+    }
+    let (left, right) = data.split_at_mut((K + 1) * N);
+    let lk = &left[K * N..];
+    for c in right.chunks_exact_mut(N) {
+        let u = c[K];
+        for i in K + 1..N {
+            c[i] -= lk[i] * u;
+        }
+    }
+    Ok(())
 }
 
 #[inline(always)]
@@ -263,6 +375,30 @@ pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &m
         9 => lu_solve_fixed::<9>(data, perm, b),
         _ => lu_solve_kernel(n, data, perm, b, work),
     }
+}
+
+/// [`lu_solve_slice`] for every column of `b` (column-major, n rows, any number of
+/// columns): one size dispatch for all of them.
+pub fn lu_solve_columns(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &mut [f64]) {
+    let n = lu.nrows();
+    let data = lu.as_slice();
+    macro_rules! cols {
+        ($($k:literal)*) => {
+            match n {
+                $($k => {
+                    for col in b.chunks_exact_mut($k) {
+                        lu_solve_fixed::<$k>(data, perm, col);
+                    }
+                })*
+                _ => {
+                    for col in b.chunks_exact_mut(n.max(1)) {
+                        lu_solve_kernel(n, data, perm, col, work);
+                    }
+                }
+            }
+        };
+    }
+    cols!(1 2 3 4 5 6 7 8 9)
 }
 
 #[inline(always)]

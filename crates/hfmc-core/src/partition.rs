@@ -15,7 +15,8 @@ use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{CheckedInput, Error, Result, check_output, check_outputs};
 use crate::linalg::{
-    cholesky_in_place, lu_in_place, lu_solve_slice, mul_add_into, mul_into, tr_mul_into,
+    cholesky_in_place, lu_in_place, lu_solve_columns, lu_solve_slice, mul_add_into, mul_into,
+    tr_mul_into,
 };
 
 /// `σ_max / σ_m` of `E_q` beyond which [`Partition::from_constraint_jacobian`] reports a
@@ -196,6 +197,7 @@ pub struct PartitionData {
     work: DVector<f64>,
     rhs: DVector<f64>,
     nf: DMatrix<f64>,
+    m_b_u: DMatrix<f64>,
     /// `u = A q` (f).
     pub u: DVector<f64>,
     /// `u̇ = A q̇` (f).
@@ -230,6 +232,7 @@ impl PartitionData {
             work: DVector::zeros(n),
             rhs: DVector::zeros(n),
             nf: DMatrix::zeros(n, f),
+            m_b_u: DMatrix::zeros(n, f),
             u: DVector::zeros(f),
             u_dot: DVector::zeros(f),
             b_u: DMatrix::zeros(n, f),
@@ -242,6 +245,12 @@ impl PartitionData {
             c_u: DMatrix::zeros(f, f),
             has_full: false,
         }
+    }
+
+    /// `M B_u` (n×f) of the last update (the product `M_u = B_uᵀ (M B_u)` is formed from;
+    /// the motion torque `M B_u M_u⁻¹ τ_u` of the hybrid controller reuses it).
+    pub fn mass_b_u(&self) -> &DMatrix<f64> {
+        &self.m_b_u
     }
 
     /// Whether `Ḃ_u` and `C_u` are up to date.
@@ -289,26 +298,22 @@ impl PartitionData {
         self.b_u.fill(0.0);
         for (i, col) in self.b_u.as_mut_slice().chunks_exact_mut(n).enumerate() {
             col[i] = 1.0;
-            lu_solve_slice(&self.k_lu, &self.perm, col, self.work.as_mut_slice());
         }
+        let work = self.work.as_mut_slice();
+        lu_solve_columns(&self.k_lu, &self.perm, self.b_u.as_mut_slice(), work);
         // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
-        self.rhs.fill(0.0);
-        for r in 0..m {
-            self.rhs[f + r] = -e_q_dot_qdot[r];
+        let rhs = self.b_u_dot_u_dot.as_mut_slice();
+        rhs[..f].fill(0.0);
+        for (r, e) in rhs[f..].iter_mut().zip(e_q_dot_qdot.iter()) {
+            *r = -e;
         }
-        lu_solve_slice(
-            &self.k_lu,
-            &self.perm,
-            self.rhs.as_mut_slice(),
-            self.work.as_mut_slice(),
-        );
-        self.b_u_dot_u_dot.copy_from(&self.rhs);
+        lu_solve_slice(&self.k_lu, &self.perm, rhs, work);
         mul_into(a_s, f, n, q.as_slice(), 1, self.u.as_mut_slice());
         mul_into(a_s, f, n, qd.as_slice(), 1, self.u_dot.as_mut_slice());
         // M_u = B_uᵀ M B_u
         let (mass_s, b_u) = (mass.as_slice(), self.b_u.as_slice());
-        mul_into(mass_s, n, n, b_u, f, self.nf.as_mut_slice());
-        tr_mul_into(b_u, n, f, self.nf.as_slice(), f, self.m_u.as_mut_slice());
+        mul_into(mass_s, n, n, b_u, f, self.m_b_u.as_mut_slice());
+        tr_mul_into(b_u, n, f, self.m_b_u.as_slice(), f, self.m_u.as_mut_slice());
         self.m_u_factor
             .as_mut_slice()
             .copy_from_slice(self.m_u.as_slice());
