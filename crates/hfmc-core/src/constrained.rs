@@ -588,17 +588,29 @@ impl<C: Constraint> ConstrainedRobot<C> {
     }
 
     /// `C_λ q̇ + N_λ = M_λ (E_q M⁻¹ (C q̇ + N) − Ė_q q̇)` (m, eq. (27)) at the last update,
-    /// into `out`.
+    /// into `out`. (`E_q M⁻¹ (C q̇ + N)` as `(M⁻¹ E_qᵀ)ᵀ (C q̇ + N)`, with the `M⁻¹ E_qᵀ` of
+    /// the position update: m·n products instead of a solve with `M`.)
     pub fn c_lambda_qdot_plus_n_lambda(
         &self,
         cd: &mut ConstrainedData,
         out: &mut DVector<f64>,
     ) -> Result<()> {
         Self::need_velocity(cd)?;
-        cd.tmp_n.copy_from(&cd.data.nle);
-        cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
-        lambda_of_w(cd);
-        out.copy_from(&cd.tmp_m2);
+        let (n, m) = (cd.n, cd.m);
+        if out.len() != m {
+            return Err(Error::DimensionMismatch {
+                what: "c_lambda_qdot_plus_n_lambda out",
+                expected: m,
+                got: out.len(),
+            });
+        }
+        let (minv_eqt, nle) = (cd.minv_eqt.as_slice(), cd.data.nle.as_slice());
+        tr_mul_into(minv_eqt, n, m, nle, 1, cd.tmp_m.as_mut_slice());
+        for (t, e) in cd.tmp_m.iter_mut().zip(cd.e_q_dot_qdot.iter()) {
+            *t -= e;
+        }
+        let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());
+        mul_into(m_lambda, m, m, tmp_m, 1, out.as_mut_slice());
         let inputs = [("v", cd.qd.as_slice(), 2), ("q", cd.q.as_slice(), 1)];
         let f = "ConstrainedRobot::c_lambda_qdot_plus_n_lambda";
         check_output(f, "out", out.as_slice(), &inputs)?;
