@@ -254,7 +254,7 @@ def check_killed_mid_chunk(data: bytes) -> None:
 @pytest.fixture(scope="module")
 def synthetic() -> bytes:
     if not SYNTHETIC.is_file():
-        pytest.skip(f"{SYNTHETIC} not found (HFMC_BLESS=1 cargo test -p hfmc-sim --test mcap_log writes it)")
+        pytest.skip(f"{SYNTHETIC} not found (HFMC_BLESS=1 cargo test -p hfmc-sim --test suite -- mcap_log:: writes it)")
     return SYNTHETIC.read_bytes()
 
 

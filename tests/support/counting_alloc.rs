@@ -1,7 +1,9 @@
-//! A counting global allocator for the no-allocation tests: include it with
-//! `#[path = ".../tests/support/counting_alloc.rs"] mod counting_alloc;` in a test binary,
-//! then `counting_alloc::allocations(|| ...)` counts the allocations (and reallocations)
-//! the closure makes on this thread.
+//! A counting global allocator for the no-allocation tests: included once at the root of
+//! each crate's test binary (`crates/*/tests/suite.rs`:
+//! `#[path = ".../tests/support/counting_alloc.rs"] mod counting_alloc;`), then
+//! `counting_alloc::allocations(|| ...)` counts the allocations (and reallocations) the
+//! closure makes on this thread. Counts are per thread, so the other tests of the binary,
+//! running on their own threads, do not mix into them.
 #![allow(dead_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -16,18 +18,18 @@ thread_local! {
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }

@@ -2,7 +2,7 @@
 //! dense solve, on the paper arm and random trees (revolute, continuous and prismatic
 //! joints, arbitrary axes, branches), and its error for a singular mass matrix.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hfmc_core::algorithms::*;

@@ -1,7 +1,7 @@
 //! The constrained robot (paper §3–§7, §9.1) on random states of the paper arm and of the
 //! UR5 touching a sphere and a plane, and the constraints' own geometry.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

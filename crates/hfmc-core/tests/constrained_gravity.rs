@@ -3,7 +3,7 @@
 //! random trees (revolute, continuous and prismatic joints about arbitrary axes, branches),
 //! the paper arm and, when example-robot-data is there, the UR5 and the Panda.
 
-mod common;
+use crate::common;
 
 use hfmc_core::algorithms::{gravity, nonlinear_effects};
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};

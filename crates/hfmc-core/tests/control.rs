@@ -1,7 +1,7 @@
 //! The hybrid controller (34) with each law: the closed loops (39), (40), (43) hold
 //! exactly against the constrained plant (18), for the paper arm and the UR5.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};

@@ -1,7 +1,7 @@
 //! Identities between the algorithms and finite-difference checks, on the paper arm and on
 //! random trees (fixed seeds).
 
-mod common;
+use crate::common;
 
 use common::*;
 use hfmc_core::algorithms::*;

@@ -1,8 +1,8 @@
 //! The tests that need example-robot-data (`common::example_robot`) skip when
-//! `EXAMPLE_ROBOT_DATA_DIR` is not set, and fail under `CI=true`: this binary runs its own
+//! `EXAMPLE_ROBOT_DATA_DIR` is not set, and fail under `CI=true`: the test binary runs its own
 //! `needs_the_ur5` test as a child process with the variable removed.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 
@@ -15,8 +15,13 @@ fn needs_the_ur5() {
 
 /// `(passed, stdout + stderr)` of the child.
 fn child(ci: Option<&str>) -> (bool, String) {
+    // the test's name in this binary: its module path without the crate's name
+    let test = match module_path!().split_once("::") {
+        Some((_, module)) => format!("{module}::needs_the_ur5"),
+        None => "needs_the_ur5".to_string(),
+    };
     let mut cmd = Command::new(std::env::current_exe().unwrap());
-    cmd.args(["needs_the_ur5", "--exact", "--nocapture"])
+    cmd.args([test.as_str(), "--exact", "--nocapture"])
         .env_remove("EXAMPLE_ROBOT_DATA_DIR")
         .env_remove("CI");
     if let Some(ci) = ci {

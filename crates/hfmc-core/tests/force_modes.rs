@@ -2,7 +2,7 @@
 //! contact-loss state machine and its approach mode (checked against the free-flight
 //! dynamics (18) with `λ = 0`), and the friction feedforward of the hybrid controller.
 
-mod common;
+use crate::common;
 
 use common::paper_contact::{Q, controller, paper_system};
 use hfmc_core::Error;

@@ -3,7 +3,7 @@
 //! level against the constrained plant (18): a fixed state, the controller's torque, and
 //! the plant's `λ` (26) fed back as the next sample's measurement.
 
-mod common;
+use crate::common;
 
 use common::paper_contact::{Q, controller, paper_system};
 use hfmc_core::Error;

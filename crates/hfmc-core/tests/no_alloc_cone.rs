@@ -8,8 +8,7 @@ use hfmc_core::cone::{
     ConeBlock, ProjectionStatus, ProjectorOptions, WrenchCone, WrenchProjector, cone_margin,
 };
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::allocations;
 

@@ -7,8 +7,7 @@ use hfmc_core::control::*;
 use hfmc_core::partition::{Partition, PartitionSchedule};
 use nalgebra::Vector6;
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::allocations;
 

@@ -1,13 +1,12 @@
 //! After `Data::new`, no algorithm allocates: a counting global allocator proves it.
 
-mod common;
+use crate::common;
 
 use hfmc_core::algorithms::*;
 use hfmc_core::robots::paper_arm;
 use hfmc_core::{Data, Model};
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::allocations;
 

@@ -2,7 +2,7 @@
 //! random amounts within their bounds, every inertia physical (the loader's check), the
 //! principal axes kept, reproducible seeds, typed errors.
 
-mod common;
+use crate::common;
 
 use common::random_tree;
 use hfmc_core::model::{Joint, JointKind, ModelBuilder, check_inertia};

@@ -4,7 +4,7 @@
 //! by finite differences, Ψ = 0 and E_q q̇ = 0 on Σ, the constrained dynamics keeping
 //! E_q q̈ + Ė_q q̇ = 0) on the paper arm and the UR5, and their typed errors.
 
-mod common;
+use crate::common;
 
 use common::*;
 use hfmc_core::constrained::{ConstrainedData, ConstrainedRobot};

@@ -1,7 +1,7 @@
 //! URDF `<visual>` elements: shapes, placements (through fixed joints), colours, mesh
 //! resolution and the strict errors that name the link.
 
-mod common;
+use crate::common;
 
 use hfmc_core::urdf::{UrdfOptions, from_urdf_file, from_urdf_str};
 use hfmc_core::{Error, VisualGeometry};

@@ -4,7 +4,7 @@
 //! (an independent check through the Jacobian), a tool on a base frame changes no dynamics,
 //! and every bad input is a typed error.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -16,7 +16,7 @@
 //!
 //! Run with `--nocapture` to see the figures (the README's table quotes them).
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

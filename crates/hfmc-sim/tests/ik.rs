@@ -1,8 +1,6 @@
 //! Tests of the inverse kinematics and of the joint reference of the polishing scenario
 //! (`docs/polish-sphere.md` §3).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -21,48 +19,10 @@ use hfmc_sim::ik::{
 use hfmc_sim::reference::{PolishSphereReference, PoseReference};
 use nalgebra::{DVector, Matrix3, Vector3, Vector6};
 
-// ---------------------------------------------------------------------------------------
-// A per-thread allocation counter (tests run on their own threads, so counts do not mix).
-// ---------------------------------------------------------------------------------------
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
+/// Allocations so far on this thread (the suite's counting global allocator).
 fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
+    crate::counting_alloc::count()
 }
-
-// SAFETY: forwards to the system allocator, only counting.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 // ---------------------------------------------------------------------------------------
 // Helpers

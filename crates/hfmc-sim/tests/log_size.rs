@@ -9,7 +9,7 @@
 //!
 //! The UR5 and Panda runs need EXAMPLE_ROBOT_DATA_DIR (skipped with a note without it).
 
-mod common;
+use crate::common;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! crate, compressed (zstd, the default; lz4; none), truncated, dropped unfinished, refused
 //! on NaN, compared with a golden file.
 //!
-//! `HFMC_BLESS=1 cargo test -p hfmc-sim --test mcap_log` rewrites the golden files in
+//! `HFMC_BLESS=1 cargo test -p hfmc-sim --test suite -- mcap_log::` rewrites the golden files in
 //! `tests/data/` (the JSON of one sample, and `synthetic.mcap` — zstd chunks of one sample
 //! each ([`synthetic_options`]) — which `python/tests/test_mcap_log.py` reads with the
 //! Python `mcap` package).

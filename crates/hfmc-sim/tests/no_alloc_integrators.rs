@@ -5,8 +5,7 @@ use std::ops::ControlFlow;
 
 use hfmc_sim::integrators::{Adams, Dopri5, Integrator, OdeSystem, Options, RhsError};
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::count as allocations;
 

@@ -3,8 +3,7 @@
 
 use hfmc_sim::scenarios::{ControllerKind, PolishSphere};
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::allocations;
 

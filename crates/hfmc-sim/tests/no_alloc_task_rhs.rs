@@ -11,8 +11,7 @@ use hfmc_sim::simulate::{SimOptions, prepare};
 use hfmc_sim::task::{Task, TaskWrench};
 use nalgebra::{Vector3, Vector6};
 
-#[path = "../../../tests/support/counting_alloc.rs"]
-mod counting_alloc;
+use crate::counting_alloc;
 
 use counting_alloc::allocations;
 

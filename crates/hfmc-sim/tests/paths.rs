@@ -1,7 +1,7 @@
 //! Paths (`hfmc_sim::paths`): every path stays on its constraint manifold (Ψ(g_d) = 0 to
 //! 1e-12), and its V_d and V̇_d are the derivatives of g_d (central differences).
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

@@ -7,7 +7,7 @@
 //! a quadratic. Lift-off time, touch-down time and velocity are compared with that closed
 //! form, and the contact's own invariants (λ_n ≥ 0 in contact, no penetration) are checked.
 
-mod common;
+use crate::common;
 
 use common::cartesian::task as cartesian_task;
 use hfmc_sim::plant::{ContactModel, EventKind, Plant};

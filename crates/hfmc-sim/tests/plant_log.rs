@@ -3,7 +3,7 @@
 //! measured wrench and friction, `/hfmc/torque` the applied torque — read back with the
 //! `mcap` crate and compared with the record.
 
-mod common;
+use crate::common;
 
 use hfmc_sim::plant::{ContactModel, EventKind, Plant};
 use hfmc_sim::simulate::{SimOptions, simulate};

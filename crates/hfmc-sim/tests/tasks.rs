@@ -3,7 +3,7 @@
 //! For each: drift ≤ 1e-6 m, |λ − λ_d| at round-off, path error ≤ 1e-5 m from q(0) on the
 //! reference, and the controller of `task.controller()` reproducing the recorded τ.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 
