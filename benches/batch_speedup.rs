@@ -6,7 +6,8 @@
 //! min–max spread. `criterion`'s `run_batch/*` (benches/batch.rs) times the two sides
 //! minutes apart, which on a shared machine can move either side by ±30 %.
 //!
-//! `cargo bench --bench batch_speedup` (`HFMC_ROUNDS`, default 15).
+//! `cargo bench --bench batch_speedup` (`HFMC_ROUNDS`, default 15); each round also prints
+//! `pair <1-thread ns> <2-thread ns>`, which `scripts/bench-vs-pinocchio.sh` collects.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -68,6 +69,8 @@ fn main() {
             1e3 * t2,
             t1 / t2
         );
+        // for scripts/bench-vs-pinocchio.sh: the pair in ns
+        println!("pair {:.0} {:.0}", 1e9 * t1, 1e9 * t2);
         ratios.push(t1 / t2);
         one.push(t1);
         two.push(t2);

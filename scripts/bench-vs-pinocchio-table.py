@@ -140,13 +140,20 @@ for key, goal_ns, what in (
         f"| `{key}` ({what}) | {fmt_time(m)} ({fmt_time(lo)}–{fmt_time(hi)}) | "
         f"≤ {fmt_time(goal_ns)}: {verdict(m, goal_ns)} |"
     )
-one, two = "run_batch/16_runs_1_thread", "run_batch/16_runs_2_threads"
-if all(one in h and two in h for h in hf):
-    speed = [h[one] / h[two] for h in hf]
-    m, lo, hi = spread(speed)
+# run_batch: pairs of (1-thread, 2-thread) batch times from benches/batch_speedup.rs, every
+# pair measured back to back (the order alternating), over all rounds
+pairs = []
+for f in sorted(out.glob("batch-baseline-*.txt")):
+    for line in f.read_text().split("\n"):
+        if line.strip():
+            t1, t2 = map(float, line.split())
+            pairs.append((t1, t2))
+if pairs:
+    m, lo, hi = spread([a / b for a, b in pairs])
     lines.append(
-        f"| `run_batch` of 16 paper runs, 2 threads vs 1: {fmt_time(statistics.median(h[one] for h in hf))} → "
-        f"{fmt_time(statistics.median(h[two] for h in hf))} | speed-up {m:.2f}× ({lo:.2f}–{hi:.2f}) | "
+        f"| `run_batch` of 16 paper runs, 2 threads vs 1 ({len(pairs)} back-to-back pairs, "
+        f"`benches/batch_speedup.rs`): {fmt_time(statistics.median(a for a, _ in pairs))} → "
+        f"{fmt_time(statistics.median(b for _, b in pairs))} | speed-up {m:.2f}× ({lo:.2f}–{hi:.2f}) | "
         f"≥ 1.8×: {verdict(m, 1.8, above=True)} |"
     )
 print("\n".join(lines))

@@ -107,7 +107,7 @@ build_pin "$OUT/pin-bench-baseline"
 # hfmc's criterion benches (baseline: cargo's default x86-64 target), built once; the rounds
 # run these executables directly, so that an edit of the sources during the run cannot
 # rebuild hfmc between two benchmarks of one table
-BENCHES=(dynamics control simulate batch)
+BENCHES=(dynamics control simulate batch_speedup)
 bench_exes() { # $1 = target dir; prints "name path" per bench; RUSTFLAGS from the caller
   CARGO_TARGET_DIR=$1 cargo bench --no-run --message-format=json "${BENCHES[@]/#/--bench=}" |
     "$VENV/bin/python" -c '
@@ -129,9 +129,15 @@ fi
 run_hfmc() { # $1 = variant, $2 = round, $3 = target dir
   local variant=$1 round=$2 tdir=$3 b
   for b in "${BENCHES[@]}"; do
+    if [ "$b" = batch_speedup ]; then
+      # run_batch's 2-thread speed-up: alternating 1- and 2-thread batches (not criterion)
+      HFMC_ROUNDS=5 "${EXE[$variant/$b]}" --bench | tee /dev/stderr |
+        awk '/^pair / {print $2, $3}' >"$OUT/batch-$variant-$round.txt"
+      continue
+    fi
     local flags=(--warm-up-time 0.3 --measurement-time 1 --noplot)
     case "$b" in
-      simulate|batch) flags=(--warm-up-time 0.3 --measurement-time 2 --sample-size 10 --noplot) ;;
+      simulate) flags=(--warm-up-time 0.3 --measurement-time 2 --sample-size 10 --noplot) ;;
     esac
     # as cargo bench runs it: from the package root, criterion's output under the target dir
     CARGO_TARGET_DIR=$tdir "${EXE[$variant/$b]}" --bench "${flags[@]}" >&2
