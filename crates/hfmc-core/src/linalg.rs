@@ -42,8 +42,8 @@ fn cholesky_column<const N: usize, const J: usize>(
     let d = d.sqrt();
     col[J] = d;
     let inv = 1.0 / d;
-    for i in J + 1..N {
-        col[i] *= inv;
+    for x in &mut col[J + 1..] {
+        *x *= inv;
     }
     for x in &mut col[..J] {
         *x = 0.0;
