@@ -346,8 +346,14 @@ def test_errors_carry_the_rust_message(robot) -> None:
 
 
 def test_stubs_match_module(tmp_path) -> None:
+    # the one run of stubtest in scripts/test-all.sh: under CI a missing mypy fails
     if importlib.util.find_spec("mypy") is None:
-        pytest.skip("mypy is not installed: pip install mypy to check _hfmc.pyi with mypy.stubtest")
+        from conftest import running_in_ci
+
+        reason = "mypy is not installed: pip install mypy to check _hfmc.pyi with mypy.stubtest"
+        if running_in_ci():
+            pytest.fail(f"CI=true and {reason}", pytrace=False)
+        pytest.skip(reason)
     env = dict(os.environ, MYPY_CACHE_DIR=str(tmp_path / "mypy_cache"))
     result = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "hfmc"],
