@@ -259,6 +259,19 @@ fn decoupled_loops_35_36_with_torques_34() {
             .unwrap();
         let lhs = -c.cd.lambda().unwrap() + cl;
         assert!((&lhs - &tau_l).amax() < TOL * amax(&tau_l), "(36)");
+        // an `out` of the wrong length is a typed error naming it, not a panic
+        let mut wrong = DVector::zeros(m + 1);
+        match c.sys.c_lambda_qdot_plus_n_lambda(&mut c.cd, &mut wrong) {
+            Err(hfmc_core::Error::DimensionMismatch {
+                what,
+                expected,
+                got,
+            }) => {
+                assert!(what.contains("out"), "{what}");
+                assert_eq!((expected, got), (m, m + 1));
+            }
+            other => panic!("a wrong-sized out gave {other:?}"),
+        }
         // q̈ = B_u ü + Ḃ_u u̇
         let rec = &pd.b_u * &udd + &pd.b_u_dot_u_dot;
         assert!((rec - c.cd.qdd().unwrap()).amax() < TOL * amax(c.cd.qdd().unwrap()));
