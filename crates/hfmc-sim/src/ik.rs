@@ -522,6 +522,15 @@ impl IkSolver {
         result
     }
 
+    /// After a successful [`solve`](Self::solve): `J` at the returned `q` and the model
+    /// and data whose forward kinematics are at that `q` (the returned `q` is always the
+    /// last one whose error was evaluated: the initial seed or the last accepted trial), so
+    /// a caller can take `J` and `J̇ q̇` from the poses without recomputing them. Not
+    /// meaningful after a failed solve.
+    pub(crate) fn solution_kinematics(&mut self) -> (&Matrix6xX<f64>, &Model, &mut Data) {
+        (&self.jac, &self.model, &mut self.data)
+    }
+
     /// Factorises the current `self.jac` for [`Self::solve_rates`].
     fn factor_jac(&mut self) -> Result<()> {
         let n = self.n;
@@ -641,6 +650,12 @@ impl IkSolver {
     /// `σ_min` of a Jacobian `j` (6×n) of this solver's frame, computed as
     /// [`sigma_min`](Self::sigma_min) does at the `q` where `j` was evaluated.
     pub fn sigma_min_of(&mut self, j: &nalgebra::DMatrix<f64>) -> f64 {
+        self.jac.copy_from(j);
+        self.sigma_min_of_jac()
+    }
+
+    /// [`sigma_min_of`](Self::sigma_min_of) for a `Matrix6xX` (no conversion).
+    pub(crate) fn sigma_min_of_jacobian(&mut self, j: &Matrix6xX<f64>) -> f64 {
         self.jac.copy_from(j);
         self.sigma_min_of_jac()
     }

@@ -22,7 +22,7 @@
 //! Refusals, naming the time: a pose Newton cannot reach ([`Error::PathUnreachable`]: the
 //! path leaves the workspace) and `σ_min(J)` below the limit ([`Error::SingularPath`]).
 
-use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
+use nalgebra::{DMatrix, Matrix6, Matrix6xX, Vector6};
 
 use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot, frame_jdot_qdot_from_poses};
 use hfmc_core::{Data, FrameId, Model};
@@ -72,51 +72,97 @@ pub struct PathJointReference {
     duration: f64,
 }
 
-/// Workspace of the reference dynamics.
+/// Workspace of the reference dynamics: `J`, `J_W⁺` at one `q` and the buffers of a knot,
+/// all allocated once.
 struct Dynamics<'a> {
     model: &'a Model,
     frame: FrameId,
     data: Data,
     n: usize,
-    winv: DVector<f64>,
-    rest: Option<DVector<f64>>,
+    winv: Vec<f64>,
+    rest: Option<Vec<f64>>,
     kp: f64,
     kd: f64,
-    /// `(q, J(q), J_W⁺(q))` of the last [`Self::jacobian_pinv`]: a knot asks for them at
-    /// the same `q` three times (velocity projection, `q̈`, `σ_min`).
-    cache: Option<(Vec<f64>, DMatrix<f64>, DMatrix<f64>)>,
+    /// `J` at `jq` (when `j_valid`).
+    j: Matrix6xX<f64>,
+    /// `J_W⁺` at `jq`, n×6 row by row: `p[6 c + b]`.
+    p: Vec<f64>,
+    /// The `q` of `j` and `p`: a knot asks for them at the same `q` several times
+    /// (velocity projection, `q̈`, `σ_min`).
+    jq: Vec<f64>,
+    j_valid: bool,
     /// The `q` of the forward kinematics held in `data` (written by every
-    /// [`Self::jacobian`]): `J̇ q̇` at that `q` reuses its poses.
+    /// [`Self::set_jacobian_at`]): `J̇ q̇` at that `q` reuses its poses.
     fk_q: Vec<f64>,
+    fk_valid: bool,
+    /// The null-space pull (n).
+    pull: Vec<f64>,
+    /// The smallest singular value's state (see [`SigmaMin`]).
+    sigma: SigmaMin,
+}
+
+/// `y_c = Σ_b A[c, b] x_b` for the n×6 row-by-row `a`, summed in the order of nalgebra's
+/// matrix–vector product (`b = 0, 1, …`), so that the values are those of `&A * x`.
+#[inline]
+fn mul_n6(a: &[f64], x: &[f64; 6], c: usize) -> f64 {
+    let r = &a[6 * c..6 * c + 6];
+    let mut s = r[0] * x[0];
+    for b in 1..6 {
+        s = r[b] * x[b] + s;
+    }
+    s
+}
+
+/// `y = J x` (6) for the 6×n `j`, in the order of nalgebra's matrix–vector product.
+#[inline]
+fn mul_j(j: &Matrix6xX<f64>, x: &[f64]) -> [f64; 6] {
+    let mut y = [0.0; 6];
+    for (r, yr) in y.iter_mut().enumerate() {
+        *yr = j[(r, 0)] * x[0];
+    }
+    for (c, xc) in x.iter().enumerate().skip(1) {
+        for (r, yr) in y.iter_mut().enumerate() {
+            *yr = j[(r, c)] * xc + *yr;
+        }
+    }
+    y
 }
 
 impl Dynamics<'_> {
-    /// `J` at `q`.
-    fn jacobian(&mut self, q: &[f64]) -> Result<DMatrix<f64>> {
-        self.fk_q.clear();
-        let j = frame_jacobian(self.model, &mut self.data, q, self.frame)?;
-        let j = DMatrix::from_iterator(6, self.n, j.iter().copied());
-        self.fk_q.extend_from_slice(q);
-        Ok(j)
-    }
-
-    /// `(J, J_W⁺)` at `q`, from the cache when `q` is the last one asked for (the same
-    /// values: both are functions of `q` alone).
-    fn jacobian_pinv(&mut self, q: &[f64], t: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-        if let Some((cq, j, p)) = &self.cache
-            && cq.as_slice() == q
-        {
-            return Ok((j.clone(), p.clone()));
+    /// `J`, `J_W⁺` at `q` into `j`, `p` (nothing to do when they are at `q` already: both
+    /// are functions of `q` alone); the forward kinematics in `data` are at `q` after a
+    /// recomputation.
+    fn set_jacobian_at(&mut self, q: &[f64], t: f64) -> Result<()> {
+        if self.j_valid && self.jq.as_slice() == q {
+            return Ok(());
         }
-        let j = self.jacobian(q)?;
-        let p = self.pinv(&j, t)?;
-        self.cache = Some((q.to_vec(), j.clone(), p.clone()));
-        Ok((j, p))
+        self.j_valid = false;
+        self.fk_valid = false;
+        let j = frame_jacobian(self.model, &mut self.data, q, self.frame)?;
+        self.j.copy_from(j);
+        self.fk_q.copy_from_slice(q);
+        self.fk_valid = true;
+        self.jq.copy_from_slice(q);
+        self.pinv(t)?;
+        self.j_valid = true;
+        Ok(())
     }
 
-    /// `J_W⁺` (n×6).
-    fn pinv(&self, j: &DMatrix<f64>, t: f64) -> Result<DMatrix<f64>> {
+    /// `J` at `q` given (from the IK solver's last iterate), and `J_W⁺` from it; `data`'s
+    /// forward kinematics are not at `q`.
+    fn set_jacobian(&mut self, q: &[f64], j: &Matrix6xX<f64>, t: f64) -> Result<()> {
+        self.j_valid = false;
+        self.j.copy_from(j);
+        self.jq.copy_from_slice(q);
+        self.pinv(t)?;
+        self.j_valid = true;
+        Ok(())
+    }
+
+    /// `J_W⁺` (n×6) of `self.j` into `self.p`.
+    fn pinv(&mut self, t: f64) -> Result<()> {
         let n = self.n;
+        let j = &self.j;
         // a rank-deficient J: σ_min(J) = 0 to working precision
         let singular = || Error::SingularPath {
             t,
@@ -142,68 +188,112 @@ impl Dynamics<'_> {
                 }
             }
             let chol = g.cholesky().ok_or_else(singular)?;
-            let mut p = DMatrix::zeros(n, 6);
             for c in 0..n {
                 let mut x = Vector6::from_iterator(j.column(c).iter().copied());
                 chol.solve_mut(&mut x);
                 for b in 0..6 {
-                    p[(c, b)] = self.winv[c] * x[b];
+                    self.p[6 * c + b] = self.winv[c] * x[b];
                 }
             }
-            Ok(p)
         } else {
-            let g = j.transpose() * j;
+            // the least-squares inverse (JᵀJ)⁻¹Jᵀ (n < 6: set-up of a gantry, not a hot
+            // path)
+            let jd = DMatrix::from_iterator(6, n, j.iter().copied());
+            let g = jd.transpose() * &jd;
             let chol = g.cholesky().ok_or_else(singular)?;
-            Ok(chol.solve(&j.transpose()))
+            let p = chol.solve(&jd.transpose());
+            for c in 0..n {
+                for b in 0..6 {
+                    self.p[6 * c + b] = p[(c, b)];
+                }
+            }
         }
+        Ok(())
     }
 
-    /// `q̈` of the reference dynamics at `(q, q̇)` for the path sample `s`.
-    fn qdd(&mut self, t: f64, s: &PoseSample, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
-        let n = self.n;
-        let (j, p) = self.jacobian_pinv(q, t)?;
-        // J̇ q̇ from the poses `jacobian` left in `data` when they are at this q
-        let jdqd = if self.fk_q.as_slice() == q {
-            frame_jdot_qdot_from_poses(self.model, &mut self.data, qd, self.frame)?
+    /// `J̇ q̇` at `(q, q̇)`, from the poses in `data` when they are at `q`.
+    fn jdot_qdot(&mut self, q: &[f64], qd: &[f64]) -> Result<Vector6<f64>> {
+        if self.fk_valid && self.fk_q.as_slice() == q {
+            Ok(frame_jdot_qdot_from_poses(
+                self.model,
+                &mut self.data,
+                qd,
+                self.frame,
+            )?)
         } else {
-            self.fk_q.clear();
+            self.fk_valid = false;
             let a = frame_jdot_qdot(self.model, &mut self.data, q, qd, self.frame)?;
-            self.fk_q.extend_from_slice(q);
-            a
-        };
-        let b: Vector6<f64> = s.twist_dot.to_vector() - jdqd;
-        let mut a = &p * DVector::from_column_slice(b.as_slice());
-        if n > 6 {
-            let qv = DVector::from_column_slice(q);
-            let qdv = DVector::from_column_slice(qd);
-            let pull = match &self.rest {
-                Some(r) => (r - &qv) * self.kp - &qdv * self.kd,
-                None => -&qdv * self.kd,
-            };
-            // N_W pull = pull − J_W⁺ J pull
-            let jp = &j * &pull;
-            a += &pull - &p * jp;
+            self.fk_q.copy_from_slice(q);
+            self.fk_valid = true;
+            Ok(a)
         }
-        Ok(a)
     }
 
-    /// Projects `qd` on `J q̇ = V` (keeping its null-space part); for n < 6 checks the twist
-    /// is reachable.
-    fn project_velocity(
+    /// `q̈` of the reference dynamics at `(q, q̇)` for the path sample `s` into `out`.
+    fn qdd(
         &mut self,
         t: f64,
         s: &PoseSample,
         q: &[f64],
-        qd: &mut [f64],
+        qd: &[f64],
+        out: &mut [f64],
     ) -> Result<()> {
-        let (j, p) = self.jacobian_pinv(q, t)?;
-        let v = DVector::from_column_slice(s.twist.to_vector().as_slice());
-        let qdv = DVector::from_column_slice(qd);
-        let r = &v - &j * &qdv;
-        let new = qdv + &p * &r;
+        self.set_jacobian_at(q, t)?;
+        let jdqd = self.jdot_qdot(q, qd)?;
+        self.accel(s, q, qd, &jdqd, out);
+        Ok(())
+    }
+
+    /// `q̈` from `J`, `J_W⁺` (at `q`) and `J̇ q̇` into `out`.
+    fn accel(
+        &mut self,
+        s: &PoseSample,
+        q: &[f64],
+        qd: &[f64],
+        jdqd: &Vector6<f64>,
+        out: &mut [f64],
+    ) {
+        let n = self.n;
+        let b: Vector6<f64> = s.twist_dot.to_vector() - jdqd;
+        let b: [f64; 6] = b.into();
+        for (c, o) in out.iter_mut().enumerate() {
+            *o = mul_n6(&self.p, &b, c);
+        }
+        if n > 6 {
+            match &self.rest {
+                Some(r) => {
+                    for i in 0..n {
+                        self.pull[i] = (r[i] - q[i]) * self.kp - qd[i] * self.kd;
+                    }
+                }
+                None => {
+                    for i in 0..n {
+                        self.pull[i] = -qd[i] * self.kd;
+                    }
+                }
+            }
+            // N_W pull = pull − J_W⁺ J pull
+            let jp = mul_j(&self.j, &self.pull);
+            for (c, o) in out.iter_mut().enumerate() {
+                *o += self.pull[c] - mul_n6(&self.p, &jp, c);
+            }
+        }
+    }
+
+    /// Projects `qd` on `J q̇ = V` (keeping its null-space part) with `J`, `J_W⁺` at `q`;
+    /// for n < 6 checks the twist is reachable.
+    fn project_velocity(&mut self, t: f64, s: &PoseSample, qd: &mut [f64]) -> Result<()> {
+        let v: [f64; 6] = s.twist.to_vector().into();
+        let jqd = mul_j(&self.j, qd);
+        let r: [f64; 6] = std::array::from_fn(|a| v[a] - jqd[a]);
+        for (c, x) in qd.iter_mut().enumerate() {
+            *x += mul_n6(&self.p, &r, c);
+        }
         if self.n < 6 {
-            let res = (&v - &j * &new).amax();
-            if res > 1e-9 * (1.0 + v.amax()) {
+            let jn = mul_j(&self.j, qd);
+            let res = (0..6).fold(0.0f64, |m, a| m.max((v[a] - jn[a]).abs()));
+            let vmax = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if res > 1e-9 * (1.0 + vmax) {
                 return Err(Error::PathUnreachable {
                     t,
                     residual: res,
@@ -214,8 +304,184 @@ impl Dynamics<'_> {
                 });
             }
         }
-        qd.copy_from_slice(new.as_slice());
         Ok(())
+    }
+}
+
+/// `σ_min(J)` at the knots, for n ≥ 6 without a full SVD where that is exact enough.
+///
+/// The left singular vector `u` of `σ_min` is the eigenvector of the smallest eigenvalue
+/// of `G = J Jᵀ` (6×6). It changes little from knot to knot, so inverse iteration on
+/// `G − μI` (shift `μ` just below the last knot's `σ_min²`, unshifted if that is not
+/// positive definite) from the last knot's `u` converges in a few steps; the first knot
+/// starts from the eigenvector of a symmetric eigen-decomposition. The value is then
+/// taken from `J` itself, `σ = ‖Jᵀx‖` for the unit iterate `x` (no squaring: `σ ≥ σ_min`
+/// and `σ² − σ_min² ≤ (λ_max − λ_min) sin²θ`, `θ` the angle between `x` and `u`), and it
+/// is accepted only with a bound on that error: `λ₂(G) ≥ ν` is certified by the inertia
+/// of an `LDLᵀ` factorisation of `G − νI` (exactly one negative pivot, Sylvester's law,
+/// less the factorisation's backward error), so `sin θ ≤ (‖Gx − ρx‖ + δ)/(ν − ρ)`
+/// (Davis–Kahan, `δ` the rounding of `G`), and `x` is accepted when
+/// `tr(G) sin²θ / ρ ≤ 1e-14` (`σ` exact to ~5e-15 relative besides the rounding of
+/// `‖Jᵀx‖`, of the order of an SVD's own). Otherwise, and for n < 6, the SVD of `J`.
+#[derive(Clone, Debug, Default)]
+struct SigmaMin {
+    /// The last knot's unit `x` (when `warm`) and its `ρ = xᵀGx`.
+    u: [f64; 6],
+    rho: f64,
+    warm: bool,
+}
+
+/// Number of negative pivots of the `LDLᵀ` factorisation (no pivoting) of the symmetric
+/// `m` and a bound on its backward error (the eigenvalues are those of `m + E`, `‖E‖₂ ≤`
+/// the bound); `None` if a pivot is too small to decide.
+fn negative_pivots(m: &Matrix6<f64>, scale: f64) -> Option<(usize, f64)> {
+    let mut l = [[0.0f64; 6]; 6];
+    let mut d = [0.0f64; 6];
+    let mut neg = 0;
+    let mut err = 0.0;
+    for k in 0..6 {
+        let mut dk = m[(k, k)];
+        for jj in 0..k {
+            dk -= l[k][jj] * l[k][jj] * d[jj];
+        }
+        if !(dk.abs() > 1e-10 * scale) {
+            return None;
+        }
+        d[k] = dk;
+        if dk < 0.0 {
+            neg += 1;
+        }
+        l[k][k] = 1.0;
+        let mut lmax = 1.0f64;
+        for i in k + 1..6 {
+            let mut s = m[(i, k)];
+            for jj in 0..k {
+                s -= l[i][jj] * l[k][jj] * d[jj];
+            }
+            let x = s / dk;
+            if !x.is_finite() {
+                return None;
+            }
+            l[i][k] = x;
+            lmax = lmax.max(x.abs());
+        }
+        // |E| ≤ γ |L||D||Lᵀ| (γ = 7u for 6×6, rounded up), ‖·‖₂ ≤ 6 max entry
+        err += dk.abs() * lmax * lmax;
+    }
+    Some((neg, 6.0 * 8.0 * f64::EPSILON * err))
+}
+
+impl SigmaMin {
+    /// `σ_min(j)` (see the type's docs).
+    fn of(&mut self, j: &Matrix6xX<f64>, ik: &mut IkSolver) -> f64 {
+        let n = j.ncols();
+        if n < 6 {
+            return ik.sigma_min_of_jacobian(j);
+        }
+        if let Some(s) = self.fast(j) {
+            return s;
+        }
+        self.warm = false;
+        if n == 6 {
+            Matrix6::from_fn(|r, c| j[(r, c)]).singular_values().min()
+        } else {
+            j.clone().singular_values().min()
+        }
+    }
+
+    fn fast(&mut self, j: &Matrix6xX<f64>) -> Option<f64> {
+        let n = j.ncols();
+        let mut g = Matrix6::<f64>::zeros();
+        for c in 0..n {
+            let col = j.column(c);
+            for b in 0..6 {
+                let x = col[b];
+                for a in b..6 {
+                    g[(a, b)] += col[a] * x;
+                }
+            }
+        }
+        for b in 0..6 {
+            for a in b + 1..6 {
+                g[(b, a)] = g[(a, b)];
+            }
+        }
+        let tr = g.trace();
+        if !(tr.is_finite() && tr > 0.0) {
+            return None;
+        }
+        // ‖Ĝ − J Jᵀ‖₂ ≤ n u tr(G) (rounded up), and the residual's own rounding
+        let delta = 2.0 * (n as f64 + 2.0) * f64::EPSILON * tr;
+        let mut x = if self.warm {
+            Vector6::from(self.u)
+        } else {
+            let e = g.symmetric_eigen();
+            e.eigenvectors.column(e.eigenvalues.imin()).into_owned()
+        };
+        let shifted = if self.warm {
+            (g - Matrix6::identity() * (0.98 * self.rho)).cholesky()
+        } else {
+            None
+        };
+        let chol = match shifted {
+            Some(c) => c,
+            None => g.cholesky()?,
+        };
+        let nx = x.norm();
+        if !(nx.is_finite() && nx > 0.0) {
+            return None;
+        }
+        x /= nx;
+        let mut nu: Option<f64> = None;
+        for _ in 0..30 {
+            chol.solve_mut(&mut x);
+            let nx = x.norm();
+            if !(nx.is_finite() && nx > 0.0) {
+                return None;
+            }
+            x /= nx;
+            let gx = g * x;
+            let rho = x.dot(&gx);
+            let r = (gx - x * rho).norm();
+            if !(rho > 0.0 && r <= 1e-3 * rho) {
+                continue;
+            }
+            let nu = match nu {
+                Some(v) => v,
+                None => {
+                    // the largest candidate ν with exactly one eigenvalue of G below it
+                    let mut found = None;
+                    for f in [16.0, 4.0, 1.5, 1.1] {
+                        let v = f * rho;
+                        if let Some((1, err)) = negative_pivots(&(g - Matrix6::identity() * v), tr)
+                        {
+                            found = Some(v - err);
+                            break;
+                        }
+                    }
+                    let v = found?;
+                    nu = Some(v);
+                    v
+                }
+            };
+            let gap = nu - rho - delta;
+            if !(gap > 0.0) {
+                return None;
+            }
+            let sin = (r + delta) / gap;
+            if tr * sin * sin <= 1e-14 * rho {
+                self.u = x.into();
+                self.rho = rho;
+                self.warm = true;
+                let mut s2 = 0.0;
+                for c in 0..n {
+                    let v = j.column(c).dot(&x);
+                    s2 += v * v;
+                }
+                return Some(s2.sqrt());
+            }
+        }
+        None
     }
 }
 
@@ -293,14 +559,14 @@ impl PathJointReference {
                     }
                     .into());
                 }
-                DVector::from_iterator(n, w.iter().map(|x| 1.0 / x))
+                w.iter().map(|x| 1.0 / x).collect()
             }
-            None => DVector::from_element(n, 1.0),
+            None => vec![1.0; n],
         };
         let rest = match rest {
             Some(r) => {
                 hfmc_core::error::check_vector("rest_posture", r, n)?;
-                Some(DVector::from_column_slice(r))
+                Some(r.to_vec())
             }
             None => None,
         };
@@ -325,8 +591,14 @@ impl PathJointReference {
             rest,
             kp: options.null_kp,
             kd,
-            cache: None,
-            fk_q: Vec::with_capacity(n),
+            j: Matrix6xX::zeros(n),
+            p: vec![0.0; 6 * n],
+            jq: vec![0.0; n],
+            j_valid: false,
+            fk_q: vec![0.0; n],
+            fk_valid: false,
+            pull: vec![0.0; n],
+            sigma: SigmaMin::default(),
         };
         // q(0): damped Newton from the seed, then (n > 6) drawn to the rest posture
         let s0 = path.eval(0.0)?;
@@ -336,12 +608,19 @@ impl PathJointReference {
         if n > 6
             && let Some(r) = dynamics.rest.clone()
         {
+            let mut d = vec![0.0; n];
+            let mut step = vec![0.0; n];
             for _ in 0..200 {
-                let j = dynamics.jacobian(&q)?;
-                let p = dynamics.pinv(&j, 0.0)?;
-                let d = &r - DVector::from_column_slice(&q);
-                let step = &d - &p * (&j * &d);
-                if step.amax() < 1e-12 {
+                dynamics.set_jacobian_at(&q, 0.0)?;
+                for i in 0..n {
+                    d[i] = r[i] - q[i];
+                }
+                // step = d − J_W⁺ J d
+                let jd = mul_j(&dynamics.j, &d);
+                for (c, s) in step.iter_mut().enumerate() {
+                    *s = d[c] - mul_n6(&dynamics.p, &jd, c);
+                }
+                if step.iter().fold(0.0f64, |m, x| m.max(x.abs())) < 1e-12 {
                     break;
                 }
                 for (qi, si) in q.iter_mut().zip(step.iter()) {
@@ -353,7 +632,8 @@ impl PathJointReference {
         }
         ik.set_options(IkOptions::tracking())?;
         let mut qd = vec![0.0; n];
-        dynamics.project_velocity(0.0, &s0, &q, &mut qd)?;
+        dynamics.set_jacobian_at(&q, 0.0)?;
+        dynamics.project_velocity(0.0, &s0, &mut qd)?;
         // knots: [0, breakpoints (twice), T], pieces cut into equal steps ≤ grid_step
         let mut pieces = vec![0.0];
         pieces.extend(
@@ -363,28 +643,38 @@ impl PathJointReference {
                 .filter(|&b| b > 0.0 && b < duration),
         );
         pieces.push(duration);
+        let t_last = t_stop.clamp(0.0, duration);
+        let capacity = ((t_last / options.grid_step).ceil() as usize)
+            .saturating_add(2 * pieces.len() + 2)
+            .min(1 << 24);
         let mut out = Self {
             n,
-            knots: Vec::new(),
-            q: Vec::new(),
-            qd: Vec::new(),
-            qdd: Vec::new(),
-            sigma: Vec::new(),
+            knots: Vec::with_capacity(capacity),
+            q: Vec::with_capacity(capacity * n),
+            qd: Vec::with_capacity(capacity * n),
+            qdd: Vec::with_capacity(capacity * n),
+            sigma: Vec::with_capacity(capacity),
             duration,
         };
-        // a knot at t with the path's sample `s` there
-        let push = |out: &mut Self,
-                    dyn_: &mut Dynamics,
-                    ik: &mut IkSolver,
-                    t: f64,
-                    s: &PoseSample,
-                    q: &[f64],
-                    qd: &[f64]|
-         -> Result<()> {
-            let a = dyn_.qdd(t, s, q, qd)?;
-            // J(q) of the q̈ just computed
-            let (j, _) = dyn_.jacobian_pinv(q, t)?;
-            let sigma = ik.sigma_min_of(&j);
+        // a knot at t with the path's sample `s` there: `J`, `J_W⁺` are at `q` and
+        // `jdqd` is `J̇ q̇` at `(q, q̇)`; `sigma`: `σ_min(J)` when known (a second knot at
+        // the same `q`, the right limit at a breakpoint)
+        let mut acc = vec![0.0; n];
+        let mut push = |out: &mut Self,
+                        dyn_: &mut Dynamics,
+                        ik: &mut IkSolver,
+                        t: f64,
+                        s: &PoseSample,
+                        q: &[f64],
+                        qd: &[f64],
+                        jdqd: &Vector6<f64>,
+                        sigma: Option<f64>|
+         -> Result<f64> {
+            dyn_.accel(s, q, qd, jdqd, &mut acc);
+            let sigma = match sigma {
+                Some(s) => s,
+                None => dyn_.sigma.of(&dyn_.j, ik),
+            };
             if sigma < options.min_sigma {
                 return Err(Error::SingularPath {
                     t,
@@ -395,12 +685,34 @@ impl PathJointReference {
             out.knots.push(t);
             out.q.extend_from_slice(q);
             out.qd.extend_from_slice(qd);
-            out.qdd.extend_from_slice(a.as_slice());
+            out.qdd.extend_from_slice(&acc);
             out.sigma.push(sigma);
-            Ok(())
+            Ok(sigma)
         };
-        push(&mut out, &mut dynamics, &mut ik, 0.0, &s0, &q, &qd)?;
+        let jdqd0 = dynamics.jdot_qdot(&q, &qd)?;
+        push(
+            &mut out,
+            &mut dynamics,
+            &mut ik,
+            0.0,
+            &s0,
+            &q,
+            &qd,
+            &jdqd0,
+            None,
+        )?;
         let nn = n;
+        // the RK4 stages (n each)
+        let mut k1v = vec![0.0; n];
+        let mut k1a = vec![0.0; n];
+        let (mut q2, mut v2, mut k2a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut q3, mut v3, mut k3a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut q4, mut v4, mut k4a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let add = |y: &mut [f64], x: &[f64], d: &[f64], c: f64| {
+            for ((y, a), b) in y.iter_mut().zip(x).zip(d) {
+                *y = a + c * b;
+            }
+        };
         'pieces: for (pi, w) in pieces.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
             let steps = (((b - a) / options.grid_step) - 1e-9).ceil().max(1.0) as usize;
@@ -419,43 +731,76 @@ impl PathJointReference {
                 let t_half = t0 + 0.5 * h;
                 let s_half = sample(path, t_half, false)?;
                 let s1 = sample(path, t1, true)?;
-                let add = |x: &[f64], d: &[f64], c: f64| -> Vec<f64> {
-                    x.iter().zip(d).map(|(a, b)| a + c * b).collect()
-                };
-                let k1v = qd.clone();
+                k1v.copy_from_slice(&qd);
                 // the stage at t0 is the q̈ just stored with the knot at t0 (the same path
                 // sample, right limit, and the same projected (q, q̇)): reuse it
-                let k1a = DVector::from_column_slice(&out.qdd[out.qdd.len() - nn..]);
-                let q2 = add(&q, &k1v, 0.5 * h);
-                let v2 = add(&qd, k1a.as_slice(), 0.5 * h);
-                let k2a = dynamics.qdd(t_half, &s_half, &q2, &v2)?;
-                let q3 = add(&q, &v2, 0.5 * h);
-                let v3 = add(&qd, k2a.as_slice(), 0.5 * h);
-                let k3a = dynamics.qdd(t_half, &s_half, &q3, &v3)?;
-                let q4 = add(&q, &v3, h);
-                let v4 = add(&qd, k3a.as_slice(), h);
-                let k4a = dynamics.qdd(t1, &s1, &q4, &v4)?;
+                k1a.copy_from_slice(&out.qdd[out.qdd.len() - nn..]);
+                add(&mut q2, &q, &k1v, 0.5 * h);
+                add(&mut v2, &qd, &k1a, 0.5 * h);
+                dynamics.qdd(t_half, &s_half, &q2, &v2, &mut k2a)?;
+                add(&mut q3, &q, &v2, 0.5 * h);
+                add(&mut v3, &qd, &k2a, 0.5 * h);
+                dynamics.qdd(t_half, &s_half, &q3, &v3, &mut k3a)?;
+                add(&mut q4, &q, &v3, h);
+                add(&mut v4, &qd, &k3a, h);
+                dynamics.qdd(t1, &s1, &q4, &v4, &mut k4a)?;
                 for i in 0..nn {
                     q[i] += h / 6.0 * (k1v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
                     qd[i] += h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i]);
                 }
-                // project on the path's pose and twist at t1
+                // project on the path's pose and twist at t1: Newton leaves J and the
+                // forward kinematics at its solution, which the velocity projection,
+                // the knot's q̈ (J̇ q̇ from those poses) and σ_min use
                 ik.solve(&s1.pose, &mut q).map_err(|e| unreachable(t1, e))?;
-                dynamics.project_velocity(t1, &s1, &q, &mut qd)?;
+                let (j_sol, ik_model, ik_data) = ik.solution_kinematics();
+                dynamics.set_jacobian(&q, j_sol, t1)?;
+                dynamics.project_velocity(t1, &s1, &mut qd)?;
+                let jdqd = frame_jdot_qdot_from_poses(ik_model, ik_data, &qd, frame)?;
                 let last_of_piece = k == steps && pi + 2 < pieces.len();
                 // the knot's sample: the left limit at the end of a piece, else the value
                 // at t1 (the same as s1 unless t1 is a breakpoint, such as the path's end)
                 let at_breakpoint = t1 > 0.0 && path.breakpoints().contains(&t1);
-                if last_of_piece || !at_breakpoint {
-                    push(&mut out, &mut dynamics, &mut ik, t1, &s1, &q, &qd)?;
+                let sigma = if last_of_piece || !at_breakpoint {
+                    push(
+                        &mut out,
+                        &mut dynamics,
+                        &mut ik,
+                        t1,
+                        &s1,
+                        &q,
+                        &qd,
+                        &jdqd,
+                        None,
+                    )?
                 } else {
                     let s = sample(path, t1, false)?;
-                    push(&mut out, &mut dynamics, &mut ik, t1, &s, &q, &qd)?;
-                }
+                    push(
+                        &mut out,
+                        &mut dynamics,
+                        &mut ik,
+                        t1,
+                        &s,
+                        &q,
+                        &qd,
+                        &jdqd,
+                        None,
+                    )?
+                };
                 if last_of_piece {
-                    // the right limit at the breakpoint
+                    // the right limit at the breakpoint (the same q, q̇: the same J, J̇ q̇
+                    // and σ_min)
                     let s = sample(path, t1, false)?;
-                    push(&mut out, &mut dynamics, &mut ik, t1, &s, &q, &qd)?;
+                    push(
+                        &mut out,
+                        &mut dynamics,
+                        &mut ik,
+                        t1,
+                        &s,
+                        &q,
+                        &qd,
+                        &jdqd,
+                        Some(sigma),
+                    )?;
                 }
                 if t1 >= t_stop {
                     break 'pieces;
@@ -483,6 +828,12 @@ impl PathJointReference {
     /// `σ_min(J)` at the knots.
     pub fn knot_sigma_min(&self) -> &[f64] {
         &self.sigma
+    }
+
+    /// `(q, q̇, q̈)` at the knots, knot by knot (`n` values each per knot, in the order of
+    /// [`knots`](Self::knots)).
+    pub fn knot_states(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.q, &self.qd, &self.qdd)
     }
 
     /// `(t, σ_min(J))` at the knot where `σ_min` is smallest.
