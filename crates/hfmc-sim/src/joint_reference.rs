@@ -99,6 +99,10 @@ struct Dynamics<'a> {
     pull: Vec<f64>,
     /// The smallest singular value's state (see [`SigmaMin`]).
     sigma: SigmaMin,
+    /// All weights 1 (then `G = J W⁻¹ Jᵀ` of [`Self::pinv`] is `J Jᵀ`).
+    unweighted: bool,
+    /// `J Jᵀ` of the last [`Self::pinv`] when `unweighted` (n ≥ 6).
+    gram: Option<Matrix6<f64>>,
 }
 
 /// `y_c = Σ_b A[c, b] x_b` for the n×6 row-by-row `a`, summed in the order of nalgebra's
@@ -138,6 +142,7 @@ impl Dynamics<'_> {
         }
         self.j_valid = false;
         self.fk_valid = false;
+        self.gram = None;
         let j = frame_jacobian(self.model, &mut self.data, q, self.frame)?;
         self.j.copy_from(j);
         self.fk_q.copy_from_slice(q);
@@ -152,6 +157,7 @@ impl Dynamics<'_> {
     /// forward kinematics are not at `q`.
     fn set_jacobian(&mut self, q: &[f64], j: &Matrix6xX<f64>, t: f64) -> Result<()> {
         self.j_valid = false;
+        self.gram = None;
         self.j.copy_from(j);
         self.jq.copy_from_slice(q);
         self.pinv(t)?;
@@ -187,6 +193,8 @@ impl Dynamics<'_> {
                     g[(b, a)] = g[(a, b)];
                 }
             }
+            // unweighted, G is J Jᵀ as σ_min forms it (the same sums): keep it
+            self.gram = if self.unweighted { Some(g) } else { None };
             let chol = g.cholesky().ok_or_else(singular)?;
             for c in 0..n {
                 let mut x = Vector6::from_iterator(j.column(c).iter().copied());
@@ -328,6 +336,8 @@ struct SigmaMin {
     /// The last knot's unit `x` (when `warm`) and its `ρ = xᵀGx`.
     u: [f64; 6],
     rho: f64,
+    /// `ν/ρ` of the last knot's certificate.
+    nu_ratio: f64,
     warm: bool,
 }
 
@@ -372,13 +382,14 @@ fn negative_pivots(m: &Matrix6<f64>, scale: f64) -> Option<(usize, f64)> {
 }
 
 impl SigmaMin {
-    /// `σ_min(j)` (see the type's docs).
-    fn of(&mut self, j: &Matrix6xX<f64>, ik: &mut IkSolver) -> f64 {
+    /// `σ_min(j)` (see the type's docs); `gram`: `j jᵀ` if known, summed as [`Self::fast`]
+    /// does.
+    fn of(&mut self, j: &Matrix6xX<f64>, gram: Option<&Matrix6<f64>>, ik: &mut IkSolver) -> f64 {
         let n = j.ncols();
         if n < 6 {
             return ik.sigma_min_of_jacobian(j);
         }
-        if let Some(s) = self.fast(j) {
+        if let Some(s) = self.fast(j, gram) {
             return s;
         }
         self.warm = false;
@@ -389,23 +400,29 @@ impl SigmaMin {
         }
     }
 
-    fn fast(&mut self, j: &Matrix6xX<f64>) -> Option<f64> {
+    fn fast(&mut self, j: &Matrix6xX<f64>, gram: Option<&Matrix6<f64>>) -> Option<f64> {
         let n = j.ncols();
-        let mut g = Matrix6::<f64>::zeros();
-        for c in 0..n {
-            let col = j.column(c);
-            for b in 0..6 {
-                let x = col[b];
-                for a in b..6 {
-                    g[(a, b)] += col[a] * x;
+        let g = match gram {
+            Some(g) => *g,
+            None => {
+                let mut g = Matrix6::<f64>::zeros();
+                for c in 0..n {
+                    let col = j.column(c);
+                    for b in 0..6 {
+                        let x = col[b];
+                        for a in b..6 {
+                            g[(a, b)] += col[a] * x;
+                        }
+                    }
                 }
+                for b in 0..6 {
+                    for a in b + 1..6 {
+                        g[(b, a)] = g[(a, b)];
+                    }
+                }
+                g
             }
-        }
-        for b in 0..6 {
-            for a in b + 1..6 {
-                g[(b, a)] = g[(a, b)];
-            }
-        }
+        };
         let tr = g.trace();
         if !(tr.is_finite() && tr > 0.0) {
             return None;
@@ -418,12 +435,17 @@ impl SigmaMin {
             let e = g.symmetric_eigen();
             e.eigenvectors.column(e.eigenvalues.imin()).into_owned()
         };
-        let shifted = if self.warm {
-            (g - Matrix6::identity() * (0.98 * self.rho)).cholesky()
-        } else {
-            None
-        };
-        let chol = match shifted {
+        // the shift: just below the last σ_min² (G − μI positive definite), else none
+        let mut chol = None;
+        if self.warm {
+            for f in [0.999, 0.99, 0.9] {
+                chol = (g - Matrix6::identity() * (f * self.rho)).cholesky();
+                if chol.is_some() {
+                    break;
+                }
+            }
+        }
+        let chol = match chol {
             Some(c) => c,
             None => g.cholesky()?,
         };
@@ -450,8 +472,17 @@ impl SigmaMin {
                 Some(v) => v,
                 None => {
                     // the largest candidate ν with exactly one eigenvalue of G below it
+                    // (from one step above the last knot's: it changes little)
                     let mut found = None;
-                    for f in [16.0, 4.0, 1.5, 1.1] {
+                    let top = if self.warm {
+                        1.6 * self.nu_ratio
+                    } else {
+                        f64::INFINITY
+                    };
+                    for f in [16.0, 8.0, 4.0, 2.0, 1.5, 1.25, 1.1, 1.05] {
+                        if f > top {
+                            continue;
+                        }
                         let v = f * rho;
                         if let Some((1, err)) = negative_pivots(&(g - Matrix6::identity() * v), tr)
                         {
@@ -470,6 +501,7 @@ impl SigmaMin {
             }
             let sin = (r + delta) / gap;
             if tr * sin * sin <= 1e-14 * rho {
+                self.nu_ratio = nu / rho;
                 self.u = x.into();
                 self.rho = rho;
                 self.warm = true;
@@ -599,6 +631,11 @@ impl PathJointReference {
             fk_valid: false,
             pull: vec![0.0; n],
             sigma: SigmaMin::default(),
+            unweighted: options
+                .weights
+                .as_ref()
+                .is_none_or(|w| w.iter().all(|&x| x == 1.0)),
+            gram: None,
         };
         // q(0): damped Newton from the seed, then (n > 6) drawn to the rest posture
         let s0 = path.eval(0.0)?;
@@ -673,7 +710,7 @@ impl PathJointReference {
             dyn_.accel(s, q, qd, jdqd, &mut acc);
             let sigma = match sigma {
                 Some(s) => s,
-                None => dyn_.sigma.of(&dyn_.j, ik),
+                None => dyn_.sigma.of(&dyn_.j, dyn_.gram.as_ref(), ik),
             };
             if sigma < options.min_sigma {
                 return Err(Error::SingularPath {
@@ -946,7 +983,67 @@ impl JointReferenceSource for PathJointReference {
 
 #[cfg(test)]
 mod tests {
-    use super::hermite5;
+    use super::{SigmaMin, hermite5};
+    use nalgebra::{DMatrix, Matrix6xX};
+
+    /// A deterministic orthogonal k×k matrix (QR of a pseudo-random one), rotating with `t`.
+    fn orthogonal(k: usize, seed: u64, t: f64) -> DMatrix<f64> {
+        let mut x = seed;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = DMatrix::from_fn(k, k, |_, _| next());
+        let b = DMatrix::from_fn(k, k, |_, _| next());
+        (a + b * t).qr().q()
+    }
+
+    /// σ_min of a sequence of Jacobian-like 6×n matrices `U diag(σ) Vᵀ` whose smallest two
+    /// singular values cross, become nearly equal, and whose condition reaches 1e4, against
+    /// nalgebra's SVD: the fast path must be exact to 1e-12 relative whenever it answers,
+    /// and it must answer on most of a smooth sequence.
+    #[test]
+    fn sigma_min_matches_the_svd_through_crossings_and_bad_conditioning() {
+        for n in [6usize, 7] {
+            let mut sig = SigmaMin::default();
+            let (mut fast, mut total) = (0, 0);
+            for k in 0..400 {
+                let t = k as f64 * 5e-3;
+                let u = orthogonal(6, 1, t);
+                let v = orthogonal(n, 2, 0.5 * t);
+                // the smallest two cross at t = 1 (the singular vector of σ_min jumps
+                // from U's 6th column to its 5th), are nearly equal around it, and the
+                // smallest falls to 1e-4 (condition 1e4) after t = 1.8
+                let s6 = 0.05 + 0.02 * (t - 1.0);
+                let s5 = 0.05 - 0.02 * (t - 1.0) + 1e-9;
+                let (s5, s6) = if t > 1.8 { (s5, 1e-4) } else { (s5, s6) };
+                let d = [1.0, 0.7, 0.4, 0.2, s5, s6];
+                let mut m = DMatrix::zeros(6, n);
+                for i in 0..6 {
+                    m[(i, i)] = d[i];
+                }
+                let j = &u * m * v.transpose();
+                let svd = j.clone().singular_values().min();
+                let jx = Matrix6xX::from_iterator(n, j.iter().copied());
+                total += 1;
+                match sig.fast(&jx, None) {
+                    Some(s) => {
+                        fast += 1;
+                        let rel = ((s - svd) / svd).abs();
+                        assert!(rel <= 1e-12, "n {n} t {t}: {s:e} vs SVD {svd:e} ({rel:e})");
+                    }
+                    // the SVD's turn (near the crossing, at condition 1e4)
+                    None => sig.warm = false,
+                }
+            }
+            assert!(
+                fast * 10 >= total * 8,
+                "n {n}: fast path on {fast} of {total}"
+            );
+        }
+    }
 
     #[test]
     fn hermite_basis_interpolates() {
