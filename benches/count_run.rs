@@ -3,10 +3,12 @@
 //! `valgrind --tool=callgrind` (per run = (count at 2N − count at N) / N), and prints the
 //! run's solver figures (steps, rejected, rhs evaluations, restarts) on stderr.
 //!
-//!   target/release/deps/count_run-* <workload> <N> [prepare]
+//!   target/release/deps/count_run-* <workload> <N> [prepare|reference]
 //!
 //! `workload`: ur5_raster, panda_sphere (need EXAMPLE_ROBOT_DATA_DIR), polish_sphere,
-//! polish_sphere_full; `prepare`: the set-up alone (reference, partitions, controller).
+//! polish_sphere_full; `prepare`: the set-up alone (reference, partitions, controller);
+//! `reference`: the joint reference alone (`Task::joint_reference_until(t_end)`, the
+//! tasks' `PathJointReference::new_until`; not for the polish_sphere workloads).
 
 #[path = "../crates/hfmc-sim/tests/common/mod.rs"]
 mod common;
@@ -24,11 +26,12 @@ fn main() {
         .filter(|a| !a.starts_with("--"))
         .collect();
     if args.len() < 2 {
-        eprintln!("usage: count_run <workload> <N> [prepare]");
+        eprintln!("usage: count_run <workload> <N> [prepare|reference]");
         return;
     }
     let (workload, n): (&str, usize) = (&args[0], args[1].parse().unwrap());
     let prepare_only = args.get(2).is_some_and(|a| a == "prepare");
+    let reference_only = args.get(2).is_some_and(|a| a == "reference");
     let (task, o) = match workload {
         "ur5_raster" => (
             common::tasks::ur5_raster_task().expect("EXAMPLE_ROBOT_DATA_DIR"),
@@ -69,7 +72,9 @@ fn main() {
         _ => panic!("unknown workload {workload}"),
     };
     for _ in 0..n {
-        if prepare_only {
+        if reference_only {
+            black_box(task.joint_reference_until(o.t_end.unwrap()).unwrap());
+        } else if prepare_only {
             black_box(hfmc_sim::simulate::prepare(&task, &o, None).unwrap());
         } else {
             let r = black_box(hfmc_sim::simulate(&task, &o).unwrap());

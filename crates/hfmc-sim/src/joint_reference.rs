@@ -19,6 +19,11 @@
 //! are exactly `q̇_d`, `q̈_d`, and it reaches the path's pose to the interpolation error
 //! (`O(h⁶)`: ~1e-13 m on the tasks tested). Evaluation allocates nothing.
 //!
+//! `σ_min(J)` at each knot ([`PathJointReference::knot_sigma_min`]) agrees with the SVD
+//! of `J` to rounding (≤ 3.1e-15 relative on the tasks tested): for n ≥ 6 it is computed
+//! by inverse iteration warm-started from the last knot and accepted only with a
+//! certified bound (5e-15 relative) on the iteration's error, else by the SVD.
+//!
 //! Refusals, naming the time: a pose Newton cannot reach ([`Error::PathUnreachable`]: the
 //! path leaves the workspace) and `σ_min(J)` below the limit ([`Error::SingularPath`]).
 
