@@ -4,7 +4,7 @@
 //! posture; and with joint weights), a UR5 point tool on a cylinder and the 3-axis gantry,
 //! and `knot_sigma_min` equals the SVD of `J(q)` at every knot to 1e-12 relative.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 

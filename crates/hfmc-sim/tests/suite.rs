@@ -25,6 +25,7 @@ mod plant;
 mod plant_liftoff;
 mod plant_log;
 mod reference;
+mod reference_setup;
 mod scene_log;
 mod stabilisation;
 mod tasks;
