@@ -115,9 +115,10 @@ struct Dynamics<'a> {
 #[inline]
 fn mul_n6(a: &[f64], x: &[f64; 6], c: usize) -> f64 {
     let r = &a[6 * c..6 * c + 6];
+    // (`s += p` is `p + s` bit for bit: IEEE addition commutes)
     let mut s = r[0] * x[0];
     for b in 1..6 {
-        s = r[b] * x[b] + s;
+        s += r[b] * x[b];
     }
     s
 }
@@ -131,7 +132,7 @@ fn mul_j(j: &Matrix6xX<f64>, x: &[f64]) -> [f64; 6] {
     }
     for (c, xc) in x.iter().enumerate().skip(1) {
         for (r, yr) in y.iter_mut().enumerate() {
-            *yr = j[(r, c)] * xc + *yr;
+            *yr += j[(r, c)] * xc;
         }
     }
     y
@@ -275,13 +276,13 @@ impl Dynamics<'_> {
         if n > 6 {
             match &self.rest {
                 Some(r) => {
-                    for i in 0..n {
-                        self.pull[i] = (r[i] - q[i]) * self.kp - qd[i] * self.kd;
+                    for (((p, r), q), v) in self.pull.iter_mut().zip(r).zip(q).zip(qd) {
+                        *p = (r - q) * self.kp - v * self.kd;
                     }
                 }
                 None => {
-                    for i in 0..n {
-                        self.pull[i] = -qd[i] * self.kd;
+                    for (p, v) in self.pull.iter_mut().zip(qd) {
+                        *p = -v * self.kd;
                     }
                 }
             }
@@ -359,7 +360,7 @@ fn negative_pivots(m: &Matrix6<f64>, scale: f64) -> Option<(usize, f64)> {
         for jj in 0..k {
             dk -= l[k][jj] * l[k][jj] * d[jj];
         }
-        if !(dk.abs() > 1e-10 * scale) {
+        if dk.is_nan() || dk.abs() <= 1e-10 * scale {
             return None;
         }
         d[k] = dk;
@@ -501,7 +502,7 @@ impl SigmaMin {
                 }
             };
             let gap = nu - rho - delta;
-            if !(gap > 0.0) {
+            if gap.is_nan() || gap <= 0.0 {
                 return None;
             }
             let sin = (r + delta) / gap;
