@@ -113,9 +113,27 @@ fn cholesky_kernel(n: usize, data: &mut [f64], what: &'static str) -> Result<()>
 #[inline(always)]
 fn cholesky_solve_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
     let l = &data[..N * N];
+    let inv = reciprocal_diagonal::<N>(l);
+    cholesky_solve_fixed_inv::<N>(l, &inv, b);
+}
+
+/// `1 / l_kk` of the `N × N` column-major `l`: the substitutions multiply by them, so the
+/// `N` divisions run side by side, off the substitutions' chain of dependent operations.
+#[inline(always)]
+fn reciprocal_diagonal<const N: usize>(l: &[f64]) -> [f64; N] {
+    let mut inv = [0.0f64; N];
+    for (k, x) in inv.iter_mut().enumerate() {
+        *x = 1.0 / l[k * N + k];
+    }
+    inv
+}
+
+/// `L Lᵀ x = b` in place with the reciprocals `inv` of `L`'s diagonal.
+#[inline(always)]
+fn cholesky_solve_fixed_inv<const N: usize>(l: &[f64], inv: &[f64; N], b: &mut [f64]) {
     let b = &mut b[..N];
     for k in 0..N {
-        let y = b[k] / l[k * N + k];
+        let y = b[k] * inv[k];
         b[k] = y;
         for i in k + 1..N {
             b[i] -= l[k * N + i] * y;
@@ -126,7 +144,17 @@ fn cholesky_solve_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
         for j in i + 1..N {
             s += l[i * N + j] * b[j];
         }
-        b[i] = (b[i] - s) / l[i * N + i];
+        b[i] = (b[i] - s) * inv[i];
+    }
+}
+
+/// [`cholesky_solve_fixed`] for every `N`-long column of `b`, the reciprocals formed once.
+#[inline(always)]
+fn cholesky_solve_columns_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
+    let l = &data[..N * N];
+    let inv = reciprocal_diagonal::<N>(l);
+    for col in b.chunks_exact_mut(N) {
+        cholesky_solve_fixed_inv::<N>(l, &inv, col);
     }
 }
 
@@ -134,6 +162,13 @@ fn cholesky_solve_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
 #[inline(always)]
 fn lu_solve_fixed<const N: usize>(data: &[f64], perm: &[usize], b: &mut [f64]) {
     let lu = &data[..N * N];
+    let inv = reciprocal_diagonal::<N>(lu);
+    lu_solve_fixed_inv::<N>(lu, perm, &inv, b);
+}
+
+/// [`lu_solve_fixed`] with the reciprocals `inv` of `U`'s diagonal.
+#[inline(always)]
+fn lu_solve_fixed_inv<const N: usize>(lu: &[f64], perm: &[usize], inv: &[f64; N], b: &mut [f64]) {
     let (perm, b) = (&perm[..N], &mut b[..N]);
     let mut w = [0.0f64; N];
     for (wi, &p) in w.iter_mut().zip(perm) {
@@ -148,7 +183,7 @@ fn lu_solve_fixed<const N: usize>(data: &[f64], perm: &[usize], b: &mut [f64]) {
         }
     }
     for k in (0..N).rev() {
-        let x = w[k] / lu[k * N + k];
+        let x = w[k] * inv[k];
         w[k] = x;
         for i in 0..k {
             w[i] -= lu[k * N + i] * x;
@@ -165,8 +200,22 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
 /// Solves `L Lᵀ X = B` in place for every column of `b` (`b` becomes `X`).
 pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     let n = l.nrows();
-    for col in b.as_mut_slice().chunks_exact_mut(n) {
-        cholesky_solve_slice(l, col);
+    let (data, b) = (l.as_slice(), b.as_mut_slice());
+    match n {
+        1 => cholesky_solve_columns_fixed::<1>(data, b),
+        2 => cholesky_solve_columns_fixed::<2>(data, b),
+        3 => cholesky_solve_columns_fixed::<3>(data, b),
+        4 => cholesky_solve_columns_fixed::<4>(data, b),
+        5 => cholesky_solve_columns_fixed::<5>(data, b),
+        6 => cholesky_solve_columns_fixed::<6>(data, b),
+        7 => cholesky_solve_columns_fixed::<7>(data, b),
+        8 => cholesky_solve_columns_fixed::<8>(data, b),
+        9 => cholesky_solve_columns_fixed::<9>(data, b),
+        _ => {
+            for col in b.chunks_exact_mut(n) {
+                cholesky_solve_kernel(n, data, col);
+            }
+        }
     }
 }
 
@@ -386,8 +435,10 @@ pub fn lu_solve_columns(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: 
         ($($k:literal)*) => {
             match n {
                 $($k => {
+                    let lu = &data[..$k * $k];
+                    let inv = reciprocal_diagonal::<$k>(lu);
                     for col in b.chunks_exact_mut($k) {
-                        lu_solve_fixed::<$k>(data, perm, col);
+                        lu_solve_fixed_inv::<$k>(lu, perm, &inv, col);
                     }
                 })*
                 _ => {
