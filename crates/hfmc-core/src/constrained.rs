@@ -33,9 +33,8 @@
 use nalgebra::{DMatrix, DVector, Matrix6xX, Vector6};
 
 use crate::algorithms::{
-    SubtreeMass, coriolis_matrix_unchecked, forward_kinematics_unchecked,
-    frame_jacobian_dot_unchecked, frame_jacobian_unchecked, gravity_from_poses_unchecked,
-    mass_matrix_unchecked, rnea_unchecked, world_from_frame,
+    coriolis_matrix_unchecked, forward_kinematics_unchecked, frame_jacobian_dot_unchecked,
+    frame_jacobian_unchecked, mass_matrix_and_gravity_unchecked, rnea_unchecked, world_from_frame,
 };
 use crate::constraints::{Constraint, TwistMatrix};
 use crate::data::Data;
@@ -218,7 +217,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
     }
 
     /// Position-level update at `q` (n): forward kinematics, the frame pose, `J`, `Ψ_q`,
-    /// `E_g`, `E_q`, `M` and its factor, `M⁻¹ E_qᵀ` and `M_λ`. Invalidates every quantity of
+    /// `E_g`, `E_q`, `M` and its factor, `N`, `M⁻¹ E_qᵀ` and `M_λ`. Invalidates every quantity of
     /// `cd` first, so that after a failure none reads as current.
     ///
     /// # Errors
@@ -266,8 +265,10 @@ impl<C: Constraint> ConstrainedRobot<C> {
         };
         cd.conditions.rank = rank_condition;
         self.check_condition("E_q relative to ‖E_g‖‖J‖", rank_condition, self.limits.rank)?;
-        mass_matrix_unchecked(model, d);
-        check_output(F, "M", d.mass.as_slice(), &inputs)?;
+        // N(q) from CRBA's composite inertias, at three products a joint
+        mass_matrix_and_gravity_unchecked(model, d);
+        let outputs = [("M", d.mass.as_slice()), ("N", d.gravity.as_slice())];
+        check_outputs(F, &outputs, &inputs)?;
         d.mass_factor
             .as_mut_slice()
             .copy_from_slice(d.mass.as_slice());
@@ -324,7 +325,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
         }
     }
 
-    /// Velocity-level update at `v` (n) after [`Self::update_position`]: `C q̇ + N`, `N`,
+    /// Velocity-level update at `v` (n) after [`Self::update_position`]: `C q̇ + N`,
     /// the twist `V = J q̇`, `J̇ q̇`, `Ė_g`, `Ė_q q̇`. With `full = true` also the matrices
     /// `C(q, q̇)`, `J̇` and `Ė_q` (needed by augmented PD and for `C_u`).
     pub fn update_velocity(&self, cd: &mut ConstrainedData, v: &[f64], full: bool) -> Result<()> {
@@ -341,7 +342,6 @@ impl<C: Constraint> ConstrainedRobot<C> {
         let (n, m) = (cd.n, cd.m);
         let d = &mut cd.data;
         cd.qd.copy_from_slice(v);
-        gravity_from_poses_unchecked(model, d, &mut cd.subtree);
         rnea_unchecked(model, d, v, None, true);
         d.nle.as_mut_slice().copy_from_slice(d.tau.as_slice());
         // J̇ q̇ is the frame's acceleration at q̈ = 0 without gravity: RNEA's body
@@ -382,7 +382,6 @@ impl<C: Constraint> ConstrainedRobot<C> {
         const F: &str = "ConstrainedRobot::update_velocity";
         let outputs = [
             ("C q̇ + N", d.nle.as_slice()),
-            ("N", d.gravity.as_slice()),
             ("V", tw.as_slice()),
             ("J̇ q̇", cd.jdot_qdot.as_slice()),
             ("Ė_g", cd.e_g_dot.as_slice()),
@@ -877,7 +876,6 @@ pub struct ConstrainedData {
     tmp_n: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_m2: DVector<f64>,
-    subtree: Vec<SubtreeMass>,
 }
 
 /// Accessors, each `Err(StaleData)` unless its group is current.
@@ -930,6 +928,8 @@ impl ConstrainedData {
             mass: DMatrix<f64> = data.mass;
             /// The Cholesky factor of `M`.
             mass_factor: DMatrix<f64> = data.mass_factor;
+            /// `N(q)` (n), formed with `M` from its composite inertias.
+            gravity: DVector<f64> = data.gravity;
             /// The condition estimates of [`ConditioningLimits`] at this configuration.
             conditions: ConditionEstimates = conditions;
         }
@@ -946,8 +946,6 @@ impl ConstrainedData {
             e_q_dot_qdot: DVector<f64> = e_q_dot_qdot;
             /// `C(q, q̇) q̇ + N(q)` (n).
             nle: DVector<f64> = data.nle;
-            /// `N(q)` (n).
-            gravity: DVector<f64> = data.gravity;
         }
         full, "a full velocity update (full = true)" {
             /// `J̇` (6×n).
@@ -1039,7 +1037,6 @@ impl ConstrainedData {
             tmp_n: DVector::zeros(n),
             tmp_m: DVector::zeros(m),
             tmp_m2: DVector::zeros(m),
-            subtree: vec![(0.0, nalgebra::Vector3::zeros()); n],
         }
     }
 

@@ -251,7 +251,7 @@ impl AxisKind {
     }
 
     /// `S · f` (the joint's share of the wrench `f`), `s` = the joint's [`Model::subspace`].
-    #[inline]
+    #[inline(always)]
     pub(crate) fn dot_force(self, s: &Motion, f: &crate::spatial::Force) -> f64 {
         match self {
             AxisKind::Revolute { k, sign } => sign * f.ang[k],
@@ -261,7 +261,7 @@ impl AxisKind {
     }
 
     /// `m × (S x)` (motion on motion), `s` = the joint's [`Model::subspace`].
-    #[inline]
+    #[inline(always)]
     pub(crate) fn cross_motion(self, m: &Motion, s: &Motion, x: f64) -> Motion {
         match self {
             AxisKind::Revolute { k, sign } => {
@@ -280,7 +280,7 @@ impl AxisKind {
     }
 
     /// `m + S x`, `s` = the joint's [`Model::subspace`].
-    #[inline]
+    #[inline(always)]
     pub(crate) fn add_to(self, mut m: Motion, s: &Motion, x: f64) -> Motion {
         match self {
             AxisKind::Revolute { k, sign } => m.ang[k] += sign * x,
@@ -293,7 +293,7 @@ impl AxisKind {
     /// `Ad_x S`: the joint axis `s` (the joint's [`Model::subspace`]) moved by `x` (the
     /// body's world pose gives the world axis), as [`Se3::act_motion`] without its products
     /// with the exact zeros of `S = ±e_k`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn act_subspace(self, x: &Se3, s: &Motion) -> Motion {
         match self {
             AxisKind::Revolute { k, sign } => {
@@ -312,7 +312,7 @@ impl AxisKind {
     }
 
     /// `I S`: the momentum of the unit joint motion, for an inertia about the body origin.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn apply_inertia(
         self,
         inertia: &crate::spatial::OriginInertia,

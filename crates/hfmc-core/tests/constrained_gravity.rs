@@ -1,4 +1,4 @@
-//! The constrained update's `N(q)` (from subtree masses and world first moments) and
+//! The constrained update's `N(q)` (from the composite inertias of its CRBA) and
 //! `C q̇ + N` against the plain algorithms (RNEA's gravity pass and `nonlinear_effects`) on
 //! random trees (revolute, continuous and prismatic joints about arbitrary axes, branches),
 //! the paper arm and, when example-robot-data is there, the UR5 and the Panda.

@@ -404,16 +404,18 @@ fn reads_after_a_failed_or_missing_update_are_errors() {
     for r in [cd.mass(), cd.e_q(), cd.m_lambda(), cd.minv_eqt()] {
         assert!(matches!(r, Err(Error::StaleData { .. })), "{r:?}");
     }
+    assert!(matches!(cd.gravity(), Err(Error::StaleData { .. })));
     assert!(matches!(cd.pose(), Err(Error::StaleData { .. })));
     assert!(matches!(cd.nle(), Err(Error::StaleData { .. })));
     assert!(matches!(
         sys.dynamics(&mut cd, &[0.0; 6]),
         Err(Error::StaleData { .. })
     ));
-    // a position-only update: position quantities yes, velocity quantities no
+    // a position-only update: position quantities (N among them: CRBA forms it) yes,
+    // velocity quantities no
     sys.update_position(&mut cd, &q).unwrap();
-    assert!(cd.mass().is_ok() && cd.e_q().is_ok());
-    for r in [cd.nle(), cd.gravity(), cd.e_q_dot_qdot(), cd.qd()] {
+    assert!(cd.mass().is_ok() && cd.e_q().is_ok() && cd.gravity().is_ok());
+    for r in [cd.nle(), cd.e_q_dot_qdot(), cd.qd()] {
         assert!(
             matches!(
                 r,

@@ -15,7 +15,6 @@ mod dynamics;
 mod jacobian;
 mod kinematics;
 mod rnea;
-mod subtree_gravity;
 
 pub use coriolis::coriolis_matrix;
 pub use crba::mass_matrix;
@@ -27,12 +26,11 @@ pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
 pub(crate) use coriolis::{CoriolisBody, coriolis_matrix_unchecked};
-pub(crate) use crba::mass_matrix_unchecked;
+pub(crate) use crba::{mass_matrix_and_gravity_unchecked, mass_matrix_unchecked};
 pub(crate) use dynamics::AbaBody;
 pub(crate) use jacobian::{frame_jacobian_dot_unchecked, frame_jacobian_unchecked};
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
 pub(crate) use rnea::rnea_unchecked;
-pub(crate) use subtree_gravity::{SubtreeMass, gravity_from_poses_unchecked};
 
 use crate::error::Result;
 use crate::model::Model;
