@@ -26,7 +26,7 @@ pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
 pub(crate) use coriolis::{CoriolisBody, coriolis_matrix_unchecked};
-pub(crate) use crba::{mass_matrix_and_gravity_unchecked, mass_matrix_unchecked};
+pub(crate) use crba::mass_matrix_and_gravity_unchecked;
 pub(crate) use dynamics::AbaBody;
 pub(crate) use jacobian::{frame_jacobian_dot_unchecked, frame_jacobian_unchecked};
 pub(crate) use kinematics::{forward_kinematics_unchecked, world_from_frame};
