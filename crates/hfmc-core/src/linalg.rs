@@ -788,6 +788,31 @@ mod tests {
             let mut work = vec![0.0; n];
             lu_solve_slice(&lu, &perm, y.as_mut_slice(), &mut work);
             assert!((&g * &y - &rhs).amax() < 1e-10, "n = {n}");
+            // several columns at once (the reciprocals of the diagonal formed once for all
+            // of them): each column as its own single solve gives it, bit for bit
+            for cols in [1usize, 3, 4] {
+                let rhs_m = DMatrix::from_fn(n, cols, |i, j| (i * 5 + j * 3) as f64 * 0.25 - 1.0);
+                let mut xs = rhs_m.clone();
+                cholesky_solve_columns(&l, &mut xs);
+                assert!(
+                    (&a * &xs - &rhs_m).amax() < 1e-11,
+                    "n = {n}, {cols} columns"
+                );
+                let mut ys = rhs_m.clone();
+                lu_solve_columns(&lu, &perm, ys.as_mut_slice(), &mut work);
+                assert!(
+                    (&g * &ys - &rhs_m).amax() < 1e-10,
+                    "n = {n}, {cols} columns"
+                );
+                for j in 0..cols {
+                    let mut x1 = rhs_m.column(j).clone_owned();
+                    cholesky_solve_in_place(&l, &mut x1);
+                    assert_eq!(x1, xs.column(j), "n = {n}, column {j}");
+                    let mut y1 = rhs_m.column(j).clone_owned();
+                    lu_solve_slice(&lu, &perm, y1.as_mut_slice(), &mut work);
+                    assert_eq!(y1, ys.column(j), "n = {n}, column {j}");
+                }
+            }
         }
     }
 
