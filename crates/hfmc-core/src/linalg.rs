@@ -282,12 +282,27 @@ macro_rules! lu_unrolled {
 /// diagonal), `U` upper; `perm[i]` is the original row now at row `i`. Fails on a pivot
 /// below `1e-13` times the largest entry (numerically singular).
 pub fn lu_in_place(a: &mut DMatrix<f64>, perm: &mut [usize], what: &'static str) -> Result<()> {
-    let n = a.nrows();
-    let scale = a
-        .as_slice()
-        .iter()
+    let scale = max_abs(a.as_slice());
+    lu_in_place_scaled(a, perm, scale, what)
+}
+
+/// The largest `|x|` of `x` (at least the smallest positive normal number).
+pub fn max_abs(x: &[f64]) -> f64 {
+    x.iter()
         .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(f64::MIN_POSITIVE);
+        .max(f64::MIN_POSITIVE)
+}
+
+/// [`lu_in_place`] failing on a pivot below `1e-13 · scale` instead of `1e-13` times the
+/// largest entry: for a matrix whose entries may all be round-off (a product that vanishes
+/// at a singularity), `scale` is that of the factors it came from.
+pub fn lu_in_place_scaled(
+    a: &mut DMatrix<f64>,
+    perm: &mut [usize],
+    scale: f64,
+    what: &'static str,
+) -> Result<()> {
+    let n = a.nrows();
     let data = a.as_mut_slice();
     let tiny = 1e-13 * scale;
     match n {

@@ -8,6 +8,12 @@
 //! - `M_u = B_uᵀ M B_u`, `N_u = B_uᵀ N` and `C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)` (30);
 //! - after a full update, `Ḃ_u = −K⁻¹ [0; Ė_q B_u]` and `C_u = B_uᵀ C B_u + B_uᵀ M Ḃ_u`,
 //!   with `Ṁ_u − 2 C_u` skew-symmetric.
+//!
+//! [`PartitionData::update`] solves with `K` through `W = [A⁺ Cᵀ]` ([`Partition`] keeps a
+//! right inverse `A⁺` of `A` and an orthonormal basis `Cᵀ` of its null space): `K W =
+//! [[I, 0], [E_q A⁺, G]]` with `G = E_q Cᵀ`, so `B_u = A⁺ − Cᵀ G⁻¹ E_q A⁺` and
+//! `−K⁻¹ [0; r] = −Cᵀ G⁻¹ r` — an m×m factorisation per update instead of an n×n one (for an
+//! `A` without full row rank, `K`'s own LU, which then reports it singular).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -15,8 +21,8 @@ use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{CheckedInput, Error, Result, check_output, check_outputs};
 use crate::linalg::{
-    cholesky_in_place, lu_in_place, lu_solve_columns, lu_solve_slice, mul_add_into, mul_into,
-    tr_mul_into,
+    cholesky_in_place, lu_in_place, lu_in_place_scaled, lu_solve_columns, lu_solve_slice, max_abs,
+    mul_add_into, mul_into, tr_mul_into,
 };
 
 /// `σ_max / σ_m` of `E_q` beyond which [`Partition::from_constraint_jacobian`] reports a
@@ -27,6 +33,37 @@ const PARTITION_RANK_LIMIT: f64 = 1e10;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Partition {
     a: DMatrix<f64>,
+    /// `(A⁺, Cᵀ)` when `A` has full row rank and `f < n`: `A⁺ = Aᵀ (A Aᵀ)⁻¹` (n×f) and
+    /// `Cᵀ` (n×m), orthonormal columns spanning `A`'s null space ([`PartitionData::update`]
+    /// solves with them).
+    split: Option<(DMatrix<f64>, DMatrix<f64>)>,
+}
+
+/// [`Partition::split`] of `a`, `None` unless `a` has full row rank (`σ_f > 1e-10 σ_1`)
+/// and fewer rows than columns.
+fn split_of(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
+    let (f, n) = a.shape();
+    if f >= n {
+        return None;
+    }
+    // pad to n×n so that the SVD's Vᵀ is square and holds the null space
+    let mut padded = DMatrix::zeros(n, n);
+    padded.view_mut((0, 0), (f, n)).copy_from(a);
+    let svd = padded.svd(false, true);
+    let vt = svd.v_t.as_ref()?;
+    let s = &svd.singular_values;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+    if !(s[order[f - 1]] > 1e-10 * s.max()) {
+        return None;
+    }
+    let mut ct = DMatrix::zeros(n, n - f);
+    for (c, &k) in order[f..].iter().enumerate() {
+        ct.column_mut(c).copy_from(&vt.row(k).transpose());
+    }
+    let a_pinv = a.transpose() * (a * a.transpose()).cholesky()?.inverse();
+    let finite = a_pinv.iter().chain(ct.iter()).all(|v| v.is_finite());
+    finite.then_some((a_pinv, ct))
 }
 
 impl Partition {
@@ -45,7 +82,8 @@ impl Partition {
                 reason: format!("is {}×{}; needs 1 ≤ f ≤ n rows", a.nrows(), a.ncols()),
             });
         }
-        Ok(Self { a })
+        let split = split_of(&a);
+        Ok(Self { a, split })
     }
 
     /// The rows spanning the null space of `E_q` (m×n, rank m), from its SVD (the paper's
@@ -119,6 +157,12 @@ impl Partition {
     /// Number of independent coordinates f.
     pub fn free_dof(&self) -> usize {
         self.a.nrows()
+    }
+
+    /// `(A⁺, Cᵀ)`: a right inverse of `A` and an orthonormal basis of its null space, when
+    /// `A` has full row rank and `f < n`.
+    pub(crate) fn split(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        self.split.as_ref().map(|(p, c)| (p, c))
     }
 }
 
@@ -194,6 +238,11 @@ pub struct PartitionData {
     f: usize,
     k_lu: DMatrix<f64>,
     perm: Vec<usize>,
+    g_lu: DMatrix<f64>,
+    g_perm: Vec<usize>,
+    h: DMatrix<f64>,
+    y: DVector<f64>,
+    g_work: Vec<f64>,
     work: DVector<f64>,
     rhs: DVector<f64>,
     nf: DMatrix<f64>,
@@ -229,6 +278,11 @@ impl PartitionData {
             f,
             k_lu: DMatrix::zeros(n, n),
             perm: vec![0; n],
+            g_lu: DMatrix::zeros(n - f, n - f),
+            g_perm: vec![0; n - f],
+            h: DMatrix::zeros(n - f, f),
+            y: DVector::zeros(n - f),
+            g_work: vec![0.0; n - f],
             work: DVector::zeros(n),
             rhs: DVector::zeros(n),
             nf: DMatrix::zeros(n, f),
@@ -280,34 +334,62 @@ impl PartitionData {
         let (e_q, e_q_dot_qdot, q, qd) = (cd.e_q()?, cd.e_q_dot_qdot()?, cd.q()?, cd.qd()?);
         let (mass, gravity, nle) = (cd.mass()?, cd.gravity()?, cd.nle()?);
         self.has_full = false;
-        // K = [A; E_q], column by column (column-major: rows 0..f from A, f..n from E_q)
-        let (a_s, e_s) = (a.as_slice(), e_q.as_slice());
-        for ((kc, ac), ec) in self
-            .k_lu
-            .as_mut_slice()
-            .chunks_exact_mut(n)
-            .zip(a_s.chunks_exact(f))
-            .zip(e_s.chunks_exact(m))
-        {
-            kc[..f].copy_from_slice(ac);
-            kc[f..].copy_from_slice(ec);
+        let a_s = a.as_slice();
+        let e_s = e_q.as_slice();
+        if let Some((a_pinv, ct)) = partition.split() {
+            // with W = [A⁺ Cᵀ], K W = [[I, 0], [E_q A⁺, G]] for K = [A; E_q] and
+            // G = E_q Cᵀ (m×m): K is regular iff G is, and
+            // B_u = K⁻¹ [I; 0] = A⁺ − Cᵀ G⁻¹ E_q A⁺, −K⁻¹ [0; r] = −Cᵀ G⁻¹ r —
+            // an m×m factorisation instead of K's n×n one
+            let (ct_s, a_pinv_s) = (ct.as_slice(), a_pinv.as_slice());
+            mul_into(e_s, m, n, ct_s, m, self.g_lu.as_mut_slice());
+            mul_into(e_s, m, n, a_pinv_s, f, self.h.as_mut_slice());
+            // G's entries vanish with it at a singular K: the threshold is E_q's scale
+            lu_in_place_scaled(&mut self.g_lu, &mut self.g_perm, max_abs(e_s), "[A; E_q]")?;
+            let gw = self.g_work.as_mut_slice();
+            lu_solve_columns(&self.g_lu, &self.g_perm, self.h.as_mut_slice(), gw);
+            mul_into(ct_s, n, m, self.h.as_slice(), f, self.nf.as_mut_slice());
+            let b_u = self.b_u.as_mut_slice();
+            for ((b, p), x) in b_u.iter_mut().zip(a_pinv_s).zip(self.nf.as_slice()) {
+                *b = p - x;
+            }
+            // Ḃ_u u̇ = −Cᵀ G⁻¹ Ė_q q̇
+            self.y.copy_from(e_q_dot_qdot);
+            lu_solve_slice(&self.g_lu, &self.g_perm, self.y.as_mut_slice(), gw);
+            let rhs = self.b_u_dot_u_dot.as_mut_slice();
+            mul_into(ct_s, n, m, self.y.as_slice(), 1, rhs);
+            for r in rhs.iter_mut() {
+                *r = -*r;
+            }
+        } else {
+            // K = [A; E_q], column by column (column-major: rows 0..f from A, f..n from E_q)
+            for ((kc, ac), ec) in self
+                .k_lu
+                .as_mut_slice()
+                .chunks_exact_mut(n)
+                .zip(a_s.chunks_exact(f))
+                .zip(e_s.chunks_exact(m))
+            {
+                kc[..f].copy_from_slice(ac);
+                kc[f..].copy_from_slice(ec);
+            }
+            lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
+            // B_u = K⁻¹ [I; 0]
+            // (solved in place in B_u's columns: column-major, each n contiguous entries)
+            self.b_u.fill(0.0);
+            for (i, col) in self.b_u.as_mut_slice().chunks_exact_mut(n).enumerate() {
+                col[i] = 1.0;
+            }
+            let work = self.work.as_mut_slice();
+            lu_solve_columns(&self.k_lu, &self.perm, self.b_u.as_mut_slice(), work);
+            // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
+            let rhs = self.b_u_dot_u_dot.as_mut_slice();
+            rhs[..f].fill(0.0);
+            for (r, e) in rhs[f..].iter_mut().zip(e_q_dot_qdot.iter()) {
+                *r = -e;
+            }
+            lu_solve_slice(&self.k_lu, &self.perm, rhs, work);
         }
-        lu_in_place(&mut self.k_lu, &mut self.perm, "[A; E_q]")?;
-        // B_u = K⁻¹ [I; 0]
-        // (solved in place in B_u's columns: column-major, each n contiguous entries)
-        self.b_u.fill(0.0);
-        for (i, col) in self.b_u.as_mut_slice().chunks_exact_mut(n).enumerate() {
-            col[i] = 1.0;
-        }
-        let work = self.work.as_mut_slice();
-        lu_solve_columns(&self.k_lu, &self.perm, self.b_u.as_mut_slice(), work);
-        // Ḃ_u u̇ = −K⁻¹ [0; Ė_q q̇]
-        let rhs = self.b_u_dot_u_dot.as_mut_slice();
-        rhs[..f].fill(0.0);
-        for (r, e) in rhs[f..].iter_mut().zip(e_q_dot_qdot.iter()) {
-            *r = -e;
-        }
-        lu_solve_slice(&self.k_lu, &self.perm, rhs, work);
         mul_into(a_s, f, n, q.as_slice(), 1, self.u.as_mut_slice());
         mul_into(a_s, f, n, qd.as_slice(), 1, self.u_dot.as_mut_slice());
         // M_u = B_uᵀ M B_u
@@ -340,22 +422,35 @@ impl PartitionData {
         if cd.has_full_update() {
             let (e_q_dot, coriolis) = (cd.e_q_dot()?, cd.coriolis()?);
             // Ḃ_u = −K⁻¹ [0; Ė_q B_u]
-            for i in 0..f {
-                self.rhs.fill(0.0);
-                for r in 0..m {
-                    let mut s = 0.0;
-                    for j in 0..n {
-                        s += e_q_dot[(r, j)] * self.b_u[(j, i)];
-                    }
-                    self.rhs[f + r] = -s;
+            if let Some((_, ct)) = partition.split() {
+                // −Cᵀ G⁻¹ Ė_q B_u (see above)
+                let (e_q_dot_s, b_u) = (e_q_dot.as_slice(), self.b_u.as_slice());
+                mul_into(e_q_dot_s, m, n, b_u, f, self.h.as_mut_slice());
+                let gw = self.g_work.as_mut_slice();
+                lu_solve_columns(&self.g_lu, &self.g_perm, self.h.as_mut_slice(), gw);
+                let out = self.b_u_dot.as_mut_slice();
+                mul_into(ct.as_slice(), n, m, self.h.as_slice(), f, out);
+                for x in out.iter_mut() {
+                    *x = -*x;
                 }
-                lu_solve_slice(
-                    &self.k_lu,
-                    &self.perm,
-                    self.rhs.as_mut_slice(),
-                    self.work.as_mut_slice(),
-                );
-                self.b_u_dot.column_mut(i).copy_from(&self.rhs);
+            } else {
+                for i in 0..f {
+                    self.rhs.fill(0.0);
+                    for r in 0..m {
+                        let mut s = 0.0;
+                        for j in 0..n {
+                            s += e_q_dot[(r, j)] * self.b_u[(j, i)];
+                        }
+                        self.rhs[f + r] = -s;
+                    }
+                    lu_solve_slice(
+                        &self.k_lu,
+                        &self.perm,
+                        self.rhs.as_mut_slice(),
+                        self.work.as_mut_slice(),
+                    );
+                    self.b_u_dot.column_mut(i).copy_from(&self.rhs);
+                }
             }
             // C_u = B_uᵀ (C B_u + M Ḃ_u)
             coriolis.mul_to(&self.b_u, &mut self.nf);

@@ -563,3 +563,66 @@ fn eet_factor_is_the_cholesky_factor_of_e_q_e_q_t() {
         }
     }
 }
+
+/// `B_u`, `Ḃ_u u̇` and `Ḃ_u` as `PartitionData::update` solves them (through `A⁺` and a
+/// null-space basis of `A`: an m×m factorisation) against `K⁻¹` of `K = [A; E_q]` from
+/// nalgebra's inverse, at a state away from the one `A` was made at (as along a run, between
+/// partition switches), for the SVD's orthonormal `A` and for a non-orthonormal one with the
+/// same rows mixed and scaled; and an `A` without full row rank is reported singular.
+#[test]
+fn partition_solves_match_the_inverse_of_k() {
+    let mut compared = 0;
+    for mut c in cases(7, 3) {
+        let (n, m, f) = (c.sys.dof(), c.sys.dim(), c.sys.free_dof());
+        let (p0, mut pd) = partition_for(&mut c);
+        let t = DMatrix::from_fn(f, f, |i, j| {
+            if i == j {
+                2.0 + i as f64
+            } else {
+                0.3 * (i + 2 * j) as f64
+            }
+        });
+        let p1 = Partition::new(&t * p0.matrix()).unwrap();
+        let q2: Vec<f64> = (c.q.iter().enumerate())
+            .map(|(i, x)| x + 0.05 * ((i % 3) as f64 - 1.0))
+            .collect();
+        if c.sys.update(&mut c.cd, &q2, &c.v, true).is_err() {
+            continue;
+        }
+        for p in [&p0, &p1] {
+            pd.update(p, &c.cd).unwrap();
+            let e_q = c.cd.e_q().unwrap();
+            let mut k = DMatrix::zeros(n, n);
+            k.rows_mut(0, f).copy_from(p.matrix());
+            k.rows_mut(f, m).copy_from(e_q);
+            let kinv = k.try_inverse().unwrap();
+            let b_u = kinv.columns(0, f).into_owned();
+            let scale = kinv.amax();
+            assert!((&pd.b_u - &b_u).amax() < 1e-11 * scale, "B_u");
+            let mut r = DVector::zeros(n);
+            r.rows_mut(f, m).copy_from(&(-c.cd.e_q_dot_qdot().unwrap()));
+            let bdu = &kinv * r;
+            let tol = 1e-11 * scale * c.cd.e_q_dot_qdot().unwrap().amax();
+            assert!((&pd.b_u_dot_u_dot - &bdu).amax() <= tol, "Ḃ_u u̇");
+            let ebu = c.cd.e_q_dot().unwrap() * &b_u;
+            let mut rr = DMatrix::zeros(n, f);
+            rr.rows_mut(f, m).copy_from(&(-&ebu));
+            let bd = &kinv * rr;
+            let tol = 1e-11 * scale * ebu.amax();
+            assert!((&pd.b_u_dot - &bd).amax() <= tol, "Ḃ_u");
+            compared += 1;
+        }
+        // the first row twice: [A; E_q] is singular whatever E_q
+        let mut bad = p0.matrix().clone();
+        let row = bad.row(0).into_owned();
+        bad.row_mut(f - 1).copy_from(&row);
+        if f > 1 {
+            let pb = Partition::new(bad).unwrap();
+            assert!(matches!(
+                pd.update(&pb, &c.cd),
+                Err(hfmc_core::Error::Singular { .. })
+            ));
+        }
+    }
+    assert!(compared >= 20, "compared {compared}");
+}
