@@ -54,7 +54,9 @@ fn split_of(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let s = &svd.singular_values;
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
-    if !(s[order[f - 1]] > 1e-10 * s.max()) {
+    // full row rank (a NaN singular value fails too)
+    let smallest = s[order[f - 1]];
+    if smallest.is_nan() || smallest <= 1e-10 * s.max() {
         return None;
     }
     let mut ct = DMatrix::zeros(n, n - f);
