@@ -4,48 +4,45 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result};
 
-/// [`cholesky_kernel`] for `n = N`, one [`cholesky_column`] per column with `N` and the
-/// column's index as constants.
+/// [`cholesky_in_place`] for `n = $n`: one [`cholesky_column`] per column, the size and the
+/// column's index literals (inlined: loops of constant length, unrolled, no bounds checks).
 macro_rules! chol_unrolled {
     ($data:expr, $what:expr, $n:literal; $($j:literal)*) => {{
         let data = &mut $data[..$n * $n];
-        $(cholesky_column::<$n, $j>(data, $what)?;)*
+        $(cholesky_column($n, $j, data, $what)?;)*
         Ok(())
     }};
 }
 
-/// Column `J` of the left-looking Cholesky factorisation of the `N` columns `cols` (the
-/// operations of [`cholesky_kernel`] in its order, without its skip of a zero `l_jk`:
-/// subtracting `0 · l` leaves an entry unchanged, the factor's entries being finite).
+/// Column `j` of the left-looking Cholesky factorisation of the `n × n` column-major `data`
+/// (the columns before `j` done): the updates by the done columns, the pivot's square root,
+/// the column scaled below it and zeroed above.
 #[inline(always)]
-fn cholesky_column<const N: usize, const J: usize>(
-    data: &mut [f64],
-    what: &'static str,
-) -> Result<()> {
-    // column-major: a[(i, j)] = data[i + j N]
-    let (done, rest) = data[..N * N].split_at_mut(J * N);
-    let col = &mut rest[..N];
-    for ck in done.chunks_exact(N) {
-        let l_jk = ck[J];
-        for i in J..N {
+fn cholesky_column(n: usize, j: usize, data: &mut [f64], what: &'static str) -> Result<()> {
+    // column-major: a[(i, j)] = data[i + j n]
+    let (done, rest) = data[..n * n].split_at_mut(j * n);
+    let col = &mut rest[..n];
+    for ck in done.chunks_exact(n) {
+        let l_jk = ck[j];
+        for i in j..n {
             col[i] -= l_jk * ck[i];
         }
     }
-    let d = col[J];
+    let d = col[j];
     if d.is_nan() || d <= 0.0 || !d.is_finite() {
         return Err(Error::NotPositiveDefinite {
             what,
-            pivot: J,
+            pivot: j,
             value: d,
         });
     }
     let d = d.sqrt();
-    col[J] = d;
+    col[j] = d;
     let inv = 1.0 / d;
-    for x in &mut col[J + 1..] {
+    for x in &mut col[j + 1..] {
         *x *= inv;
     }
-    for x in &mut col[..J] {
+    for x in &mut col[..j] {
         *x = 0.0;
     }
     Ok(())
@@ -72,49 +69,12 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>, what: &'static str) -> Result<()>
     }
 }
 
-#[inline(always)]
+/// [`cholesky_in_place`] for any `n`, column by column.
 fn cholesky_kernel(n: usize, data: &mut [f64], what: &'static str) -> Result<()> {
-    let data = &mut data[..n * n];
-    // column-major: a[(i, j)] = data[i + j n]; left-looking, column by column
     for j in 0..n {
-        let (done, rest) = data.split_at_mut(j * n);
-        let col = &mut rest[..n];
-        for k in 0..j {
-            let ck = &done[k * n..(k + 1) * n];
-            let l_jk = ck[j];
-            if l_jk != 0.0 {
-                for (x, l) in col[j..].iter_mut().zip(&ck[j..]) {
-                    *x -= l_jk * l;
-                }
-            }
-        }
-        let d = col[j];
-        if d.is_nan() || d <= 0.0 || !d.is_finite() {
-            return Err(Error::NotPositiveDefinite {
-                what,
-                pivot: j,
-                value: d,
-            });
-        }
-        let d = d.sqrt();
-        col[j] = d;
-        let inv = 1.0 / d;
-        for x in &mut col[j + 1..] {
-            *x *= inv;
-        }
-        for x in &mut col[..j] {
-            *x = 0.0;
-        }
+        cholesky_column(n, j, data, what)?;
     }
     Ok(())
-}
-
-/// [`cholesky_solve_kernel`] with `n = N` a constant.
-#[inline(always)]
-fn cholesky_solve_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
-    let l = &data[..N * N];
-    let inv = reciprocal_diagonal::<N>(l);
-    cholesky_solve_fixed_inv::<N>(l, &inv, b);
 }
 
 /// `1 / l_kk` of the `N × N` column-major `l`: the substitutions multiply by them, so the
@@ -148,7 +108,7 @@ fn cholesky_solve_fixed_inv<const N: usize>(l: &[f64], inv: &[f64; N], b: &mut [
     }
 }
 
-/// [`cholesky_solve_fixed`] for every `N`-long column of `b`, the reciprocals formed once.
+/// [`cholesky_solve_columns`] for `n = N`: the reciprocals formed once for every column.
 #[inline(always)]
 fn cholesky_solve_columns_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
     let l = &data[..N * N];
@@ -158,15 +118,8 @@ fn cholesky_solve_columns_fixed<const N: usize>(data: &[f64], b: &mut [f64]) {
     }
 }
 
-/// [`lu_solve_kernel`] with `n = N` a constant (its scratch on the stack).
-#[inline(always)]
-fn lu_solve_fixed<const N: usize>(data: &[f64], perm: &[usize], b: &mut [f64]) {
-    let lu = &data[..N * N];
-    let inv = reciprocal_diagonal::<N>(lu);
-    lu_solve_fixed_inv::<N>(lu, perm, &inv, b);
-}
-
-/// [`lu_solve_fixed`] with the reciprocals `inv` of `U`'s diagonal.
+/// `P a x = b` in place (`b`: `N` entries) with the factors of [`lu_in_place`] and the
+/// reciprocals `inv` of `U`'s diagonal.
 #[inline(always)]
 fn lu_solve_fixed_inv<const N: usize>(lu: &[f64], perm: &[usize], inv: &[f64; N], b: &mut [f64]) {
     let (perm, b) = (&perm[..N], &mut b[..N]);
@@ -199,8 +152,14 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
 
 /// Solves `L Lᵀ X = B` in place for every column of `b` (`b` becomes `X`).
 pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
+    cholesky_solve_columns_slice(l, b.as_mut_slice());
+}
+
+/// [`cholesky_solve_columns`] on the column-major entries of `b` (n rows, any number of
+/// columns): one size dispatch for all of them.
+fn cholesky_solve_columns_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
-    let (data, b) = (l.as_slice(), b.as_mut_slice());
+    let data = l.as_slice();
     match n {
         1 => cholesky_solve_columns_fixed::<1>(data, b),
         2 => cholesky_solve_columns_fixed::<2>(data, b),
@@ -219,22 +178,10 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
     }
 }
 
-/// [`cholesky_solve_in_place`] on a slice of length n.
+/// [`cholesky_solve_in_place`] on a slice of length n (a solve of one column).
 pub fn cholesky_solve_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
-    let data = l.as_slice();
-    match n {
-        1 => cholesky_solve_fixed::<1>(data, b),
-        2 => cholesky_solve_fixed::<2>(data, b),
-        3 => cholesky_solve_fixed::<3>(data, b),
-        4 => cholesky_solve_fixed::<4>(data, b),
-        5 => cholesky_solve_fixed::<5>(data, b),
-        6 => cholesky_solve_fixed::<6>(data, b),
-        7 => cholesky_solve_fixed::<7>(data, b),
-        8 => cholesky_solve_fixed::<8>(data, b),
-        9 => cholesky_solve_fixed::<9>(data, b),
-        _ => cholesky_solve_kernel(n, data, b),
-    }
+    cholesky_solve_columns_slice(l, &mut b[..n]);
 }
 
 #[inline(always)]
@@ -262,10 +209,8 @@ fn cholesky_solve_kernel(n: usize, data: &[f64], b: &mut [f64]) {
     }
 }
 
-/// [`lu_kernel`] for `n = N`, one [`lu_step`] per pivot with `N` and the pivot's index `K`
-/// as constants (loops of constant length: unrolled, no bounds checks); the same
-/// operations in the same order, without the `u ≠ 0` skip of the trailing update
-/// (subtracting `l · 0` leaves an entry unchanged: the pivots bound `l`, so it is finite).
+/// [`lu_in_place_scaled`] for `n = $n`: one [`lu_step`] per pivot, the size and the pivot's
+/// index literals (inlined: loops of constant length, unrolled, no bounds checks).
 macro_rules! lu_unrolled {
     ($data:expr, $perm:expr, $tiny:expr, $what:expr, $n:literal; $($k:literal)*) => {{
         let data = &mut $data[..$n * $n];
@@ -273,7 +218,7 @@ macro_rules! lu_unrolled {
         for (i, p) in perm.iter_mut().enumerate() {
             *p = i;
         }
-        $(lu_step::<$n, $k>(data, perm, $tiny, $what)?;)*
+        $(lu_step($n, $k, data, perm, $tiny, $what)?;)*
         Ok(())
     }};
 }
@@ -315,25 +260,28 @@ pub fn lu_in_place_scaled(
         7 => lu_unrolled!(data, perm, tiny, what, 7; 0 1 2 3 4 5 6),
         8 => lu_unrolled!(data, perm, tiny, what, 8; 0 1 2 3 4 5 6 7),
         9 => lu_unrolled!(data, perm, tiny, what, 9; 0 1 2 3 4 5 6 7 8),
-        _ => lu_kernel(n, data, perm, scale, what),
+        _ => lu_kernel(n, data, perm, tiny, what),
     }
 }
 
-/// Pivot `K` of the LU factorisation of the `N` columns `cols`: partial pivoting, the
-/// multipliers below the diagonal, the rank-1 update of the trailing block.
+/// Pivot `k` of the LU factorisation of the `n × n` column-major `data` (the pivots before
+/// `k` done): partial pivoting, failing on a pivot of at most `tiny`; the multipliers below
+/// the diagonal; the rank-1 update of the trailing block.
 #[inline(always)]
-fn lu_step<const N: usize, const K: usize>(
+fn lu_step(
+    n: usize,
+    k: usize,
     data: &mut [f64],
     perm: &mut [usize],
     tiny: f64,
     what: &'static str,
 ) -> Result<()> {
-    // column-major: a[(i, j)] = data[i + j N]
-    let data = &mut data[..N * N];
-    let perm = &mut perm[..N];
-    let (mut piv, mut best) = (K, data[K * N + K].abs());
-    for i in K + 1..N {
-        let v = data[K * N + i].abs();
+    // column-major: a[(i, j)] = data[i + j n]
+    let data = &mut data[..n * n];
+    let perm = &mut perm[..n];
+    let (mut piv, mut best) = (k, data[k * n + k].abs());
+    for i in k + 1..n {
+        let v = data[k * n + i].abs();
         if v > best {
             best = v;
             piv = i;
@@ -342,103 +290,53 @@ fn lu_step<const N: usize, const K: usize>(
     if best.is_nan() || best <= tiny {
         return Err(Error::Singular {
             what,
-            pivot: K,
+            pivot: k,
             value: best,
         });
     }
-    if piv != K {
-        for c in data.chunks_exact_mut(N) {
-            c.swap(K, piv);
+    if piv != k {
+        for c in data.chunks_exact_mut(n) {
+            c.swap(k, piv);
         }
-        perm.swap(K, piv);
+        perm.swap(k, piv);
     }
-    let inv = 1.0 / data[K * N + K];
-    for i in K + 1..N {
-        data[K * N + i] *= inv;
+    let inv = 1.0 / data[k * n + k];
+    for i in k + 1..n {
+        data[k * n + i] *= inv;
     }
-    let (left, right) = data.split_at_mut((K + 1) * N);
-    let lk = &left[K * N..];
-    for c in right.chunks_exact_mut(N) {
-        let u = c[K];
-        for i in K + 1..N {
+    let (left, right) = data.split_at_mut((k + 1) * n);
+    let lk = &left[k * n..];
+    for c in right.chunks_exact_mut(n) {
+        let u = c[k];
+        for i in k + 1..n {
             c[i] -= lk[i] * u;
         }
     }
     Ok(())
 }
 
-#[inline(always)]
+/// [`lu_in_place_scaled`] for any `n`, pivot by pivot.
 fn lu_kernel(
     n: usize,
     data: &mut [f64],
     perm: &mut [usize],
-    scale: f64,
+    tiny: f64,
     what: &'static str,
 ) -> Result<()> {
-    let data = &mut data[..n * n];
-    let perm = &mut perm[..n];
-    for (i, p) in perm.iter_mut().enumerate() {
+    for (i, p) in perm[..n].iter_mut().enumerate() {
         *p = i;
     }
     for k in 0..n {
-        let colk = &data[k * n..(k + 1) * n];
-        let (mut piv, mut best) = (k, colk[k].abs());
-        for (i, v) in colk.iter().enumerate().skip(k + 1) {
-            if v.abs() > best {
-                best = v.abs();
-                piv = i;
-            }
-        }
-        if best.is_nan() || best <= 1e-13 * scale {
-            return Err(Error::Singular {
-                what,
-                pivot: k,
-                value: best,
-            });
-        }
-        if piv != k {
-            for j in 0..n {
-                data.swap(k + j * n, piv + j * n);
-            }
-            perm.swap(k, piv);
-        }
-        let d = data[k + k * n];
-        let inv = 1.0 / d;
-        for i in (k + 1)..n {
-            data[i + k * n] *= inv;
-        }
-        // rank-1 update of the trailing block, column by column
-        let (left, right) = data.split_at_mut((k + 1) * n);
-        let lcol = &left[k * n..(k + 1) * n];
-        for col in right.chunks_exact_mut(n) {
-            let u = col[k];
-            if u != 0.0 {
-                for (x, l) in col[k + 1..].iter_mut().zip(&lcol[k + 1..]) {
-                    *x -= l * u;
-                }
-            }
-        }
+        lu_step(n, k, data, perm, tiny, what)?;
     }
     Ok(())
 }
 
 /// Solves `A x = b` with the factors of [`lu_in_place`]; `b` (length n) becomes `x`,
-/// `work` is scratch of length n.
+/// `work` is scratch of length n (a solve of one column).
 pub fn lu_solve_slice(lu: &DMatrix<f64>, perm: &[usize], b: &mut [f64], work: &mut [f64]) {
     let n = lu.nrows();
-    let data = lu.as_slice();
-    match n {
-        1 => lu_solve_fixed::<1>(data, perm, b),
-        2 => lu_solve_fixed::<2>(data, perm, b),
-        3 => lu_solve_fixed::<3>(data, perm, b),
-        4 => lu_solve_fixed::<4>(data, perm, b),
-        5 => lu_solve_fixed::<5>(data, perm, b),
-        6 => lu_solve_fixed::<6>(data, perm, b),
-        7 => lu_solve_fixed::<7>(data, perm, b),
-        8 => lu_solve_fixed::<8>(data, perm, b),
-        9 => lu_solve_fixed::<9>(data, perm, b),
-        _ => lu_solve_kernel(n, data, perm, b, work),
-    }
+    lu_solve_columns(lu, perm, &mut b[..n], work);
 }
 
 /// [`lu_solve_slice`] for every column of `b` (column-major, n rows, any number of
