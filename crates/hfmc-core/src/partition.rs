@@ -46,14 +46,7 @@ fn split_of(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     if f >= n {
         return None;
     }
-    // pad to n×n so that the SVD's Vᵀ is square and holds the null space
-    let mut padded = DMatrix::zeros(n, n);
-    padded.view_mut((0, 0), (f, n)).copy_from(a);
-    let svd = padded.svd(false, true);
-    let vt = svd.v_t.as_ref()?;
-    let s = &svd.singular_values;
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+    let (vt, s, order) = right_singular_vectors(a)?;
     // full row rank (a NaN singular value fails too)
     let smallest = s[order[f - 1]];
     if smallest.is_nan() || smallest <= 1e-10 * s.max() {
@@ -66,6 +59,21 @@ fn split_of(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let a_pinv = a.transpose() * (a * a.transpose()).cholesky()?.inverse();
     let finite = a_pinv.iter().chain(ct.iter()).all(|v| v.is_finite());
     finite.then_some((a_pinv, ct))
+}
+
+/// The right singular vectors of the r×n `mat` (r ≤ n), padded to n×n so that `Vᵀ` is square
+/// and holds the null space: `(Vᵀ, σ, order)`, `order` the rows of `Vᵀ` by decreasing
+/// singular value (the last `n − rank` span the null space). `None` if the SVD fails.
+fn right_singular_vectors(mat: &DMatrix<f64>) -> Option<(DMatrix<f64>, DVector<f64>, Vec<usize>)> {
+    let (r, n) = mat.shape();
+    let mut padded = DMatrix::zeros(n, n);
+    padded.view_mut((0, 0), (r, n)).copy_from(mat);
+    let svd = padded.svd(false, true);
+    let vt = svd.v_t?;
+    let s = svd.singular_values;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+    Some((vt, s, order))
 }
 
 impl Partition {
@@ -104,17 +112,11 @@ impl Partition {
                 reason: format!("is {m}×{n}; a partition needs 1 ≤ m < n"),
             });
         }
-        // pad to n×n so that the SVD's Vᵀ is square and holds the null space
-        let mut padded = DMatrix::zeros(n, n);
-        padded.view_mut((0, 0), (m, n)).copy_from(e_q);
-        let svd = padded.svd(false, true);
-        let vt = svd.v_t.as_ref().ok_or_else(|| Error::InvalidParameter {
-            what: "E_q".into(),
-            reason: "SVD failed".into(),
-        })?;
-        let s = &svd.singular_values;
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+        let (vt, s, order) =
+            right_singular_vectors(e_q).ok_or_else(|| Error::InvalidParameter {
+                what: "E_q".into(),
+                reason: "SVD failed".into(),
+            })?;
         let smax = s.max();
         let smallest = s[order[m - 1]];
         // a valid (finite) E_q of rank < m: a singular configuration, not a bad argument
