@@ -277,16 +277,18 @@ pub struct PartitionData {
 impl PartitionData {
     /// Buffers for n coordinates and f independent ones.
     pub fn new(n: usize, f: usize) -> Self {
+        // m = n − f constraint rows (none for f ≥ n: `update` then refuses the shapes)
+        let m = n.saturating_sub(f);
         Self {
             n,
             f,
             k_lu: DMatrix::zeros(n, n),
             perm: vec![0; n],
-            g_lu: DMatrix::zeros(n - f, n - f),
-            g_perm: vec![0; n - f],
-            h: DMatrix::zeros(n - f, f),
-            y: DVector::zeros(n - f),
-            g_work: vec![0.0; n - f],
+            g_lu: DMatrix::zeros(m, m),
+            g_perm: vec![0; m],
+            h: DMatrix::zeros(m, f),
+            y: DVector::zeros(m),
+            g_work: vec![0.0; m],
             work: DVector::zeros(n),
             rhs: DVector::zeros(n),
             nf: DMatrix::zeros(n, f),

@@ -626,3 +626,18 @@ fn partition_solves_match_the_inverse_of_k() {
     }
     assert!(compared >= 20, "compared {compared}");
 }
+
+/// Buffers made for more free coordinates than joints are refused by the update with a
+/// typed error naming `A`, not a panic at construction.
+#[test]
+fn partition_data_for_too_many_free_coordinates_is_a_typed_error() {
+    let mut c = cases(8, 1).remove(0);
+    let (p, _) = partition_for(&mut c);
+    c.sys.update(&mut c.cd, &c.q, &c.v, false).unwrap();
+    let n = c.sys.dof();
+    let mut pd = PartitionData::new(n, n + 1);
+    assert!(matches!(
+        pd.update(&p, &c.cd),
+        Err(hfmc_core::Error::InvalidParameter { .. })
+    ));
+}
