@@ -9,6 +9,7 @@
 //! polish_sphere_full; `prepare`: the set-up alone (reference, partitions, controller);
 //! `reference`: the joint reference alone (`Task::joint_reference_until(t_end)`, the
 //! tasks' `PathJointReference::new_until`; not for the polish_sphere workloads).
+//! `HFMC_RECORD_THREADS=k` sets `SimOptions::record_threads` of the task workloads.
 
 #[path = "../crates/hfmc-sim/tests/common/mod.rs"]
 mod common;
@@ -70,6 +71,14 @@ fn main() {
             return;
         }
         _ => panic!("unknown workload {workload}"),
+    };
+    // HFMC_RECORD_THREADS: SimOptions::record_threads (default 0, the automatic choice)
+    let o = SimOptions {
+        record_threads: std::env::var("HFMC_RECORD_THREADS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0),
+        ..o
     };
     for _ in 0..n {
         if reference_only {

@@ -2,7 +2,9 @@
 //! (reference and IK set-up, partitions, Adams at 1e-6, states on the 1 ms grid; no
 //! logging, no re-evaluation of the outputs). `simulate/polish_sphere_full`: the same run
 //! with full recording (controller and contact re-evaluated at every output sample), as
-//! the example does. `simulate/polish_sphere_integrate`: the
+//! the example does (its recording on one thread per core, the automatic choice);
+//! `simulate/polish_sphere_full_serial_record`: the same with the recording on the calling
+//! thread alone (`record_threads = 1`). `simulate/polish_sphere_integrate`: the
 //! integration alone, on a prepared run. `simulate/rhs`: one right-hand-side evaluation.
 
 use std::hint::black_box;
@@ -24,6 +26,14 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("simulate/polish_sphere_full", |b| {
         b.iter(|| black_box(full.run().unwrap()))
+    });
+    let (task, options) = full.task().unwrap();
+    let serial = hfmc_sim::SimOptions {
+        record_threads: 1,
+        ..options
+    };
+    c.bench_function("simulate/polish_sphere_full_serial_record", |b| {
+        b.iter(|| black_box(hfmc_sim::simulate(&task, &serial).unwrap()))
     });
     let mut prepared = cfg.prepare().unwrap();
     c.bench_function("simulate/polish_sphere_integrate", |b| {

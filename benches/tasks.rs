@@ -2,6 +2,9 @@
 //! 10 s (joint reference, partitions, Adams at 1e-6, full recording on the 1 ms grid).
 //! `simulate/panda_sphere`: a Panda (fingers locked, 7 DOF) holding a disc on a sphere with
 //! its null space drawn to a rest posture (1.5 s path, full recording).
+//! `simulate/ur5_raster_serial_record`, `simulate/panda_sphere_serial_record`: the same
+//! with the full recording on the calling thread alone (`record_threads = 1`; the others
+//! take the automatic choice, one thread per core).
 //! The tasks are those of the task tests (`crates/hfmc-sim/tests/common/tasks.rs`).
 //! Needs EXAMPLE_ROBOT_DATA_DIR (example-robot-data's robots/ folder); without it the
 //! benchmarks are skipped with a note.
@@ -28,20 +31,18 @@ fn bench(c: &mut Criterion) {
         );
         return;
     };
-    let o = SimOptions {
-        t_end: Some(10.0),
-        ..SimOptions::default()
-    };
-    c.bench_function("simulate/ur5_raster", |b| {
-        b.iter(|| black_box(hfmc_sim::simulate(&ur5, &o).unwrap()))
-    });
-    let o = SimOptions {
-        t_end: Some(1.5),
-        ..SimOptions::default()
-    };
-    c.bench_function("simulate/panda_sphere", |b| {
-        b.iter(|| black_box(hfmc_sim::simulate(&panda, &o).unwrap()))
-    });
+    for (name, task, t_end) in [("ur5_raster", &ur5, 10.0), ("panda_sphere", &panda, 1.5)] {
+        for (suffix, record_threads) in [("", 0), ("_serial_record", 1)] {
+            let o = SimOptions {
+                t_end: Some(t_end),
+                record_threads,
+                ..SimOptions::default()
+            };
+            c.bench_function(&format!("simulate/{name}{suffix}"), |b| {
+                b.iter(|| black_box(hfmc_sim::simulate(task, &o).unwrap()))
+            });
+        }
+    }
 }
 
 criterion_group! {

@@ -196,6 +196,9 @@ impl SimResult {
             &mut self.ref_position,
             &mut self.ref_rotation,
             &mut self.ref_twist,
+            &mut self.measured_wrench,
+            &mut self.tau_applied,
+            &mut self.friction_force,
         ] {
             table.data.reserve(rows * table.width);
         }
@@ -203,6 +206,77 @@ impl SimResult {
             column.reserve(rows);
         }
         self.partition_index.reserve(rows);
+        self.contact_state.reserve(rows);
+        self.force_mode.reserve(rows);
+    }
+
+    /// Appends the full-recording columns of `other` (every column but `t`, `q`, `q̇`
+    /// and the solver figures, which the caller appends): the rows of a block of samples
+    /// recorded apart ([`crate::simulate::SimOptions::record_threads`]).
+    pub(crate) fn append_full(&mut self, other: SimResult) {
+        let SimResult {
+            q_ref,
+            qd_ref,
+            qdd_ref,
+            tau,
+            tau_motion,
+            tau_force,
+            lam,
+            lam_ref,
+            force,
+            torque,
+            gap,
+            axis_angle,
+            cone_margin,
+            omega,
+            position,
+            e_u,
+            ed_u,
+            ref_position,
+            ref_rotation,
+            ref_twist,
+            partition_index,
+            contact_state,
+            force_mode,
+            measured_wrench,
+            tau_applied,
+            friction_force,
+            ..
+        } = other;
+        for (to, from) in [
+            (&mut self.q_ref, q_ref),
+            (&mut self.qd_ref, qd_ref),
+            (&mut self.qdd_ref, qdd_ref),
+            (&mut self.tau, tau),
+            (&mut self.tau_motion, tau_motion),
+            (&mut self.tau_force, tau_force),
+            (&mut self.lam, lam),
+            (&mut self.lam_ref, lam_ref),
+            (&mut self.force, force),
+            (&mut self.torque, torque),
+            (&mut self.omega, omega),
+            (&mut self.position, position),
+            (&mut self.e_u, e_u),
+            (&mut self.ed_u, ed_u),
+            (&mut self.ref_position, ref_position),
+            (&mut self.ref_rotation, ref_rotation),
+            (&mut self.ref_twist, ref_twist),
+            (&mut self.measured_wrench, measured_wrench),
+            (&mut self.tau_applied, tau_applied),
+            (&mut self.friction_force, friction_force),
+        ] {
+            to.data.extend_from_slice(&from.data);
+        }
+        for (to, from) in [
+            (&mut self.gap, gap),
+            (&mut self.axis_angle, axis_angle),
+            (&mut self.cone_margin, cone_margin),
+        ] {
+            to.extend_from_slice(&from);
+        }
+        self.partition_index.extend_from_slice(&partition_index);
+        self.contact_state.extend_from_slice(&contact_state);
+        self.force_mode.extend_from_slice(&force_mode);
     }
 
     /// Number of samples.

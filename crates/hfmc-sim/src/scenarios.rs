@@ -240,6 +240,7 @@ impl PolishSphere {
             plant: None,
             control_rate: None,
             delay: 0,
+            record_threads: 0,
         };
         Ok((task, options))
     }

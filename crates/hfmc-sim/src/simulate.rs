@@ -102,6 +102,12 @@ pub struct SimOptions {
     pub control_rate: Option<f64>,
     /// Delay of the applied torque in whole control samples (needs `control_rate`).
     pub delay: usize,
+    /// Threads for the full recording of a run with the ideal plant (its per-sample
+    /// re-evaluation of controller and plant, after the integration): `0` chooses
+    /// ([`record_threads`]), `1` records on the calling thread. The record is bit for bit
+    /// the same for every count: each thread evaluates its own copy of the closed loop,
+    /// built the same way, on a contiguous block of samples.
+    pub record_threads: usize,
 }
 
 /// Default `rtol` of [`SimOptions`].
@@ -129,6 +135,7 @@ impl Default for SimOptions {
             plant: None,
             control_rate: None,
             delay: 0,
+            record_threads: 0,
         }
     }
 }
@@ -244,6 +251,80 @@ pub struct PreparedSimulation {
     metadata: Vec<(String, String)>,
     /// The task's tool frame (for the log's scene).
     tool_frame: String,
+    /// How to build more copies of the ideal closed loop, for a recording on several
+    /// threads (`None`: a plant run, or a task whose copies could differ).
+    recipe: Option<Arc<LoopRecipe>>,
+}
+
+/// What builds a copy of an ideal run's closed loop ([`PreparedSimulation`]'s, for a
+/// recording thread): the same task, controller options and plant, through the same
+/// calls as [`prepare`], so the copy evaluates bit for bit as the original.
+struct LoopRecipe {
+    task: Task,
+    controller: ControllerOptions,
+    t_end: f64,
+    plant_model: Option<Model>,
+    gamma: f64,
+}
+
+impl LoopRecipe {
+    /// A copy of the closed loop whose joint reference is `reference` (a copy of the
+    /// original's, when it can be copied: IK along the path), else made again by the
+    /// task's factory.
+    fn build(&self, reference: Option<TaskReference>) -> Result<TaskClosedLoop> {
+        let mut reference = match reference {
+            Some(r) => r,
+            None => self.task.joint_reference_until(self.t_end)?,
+        };
+        let ctl = self
+            .task
+            .controller_with(&mut reference, &self.controller, self.t_end)?;
+        let (sys, controller) = ctl.into_parts();
+        let n = sys.dof();
+        let (plant, model_sys) = plant_and_model(&self.task, sys, self.plant_model.clone())?;
+        ClosedLoop::new(
+            plant,
+            model_sys,
+            controller,
+            LastSampleReference::new(reference, n),
+            self.gamma,
+        )
+    }
+}
+
+/// A task's constrained robot.
+type TaskSystem = ConstrainedRobot<Arc<dyn Constraint>>;
+
+/// The plant of a run and the controller's model when they differ: `sys` (the task's
+/// system) is the plant, unless `plant_model` replaces it.
+fn plant_and_model(
+    task: &Task,
+    sys: TaskSystem,
+    plant_model: Option<Model>,
+) -> Result<(TaskSystem, Option<TaskSystem>)> {
+    Ok(match plant_model {
+        None => (sys, None),
+        Some(m) => (
+            ConstrainedRobot::with_frame_name(
+                m,
+                task.constraint.constraint().clone(),
+                &task.frame,
+            )?,
+            Some(sys),
+        ),
+    })
+}
+
+/// The number of threads [`SimOptions::record_threads`]` = 0` chooses for `samples`
+/// full-recording samples: one per core ([`std::thread::available_parallelism`]), but
+/// one thread per at least 500 samples, and 1 on a thread of a rayon pool (a worker of
+/// [`crate::batch::run_batch`], whose runs already fill the cores).
+pub fn record_threads(samples: usize) -> usize {
+    if rayon::current_thread_index().is_some() {
+        return 1;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.min(samples / 500).max(1)
 }
 
 fn check_options(o: &SimOptions) -> Result<()> {
@@ -333,17 +414,8 @@ pub fn prepare(
     };
     let mut z0 = q0;
     z0.extend_from_slice(&qd0);
-    let (plant, model_sys) = match plant_model {
-        None => (sys, None),
-        Some(m) => (
-            ConstrainedRobot::with_frame_name(
-                m,
-                task.constraint.constraint().clone(),
-                &task.frame,
-            )?,
-            Some(sys),
-        ),
-    };
+    let recipe_plant_model = plant_model.clone();
+    let (plant, model_sys) = plant_and_model(task, sys, plant_model)?;
     let plant_model_used = plant.model().clone();
     let m = plant.dim();
     let engine = if options.plant.is_some() || options.control_rate.is_some() {
@@ -372,7 +444,7 @@ pub fn prepare(
             options.control_rate,
             options.delay,
         )?;
-        (Engine::Plant(Box::new(lp)), plant_model_used)
+        (Engine::Plant(Box::new(lp)), plant_model_used, None)
     } else {
         if options.delay > 0 {
             return Err(hfmc_core::Error::InvalidParameter {
@@ -381,11 +453,28 @@ pub fn prepare(
             }
             .into());
         }
+        // copies of the loop for a recording on several threads: not with a law of the
+        // user's (its state could depend on what it saw before)
+        let laws = &controller_options.laws;
+        let recipe =
+            (options.recording == Recording::Full && laws.motion.is_none() && laws.force.is_none())
+                .then(|| LoopRecipe {
+                    task: task.clone(),
+                    controller: controller_options.clone().into_owned(),
+                    t_end,
+                    plant_model: recipe_plant_model,
+                    gamma: options.gamma,
+                })
+                .map(Arc::new);
         let reference = LastSampleReference::new(reference, n);
         let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
-        (Engine::Ideal(Box::new(closed_loop)), plant_model_used)
+        (
+            Engine::Ideal(Box::new(closed_loop)),
+            plant_model_used,
+            recipe,
+        )
     };
-    let (engine, plant_model_used) = engine;
+    let (engine, plant_model_used, recipe) = engine;
     let steps = (t_end / options.output_dt).round() as usize;
     let mut outputs: Vec<f64> = (0..=steps).map(|i| i as f64 * options.output_dt).collect();
     if let Some(last) = outputs.last_mut() {
@@ -407,6 +496,7 @@ pub fn prepare(
         discontinuities,
         metadata,
         tool_frame: task.frame.clone(),
+        recipe,
     })
 }
 
@@ -712,58 +802,143 @@ impl PreparedSimulation {
             return Ok(());
         };
         let n = closed_loop.dof();
+        let k = times.len();
         let full = self.options.recording == Recording::Full;
-        r.reserve(times.len(), full);
-        for (i, &t) in times.iter().enumerate() {
-            let z = &states[i * 2 * n..(i + 1) * 2 * n];
-            r.t.push(t);
-            r.q.push(&z[..n]);
-            r.qd.push(&z[n..]);
-            r.solver.push(solver[i]);
-            if !full {
-                continue;
+        r.reserve(k, full);
+        let push_states = |r: &mut SimResult, samples: std::ops::Range<usize>| {
+            for i in samples {
+                let z = &states[i * 2 * n..(i + 1) * 2 * n];
+                r.t.push(times[i]);
+                r.q.push(&z[..n]);
+                r.qd.push(&z[n..]);
+                r.solver.push(solver[i]);
             }
-            closed_loop.evaluate(t, z, None)?;
-            let (q_ref, qd_ref, qdd_ref) = closed_loop.joint_reference();
-            r.q_ref.push(q_ref);
-            r.qd_ref.push(qd_ref);
-            r.qdd_ref.push(qdd_ref);
-            let out = closed_loop.control_output();
-            r.tau.push(out.tau.as_slice());
-            r.tau_motion.push(out.tau_motion.as_slice());
-            r.tau_force.push(out.tau_force.as_slice());
-            r.lam_ref.push(out.lambda_ref.as_slice());
-            r.e_u.push(out.e_u.as_slice());
-            r.ed_u.push(out.e_u_dot.as_slice());
-            r.partition_index.push(out.partition_index);
-            r.force_mode.push(out.force_mode.code());
-            let cd = closed_loop.plant_data();
-            r.lam.push(cd.lambda()?.as_slice());
-            let w = closed_loop.plant().contact_wrench(cd, cd.lambda()?)?;
-            r.force.push(&[w[0], w[1], w[2]]);
-            r.torque.push(&[w[3], w[4], w[5]]);
-            let (gap, tilt) = self.constraint.drift(cd.pose()?)?;
-            r.gap.push(gap);
-            r.axis_angle.push(tilt);
-            r.cone_margin.push(cone_margin(
-                closed_loop.plant().constraint().cone(),
-                cd.lambda()?.as_slice(),
-            )?);
-            r.omega.push(cd.twist()?.ang.as_slice());
-            r.position.push(cd.pose()?.trans.as_slice());
-            let g = self.path.eval(t)?;
-            r.ref_position.push(g.pose.trans.as_slice());
-            // row-major R_d: the column-major storage of its transpose
-            r.ref_rotation.push(g.pose.rot.transpose().as_slice());
-            r.ref_twist.push(g.twist.to_vector().as_slice());
-            // the ideal plant: always in contact, a perfect sensor, τ applied as commanded
-            r.contact_state.push(1);
-            r.measured_wrench.push(w.as_slice());
-            r.tau_applied.push(out.tau.as_slice());
-            r.friction_force.push(&[0.0; 3]);
+        };
+        if !full {
+            push_states(r, 0..k);
+            return Ok(());
+        }
+        let (path, constraint) = (&*self.path, &self.constraint);
+        let sample = |cl: &mut TaskClosedLoop, r: &mut SimResult, i: usize| {
+            let z = &states[i * 2 * n..(i + 1) * 2 * n];
+            record_sample(cl, path, constraint, r, times[i], z)
+        };
+        let threads = match self.options.record_threads {
+            0 => record_threads(k),
+            t => t,
+        }
+        .clamp(1, k.max(1));
+        let Some(recipe) = self.recipe.as_deref().filter(|_| threads > 1) else {
+            for i in 0..k {
+                push_states(r, i..i + 1);
+                sample(closed_loop, r, i)?;
+            }
+            return Ok(());
+        };
+        // contiguous blocks, the last one on this thread (whose loop then ends at the
+        // last sample, as a serial recording leaves it); each block into a record of its
+        // own, joined in time order
+        let bounds: Vec<usize> = (0..=threads).map(|j| j * k / threads).collect();
+        let references: Vec<Option<TaskReference>> = (1..threads)
+            .map(|_| closed_loop.reference_mut().inner().try_clone())
+            .collect();
+        let (model, m) = (&r.model, self.m);
+        let block = |cl: &mut TaskClosedLoop, part: &mut SimResult, j: usize| {
+            part.reserve(bounds[j + 1] - bounds[j], true);
+            (bounds[j]..bounds[j + 1]).try_for_each(|i| sample(cl, part, i))
+        };
+        let parts: Vec<(SimResult, Result<()>)> = std::thread::scope(|scope| {
+            let workers: Vec<_> = references
+                .into_iter()
+                .enumerate()
+                .map(|(j, reference)| {
+                    scope.spawn(move || {
+                        let mut part = SimResult::new(model.clone(), m);
+                        let outcome = recipe
+                            .build(reference)
+                            .and_then(|mut cl| block(&mut cl, &mut part, j));
+                        (part, outcome)
+                    })
+                })
+                .collect();
+            let mut own = SimResult::new(model.clone(), m);
+            let own_outcome = block(closed_loop, &mut own, threads - 1);
+            let mut parts: Vec<_> = workers
+                .into_iter()
+                .map(|w| {
+                    w.join().unwrap_or_else(|_| {
+                        let error = Error::Integration {
+                            reason: "a recording thread panicked".into(),
+                        };
+                        (SimResult::new(model.clone(), m), Err(error))
+                    })
+                })
+                .collect();
+            parts.push((own, own_outcome));
+            parts
+        });
+        for (j, (part, outcome)) in parts.into_iter().enumerate() {
+            let done = part.tau.rows();
+            push_states(r, bounds[j]..bounds[j] + done);
+            r.append_full(part);
+            if let Err(e) = outcome {
+                // as a serial recording: the failing sample's states, none of the rest
+                push_states(r, bounds[j] + done..(bounds[j] + done + 1).min(k));
+                return Err(e);
+            }
         }
         Ok(())
     }
+}
+
+/// Records the full sample at `(t, z)` into `r` (not its states): `cl` evaluated there.
+fn record_sample(
+    cl: &mut TaskClosedLoop,
+    path: &dyn Path,
+    constraint: &TaskConstraint,
+    r: &mut SimResult,
+    t: f64,
+    z: &[f64],
+) -> Result<()> {
+    cl.evaluate(t, z, None)?;
+    let (q_ref, qd_ref, qdd_ref) = cl.joint_reference();
+    r.q_ref.push(q_ref);
+    r.qd_ref.push(qd_ref);
+    r.qdd_ref.push(qdd_ref);
+    let out = cl.control_output();
+    r.tau.push(out.tau.as_slice());
+    r.tau_motion.push(out.tau_motion.as_slice());
+    r.tau_force.push(out.tau_force.as_slice());
+    r.lam_ref.push(out.lambda_ref.as_slice());
+    r.e_u.push(out.e_u.as_slice());
+    r.ed_u.push(out.e_u_dot.as_slice());
+    r.partition_index.push(out.partition_index);
+    r.force_mode.push(out.force_mode.code());
+    let cd = cl.plant_data();
+    r.lam.push(cd.lambda()?.as_slice());
+    let w = cl.plant().contact_wrench(cd, cd.lambda()?)?;
+    r.force.push(&[w[0], w[1], w[2]]);
+    r.torque.push(&[w[3], w[4], w[5]]);
+    let (gap, tilt) = constraint.drift(cd.pose()?)?;
+    r.gap.push(gap);
+    r.axis_angle.push(tilt);
+    r.cone_margin.push(cone_margin(
+        cl.plant().constraint().cone(),
+        cd.lambda()?.as_slice(),
+    )?);
+    r.omega.push(cd.twist()?.ang.as_slice());
+    r.position.push(cd.pose()?.trans.as_slice());
+    let g = path.eval(t)?;
+    r.ref_position.push(g.pose.trans.as_slice());
+    // row-major R_d: the column-major storage of its transpose
+    r.ref_rotation.push(g.pose.rot.transpose().as_slice());
+    r.ref_twist.push(g.twist.to_vector().as_slice());
+    // the ideal plant: always in contact, a perfect sensor, τ applied as commanded
+    r.contact_state.push(1);
+    r.measured_wrench.push(w.as_slice());
+    r.tau_applied.push(out.tau.as_slice());
+    r.friction_force.push(&[0.0; 3]);
+    Ok(())
 }
 
 /// Simulates `task` (`hfmc.simulate`): [`prepare`] with the exact model, then

@@ -130,6 +130,15 @@ impl TaskReference {
         Ok((q, qd, qdd))
     }
 
+    /// A copy, when the reference can be copied: IK along the path (a custom source,
+    /// `None`, is made again by the task's factory).
+    pub fn try_clone(&self) -> Option<Self> {
+        match self {
+            Self::Path(p) => Some(Self::Path(p.clone())),
+            Self::Custom(_) => None,
+        }
+    }
+
     /// `(t, σ_min(J))` at the worst knot (IK references; `None` for a custom one).
     pub fn sigma_min(&self) -> Option<(f64, f64)> {
         match self {

@@ -24,6 +24,7 @@ mod paths;
 mod plant;
 mod plant_liftoff;
 mod plant_log;
+mod record_threads;
 mod reference;
 mod reference_setup;
 mod scene_log;

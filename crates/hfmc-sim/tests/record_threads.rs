@@ -1,0 +1,127 @@
+//! The full recording on several threads (`SimOptions::record_threads`): bit for bit the
+//! record of one thread — the paper run (a task's own joint reference, made again by its
+//! factory for each thread), a UR5 task (IK reference, copied), a plant that is not the
+//! controller's model — and, when a sample fails, the same error and the same partial
+//! record.
+
+use crate::common;
+
+use std::sync::Arc;
+
+use hfmc_core::perturb::{RelativeAmounts, perturb};
+use hfmc_sim::result::SimResult;
+use hfmc_sim::scenarios::PolishSphere;
+use hfmc_sim::simulate::{SimOptions, prepare};
+use hfmc_sim::task::TaskWrench;
+use hfmc_sim::{Task, simulate};
+use nalgebra::Vector6;
+
+fn paper(t_end: f64) -> (Task, SimOptions) {
+    let cfg = PolishSphere {
+        t_end,
+        ..Default::default()
+    };
+    cfg.task().unwrap()
+}
+
+/// Runs `task` with `threads` recording threads (the wall time zeroed).
+fn run(task: &Task, options: &SimOptions, threads: usize) -> SimResult {
+    let o = SimOptions {
+        record_threads: threads,
+        ..options.clone()
+    };
+    let mut r = simulate(task, &o).unwrap();
+    r.stats.wall_s = 0.0;
+    r
+}
+
+fn assert_same_for_threads(task: &Task, options: &SimOptions, threads: &[usize]) {
+    let serial = run(task, options, 1);
+    assert!(serial.tau.rows() == serial.len() && serial.len() > 100);
+    for &k in threads {
+        let r = run(task, options, k);
+        assert!(r == serial, "{k} recording threads differ from one");
+    }
+}
+
+#[test]
+fn the_paper_run_records_the_same_on_any_number_of_threads() {
+    let (task, options) = paper(0.75);
+    // 3 threads: blocks of 250 and 251 samples; 0: the automatic choice; 40: blocks of 18–19
+    assert_same_for_threads(&task, &options, &[2, 3, 0, 40]);
+}
+
+#[test]
+fn a_ur5_task_records_the_same_on_several_threads() {
+    let Some(task) = common::tasks::ur5_raster_task() else {
+        return;
+    };
+    let options = SimOptions {
+        t_end: Some(0.6),
+        ..SimOptions::default()
+    };
+    assert_same_for_threads(&task, &options, &[2, 4]);
+}
+
+#[test]
+fn a_plant_other_than_the_model_records_the_same_on_several_threads() {
+    let (task, options) = paper(0.5);
+    let plant = perturb(&task.model, &RelativeAmounts::mass(0.2)).unwrap();
+    let record = |threads: usize| {
+        let o = SimOptions {
+            record_threads: threads,
+            ..options.clone()
+        };
+        let mut r = prepare(&task, &o, Some(plant.clone()))
+            .unwrap()
+            .run()
+            .unwrap();
+        r.stats.wall_s = 0.0;
+        r
+    };
+    let serial = record(1);
+    // the model error shows: λ is not λ_d
+    let dl = serial
+        .lam
+        .data
+        .iter()
+        .zip(&serial.lam_ref.data)
+        .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(dl > 1e-3, "max |λ − λ_d| = {dl}");
+    assert!(record(3) == serial);
+}
+
+#[test]
+fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads() {
+    let (mut task, options) = paper(0.5);
+    // the wrench fails at one output time only, which the integrator never evaluates
+    let bad = 321.0 * 1e-3;
+    task.wrench = TaskWrench::Function(Arc::new(move |t: f64| {
+        if t == bad {
+            Err(hfmc_sim::Error::Path {
+                reason: format!("no wrench at t = {t}"),
+            })
+        } else {
+            Ok(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0))
+        }
+    }));
+    let outcome = |threads: usize| {
+        let o = SimOptions {
+            record_threads: threads,
+            ..options.clone()
+        };
+        let mut f = simulate(&task, &o).unwrap_err();
+        f.partial.stats.wall_s = 0.0;
+        f
+    };
+    let serial = outcome(1);
+    assert!(serial.error.to_string().contains("no wrench at t = 0.321"));
+    // every sample before the failing one, and its states
+    assert_eq!(serial.partial.tau.rows(), 321);
+    assert_eq!(serial.partial.len(), 322);
+    for k in [2, 3, 7] {
+        let f = outcome(k);
+        assert_eq!(f.error.to_string(), serial.error.to_string(), "{k} threads");
+        assert!(f.partial == serial.partial, "{k} threads: partial record");
+    }
+}
