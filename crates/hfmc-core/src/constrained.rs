@@ -294,7 +294,9 @@ impl<C: Constraint> ConstrainedRobot<C> {
         let a_norm = frobenius(cd.m_lambda_factor.as_slice());
         let factored = cholesky_in_place(&mut cd.m_lambda_factor, "E_q M⁻¹ E_qᵀ").is_ok();
         let constraint_condition = if factored {
-            cd.m_lambda.fill_with_identity();
+            let m_lambda = cd.m_lambda.as_mut_slice();
+            m_lambda.fill(0.0);
+            m_lambda.iter_mut().step_by(m + 1).for_each(|d| *d = 1.0);
             cholesky_solve_columns(&cd.m_lambda_factor, &mut cd.m_lambda);
             a_norm * frobenius(cd.m_lambda.as_slice())
         } else {
@@ -439,7 +441,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         check_vector("tau", tau, self.dof())?;
         cd.fresh.dynamics = false;
         // w = M⁻¹ (C q̇ + N − τ)
-        for ((w, nle), t) in cd.tmp_n.iter_mut().zip(cd.data.nle.iter()).zip(tau) {
+        let (tmp_n, nle) = (cd.tmp_n.as_mut_slice(), cd.data.nle.as_slice());
+        for ((w, nle), t) in tmp_n.iter_mut().zip(nle).zip(tau) {
             *w = nle - t;
         }
         cholesky_solve_slice(&cd.data.mass_factor, cd.tmp_n.as_mut_slice());
@@ -448,7 +451,7 @@ impl<C: Constraint> ConstrainedRobot<C> {
         lambda_of_w(cd);
         cd.lambda.copy_from(&cd.tmp_m2);
         // q̈ = −w + M⁻¹ E_qᵀ λ
-        for (a, w) in cd.qdd.iter_mut().zip(cd.tmp_n.iter()) {
+        for (a, w) in cd.qdd.as_mut_slice().iter_mut().zip(cd.tmp_n.as_slice()) {
             *a = -w;
         }
         let (minv_eqt, lambda) = (cd.minv_eqt.as_slice(), cd.lambda.as_slice());
@@ -605,7 +608,8 @@ impl<C: Constraint> ConstrainedRobot<C> {
         }
         let (minv_eqt, nle) = (cd.minv_eqt.as_slice(), cd.data.nle.as_slice());
         tr_mul_into(minv_eqt, n, m, nle, 1, cd.tmp_m.as_mut_slice());
-        for (t, e) in cd.tmp_m.iter_mut().zip(cd.e_q_dot_qdot.iter()) {
+        let (tmp_m, e_q_dot_qdot) = (cd.tmp_m.as_mut_slice(), cd.e_q_dot_qdot.as_slice());
+        for (t, e) in tmp_m.iter_mut().zip(e_q_dot_qdot) {
             *t -= e;
         }
         let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());
@@ -790,7 +794,8 @@ fn lambda_of_w(cd: &mut ConstrainedData) {
         1,
         cd.tmp_m.as_mut_slice(),
     );
-    for (t, e) in cd.tmp_m.iter_mut().zip(cd.e_q_dot_qdot.iter()) {
+    let (tmp_m, e_q_dot_qdot) = (cd.tmp_m.as_mut_slice(), cd.e_q_dot_qdot.as_slice());
+    for (t, e) in tmp_m.iter_mut().zip(e_q_dot_qdot) {
         *t -= e;
     }
     let (m_lambda, tmp_m) = (cd.m_lambda.as_slice(), cd.tmp_m.as_slice());

@@ -18,7 +18,9 @@ use crate::cone::{ProjectorOptions, WrenchProjector, cone_margin, project_exact}
 use crate::constrained::{ConstrainedData, ConstrainedRobot};
 use crate::constraints::Constraint;
 use crate::error::{CheckedInput, Error, Result, check_outputs, check_vector};
-use crate::linalg::{cholesky_solve_slice, mul_add_into, mul_into, tr_mul_into};
+use crate::linalg::{
+    add_into, cholesky_solve_slice, mul_add_into, mul_into, sub_into, tr_mul_into,
+};
 use crate::partition::{PartitionData, PartitionSchedule};
 use crate::spatial::Se3;
 
@@ -236,7 +238,14 @@ impl MotionLaw for ComputedTorque {
     fn compute(&mut self, ctx: &MotionContext<'_>, tau_u: &mut DVector<f64>) -> Result<()> {
         check_law_size(self.name(), self.gains.dim(), ctx.u.len())?;
         self.gains.feedback(ctx.e_u, ctx.e_u_dot, &mut self.tmp);
-        self.tmp += ctx.u_ddot_ref;
+        for (x, a) in self
+            .tmp
+            .as_mut_slice()
+            .iter_mut()
+            .zip(ctx.u_ddot_ref.as_slice())
+        {
+            *x += a;
+        }
         let f = self.tmp.len();
         let tau = tau_u.as_mut_slice();
         tau.copy_from_slice(ctx.c_u_u_dot_plus_n_u.as_slice());
@@ -1259,20 +1268,27 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         mul_into(a_s, f, n, qv.as_slice(), 1, out.u_ref.as_mut_slice());
         mul_into(a_s, f, n, qdv.as_slice(), 1, out.u_dot_ref.as_mut_slice());
         mul_into(a_s, f, n, qddv.as_slice(), 1, out.u_ddot_ref.as_mut_slice());
-        out.e_u.copy_from(&self.pd.u);
-        out.e_u -= &out.u_ref;
-        out.e_u_dot.copy_from(&self.pd.u_dot);
-        out.e_u_dot -= &out.u_dot_ref;
+        sub_into(
+            out.e_u.as_mut_slice(),
+            self.pd.u.as_slice(),
+            out.u_ref.as_slice(),
+        );
+        let (e_u_dot, u_dot_ref) = (out.e_u_dot.as_mut_slice(), out.u_dot_ref.as_slice());
+        sub_into(e_u_dot, self.pd.u_dot.as_slice(), u_dot_ref);
         // λ_d from the wrench field, eq. (50)
         let mut wrench = Vector6::zeros();
         self.wrench.wrench_at(t, self.cd.pose()?, &mut wrench)?;
         sys.lambda_desired_from(&mut self.cd, &wrench)?;
-        out.lambda_ref_raw.copy_from(self.cd.lambda_d()?);
+        let lambda_d = self.cd.lambda_d()?.as_slice();
+        out.lambda_ref_raw.as_mut_slice().copy_from_slice(lambda_d);
         let cone = sys.constraint().cone();
         out.cone_margin = cone_margin(cone, out.lambda_ref_raw.as_slice())?;
         out.lifts_off = cone.lifts_off(out.lambda_ref_raw.as_slice());
         out.projected = false;
-        out.lambda_ref.copy_from(&out.lambda_ref_raw);
+        let lambda_ref_raw = out.lambda_ref_raw.as_slice();
+        out.lambda_ref
+            .as_mut_slice()
+            .copy_from_slice(lambda_ref_raw);
         if out.cone_margin < 0.0 {
             match &self.policy {
                 ConePolicy::Report => {}
@@ -1325,9 +1341,11 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
         };
         self.force.compute(&fctx, &mut out.tau_lambda)?;
         out.force_mode = self.force.mode();
-        out.lambda_command
-            .copy_from(&out.c_lambda_q_dot_plus_n_lambda);
-        out.lambda_command -= &out.tau_lambda;
+        sub_into(
+            out.lambda_command.as_mut_slice(),
+            out.c_lambda_q_dot_plus_n_lambda.as_slice(),
+            out.tau_lambda.as_slice(),
+        );
         // motion law
         let mctx = MotionContext {
             t,
@@ -1396,7 +1414,8 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             }
         }
         // τ_motion = (M B_u) M_u⁻¹ τ_u, with the M B_u of the partition update
-        self.tmp_f.copy_from(&out.tau_u);
+        let tau_u = out.tau_u.as_slice();
+        self.tmp_f.as_mut_slice().copy_from_slice(tau_u);
         cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
         let (m_b_u, tmp_f) = (self.pd.mass_b_u().as_slice(), self.tmp_f.as_slice());
         mul_into(m_b_u, n, f, tmp_f, 1, out.tau_motion.as_mut_slice());
@@ -1417,7 +1436,7 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             )?;
             out.tau_motion += &out.tau_friction;
         } else {
-            out.tau_friction.fill(0.0);
+            out.tau_friction.as_mut_slice().fill(0.0);
         }
         if let Some(ob) = &mut self.observer {
             // what the model predicts for ü under this sample's torque: M_u⁻¹ (τ_u − C_u u̇
@@ -1428,8 +1447,8 @@ impl<ML: MotionLaw, FL: ForceLaw> HybridController<ML, FL> {
             cholesky_solve_slice(&self.pd.m_u_factor, self.tmp_f.as_mut_slice());
             ob.store_prediction(&self.tmp_f);
         }
-        out.tau.copy_from(&out.tau_motion);
-        out.tau += &out.tau_force;
+        let (tau_motion, tau_force) = (out.tau_motion.as_slice(), out.tau_force.as_slice());
+        add_into(out.tau.as_mut_slice(), tau_motion, tau_force);
         // the constrained and partition updates checked their own outputs; what is left to
         // overflow is the references (A q_d, …) and the laws' arithmetic on them
         let inputs: [CheckedInput<'_>; 5] = [

@@ -156,8 +156,8 @@ pub fn cholesky_solve_columns(l: &DMatrix<f64>, b: &mut DMatrix<f64>) {
 }
 
 /// [`cholesky_solve_columns`] on the column-major entries of `b` (n rows, any number of
-/// columns): one size dispatch for all of them.
-fn cholesky_solve_columns_slice(l: &DMatrix<f64>, b: &mut [f64]) {
+/// columns: `b.len()` a multiple of n): one size dispatch for all of them.
+pub fn cholesky_solve_columns_slice(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     let data = l.as_slice();
     match n {
@@ -623,6 +623,22 @@ fn tr_mul_kernel(a: &[f64], k: usize, r: usize, b: &[f64], c: usize, out: &mut [
             }
             *o = s;
         }
+    }
+}
+
+/// `out = a − b` entry by entry (equal lengths; on slices, not nalgebra's iterators).
+#[inline]
+pub fn sub_into(out: &mut [f64], a: &[f64], b: &[f64]) {
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        *o = x - y;
+    }
+}
+
+/// `out = a + b` entry by entry (equal lengths).
+#[inline]
+pub fn add_into(out: &mut [f64], a: &[f64], b: &[f64]) {
+    for ((o, x), y) in out.iter_mut().zip(a).zip(b) {
+        *o = x + y;
     }
 }
 

@@ -360,7 +360,9 @@ impl PartitionData {
                 *b = p - x;
             }
             // Ḃ_u u̇ = −Cᵀ G⁻¹ Ė_q q̇
-            self.y.copy_from(e_q_dot_qdot);
+            self.y
+                .as_mut_slice()
+                .copy_from_slice(e_q_dot_qdot.as_slice());
             lu_solve_slice(&self.g_lu, &self.g_perm, self.y.as_mut_slice(), gw);
             let rhs = self.b_u_dot_u_dot.as_mut_slice();
             mul_into(ct_s, n, m, self.y.as_slice(), 1, rhs);
@@ -408,7 +410,7 @@ impl PartitionData {
         cholesky_in_place(&mut self.m_u_factor, "M_u")?;
         tr_mul_into(b_u, n, f, gravity.as_slice(), 1, self.n_u.as_mut_slice());
         // C_u u̇ + N_u = B_uᵀ (C q̇ + N + M Ḃ_u u̇)
-        self.work.copy_from(nle);
+        self.work.as_mut_slice().copy_from_slice(nle.as_slice());
         let work = self.work.as_mut_slice();
         mul_add_into(mass_s, n, n, self.b_u_dot_u_dot.as_slice(), 1, work);
         let out = self.c_u_u_dot_plus_n_u.as_mut_slice();

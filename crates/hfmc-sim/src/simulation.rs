@@ -60,8 +60,8 @@ pub struct ClosedLoop<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointRefere
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
     tau: DVector<f64>,
-    tmp_m: DVector<f64>,
-    tmp_n: DVector<f64>,
+    /// The stabilisation's scratch.
+    scratch: Vec<f64>,
 }
 
 impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> ClosedLoop<C, ML, FL, R> {
@@ -108,8 +108,7 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
             tau: DVector::zeros(n),
-            tmp_m: DVector::zeros(m),
-            tmp_n: DVector::zeros(n),
+            scratch: vec![0.0; crate::plant::stabilise::stabilisation_scratch(n, m)],
         })
     }
 
@@ -184,7 +183,7 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
         };
         let sys = self.model.as_ref().unwrap_or(&self.plant);
         let out = self.controller.step(sys, t, q, v, &reference)?;
-        self.tau.copy_from(&out.tau);
+        self.tau.as_mut_slice().copy_from_slice(out.tau.as_slice());
         let cd = if self.model.is_none() {
             self.controller.constrained_data_mut()
         } else {
@@ -196,14 +195,7 @@ impl<C: Constraint, ML: MotionLaw, FL: ForceLaw, R: JointReferenceSource> Closed
             return Ok(());
         };
         // ż = (q̇, q̈) − γ (E⁺ Ψ_q, E⁺ E_q q̇), E⁺ = Eᵀ (E Eᵀ)⁻¹
-        crate::plant::stabilise::stabilised_derivative(
-            cd,
-            v,
-            self.gamma,
-            &mut self.tmp_m,
-            &mut self.tmp_n,
-            dz,
-        )
+        crate::plant::stabilise::stabilised_derivative(cd, v, self.gamma, &mut self.scratch, dz)
     }
 }
 

@@ -128,7 +128,7 @@ pub(crate) fn coriolis_matrix_unchecked(model: &Model, data: &mut Data, v: &[f64
     let n = model.dof();
     // forward: body and world twists, world axes and their derivatives, world inertias and
     // B; pairs on different branches stay zero
-    data.coriolis.fill(0.0);
+    data.coriolis.as_mut_slice().fill(0.0);
     for (i, joint) in model.joints().iter().enumerate() {
         let s = model.subspace(i);
         let x = &data.world_from_body[i];

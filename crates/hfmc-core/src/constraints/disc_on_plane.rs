@@ -78,7 +78,7 @@ impl Constraint for DiscOnPlane {
     }
 
     fn jacobian(&self, _pose: &Se3, out: &mut TwistMatrix) -> Result<()> {
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         out[(0, 2)] = 1.0;
         out[(1, 4)] = -1.0;
         out[(2, 3)] = 1.0;
@@ -86,7 +86,7 @@ impl Constraint for DiscOnPlane {
     }
 
     fn jacobian_dot(&self, _pose: &Se3, _twist: &Motion, out: &mut TwistMatrix) -> Result<()> {
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         Ok(())
     }
 

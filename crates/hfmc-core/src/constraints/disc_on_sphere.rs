@@ -92,7 +92,7 @@ impl Constraint for DiscOnSphere {
 
     fn jacobian(&self, _pose: &Se3, out: &mut TwistMatrix) -> Result<()> {
         let r = self.radius;
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         out[(0, 2)] = 1.0;
         out[(1, 0)] = 1.0;
         out[(1, 4)] = -r;
@@ -102,7 +102,7 @@ impl Constraint for DiscOnSphere {
     }
 
     fn jacobian_dot(&self, _pose: &Se3, _twist: &Motion, out: &mut TwistMatrix) -> Result<()> {
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         Ok(())
     }
 

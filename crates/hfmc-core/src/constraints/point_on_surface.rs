@@ -110,7 +110,7 @@ impl Constraint for PointOnSurface {
     fn jacobian(&self, pose: &Se3, out: &mut TwistMatrix) -> Result<()> {
         let g = self.finite("gradient", self.surface.gradient(&pose.trans)?)?;
         let row = pose.rot.transpose() * g;
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         for k in 0..3 {
             out[(0, k)] = row[k];
         }
@@ -124,7 +124,7 @@ impl Constraint for PointOnSurface {
         // d/dt (Rᵀ ∇ψ) = Rᵀ H ȧ − ω × (Rᵀ ∇ψ)
         let rg = pose.rot.transpose() * g;
         let row = pose.rot.transpose() * (h * adot) - twist.ang.cross(&rg);
-        out.fill(0.0);
+        out.as_mut_slice().fill(0.0);
         for k in 0..3 {
             out[(0, k)] = row[k];
         }

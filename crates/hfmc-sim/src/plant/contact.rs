@@ -65,6 +65,8 @@ pub struct PlantSystem {
     lambda0: DVector<f64>,
     tmp_m: DVector<f64>,
     tmp_n: DVector<f64>,
+    /// The stabilisation's scratch.
+    scratch: Vec<f64>,
     tau1: DVector<f64>,
     /// `(t, z)` of the last successful evaluation (`t = NaN`: none, or inputs changed).
     last_t: f64,
@@ -114,6 +116,7 @@ impl PlantSystem {
             lambda0: DVector::zeros(m),
             tmp_m: DVector::zeros(m),
             tmp_n: DVector::zeros(n),
+            scratch: vec![0.0; super::stabilise::stabilisation_scratch(n, m)],
             tau1: DVector::zeros(n),
             last_t: f64::NAN,
             last_z: vec![0.0; 2 * n],
@@ -357,8 +360,7 @@ impl PlantSystem {
                 &self.cd,
                 v,
                 self.gamma,
-                &mut self.tmp_m,
-                &mut self.tmp_n,
+                &mut self.scratch,
                 dz,
             ),
         }
