@@ -11,6 +11,7 @@ pub mod paper;
 pub mod paper_arm_ik;
 pub mod paths;
 pub mod plant;
+mod recording;
 pub mod reference;
 pub mod result;
 pub mod scenarios;

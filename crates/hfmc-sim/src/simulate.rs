@@ -24,6 +24,7 @@ use crate::integrators::{
 use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
 use crate::plant::run::{OutputSample, PlantLoop, Recorder, Stepwise};
+use crate::recording::{CHUNK, Claims, Feed, Shared, assemble, push_states, record_claimed};
 use crate::result::{RunStats, SimResult};
 use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
@@ -102,11 +103,14 @@ pub struct SimOptions {
     pub control_rate: Option<f64>,
     /// Delay of the applied torque in whole control samples (needs `control_rate`).
     pub delay: usize,
-    /// Threads for the full recording of a run with the ideal plant (its per-sample
-    /// re-evaluation of controller and plant, after the integration): `0` chooses
-    /// ([`record_threads`]), `1` records on the calling thread. The record is bit for bit
-    /// the same for every count: each thread evaluates its own copy of the closed loop,
-    /// built the same way, on a contiguous block of samples.
+    /// Threads for the full recording of a run with the ideal plant (its re-evaluation of
+    /// controller and plant at every output sample): `0` chooses ([`record_threads`]), `1`
+    /// records on the calling thread after the integration. With more, the recording runs
+    /// beside the integration: the other threads record the output samples in chunks as
+    /// the integration publishes them, and the integrating thread joins them when it is
+    /// done. The record is bit for bit the same for every count: each thread evaluates its
+    /// own copy of the closed loop, built by the same calls as [`prepare`]'s (not with a
+    /// law of the user's, [`ControllerOptions::laws`], which then records serially).
     pub record_threads: usize,
 }
 
@@ -677,36 +681,100 @@ impl PreparedSimulation {
         };
         let closed_loop: &mut TaskClosedLoop = closed_loop;
         let n = closed_loop.dof();
+        let k = self.outputs.len();
         let opts = Options::new(self.options.rtol, self.options.atol);
-        let mut times: Vec<f64> = Vec::with_capacity(self.outputs.len());
-        let mut states: Vec<f64> = Vec::with_capacity(self.outputs.len() * 2 * n);
-        let mut solver: Vec<SolverSample> = Vec::with_capacity(self.outputs.len());
-        let callback = |t: f64, y: &[f64], s: &Stats| {
-            times.push(t);
-            states.extend_from_slice(y);
-            solver.push(SolverSample {
-                step: s.last_step,
-                order: s.order,
-                rhs_evals: s.rhs_evals,
-                rejected: s.rejected,
-            });
-            ControlFlow::Continue(())
+        // several recording threads: pipelined with the integration (crate::recording)
+        let threads = match (self.options.recording, self.options.record_threads) {
+            (Recording::States, _) => 1,
+            (Recording::Full, 0) => record_threads(k),
+            (Recording::Full, t) => t,
         };
-        let start = Instant::now();
-        let (outcome, stats) = with_integrator!(self.options.integrator, 2 * n, opts, |made| {
-            match made {
-                Ok(mut integ) => integrate(
-                    &mut integ,
-                    closed_loop,
-                    &self.z0,
-                    &self.outputs,
-                    &self.discontinuities,
-                    callback,
-                ),
-                Err(e) => return Err(empty(integration_error(e))),
-            }
+        let recipe = self.recipe.as_deref().filter(|_| threads > 1);
+        let feed = recipe.map(|_| Feed::new(2 * n, k));
+        let references: Vec<Option<TaskReference>> = match recipe {
+            Some(_) => (1..threads)
+                .map(|_| closed_loop.reference_mut().inner().try_clone())
+                .collect(),
+            None => Vec::new(),
+        };
+        let claims = Claims::default();
+        let mut times: Vec<f64> = Vec::with_capacity(k);
+        let mut states: Vec<f64> = Vec::with_capacity(k * 2 * n);
+        let mut solver: Vec<SolverSample> = Vec::with_capacity(k);
+        let (path, constraint) = (&*self.path, &self.constraint);
+        let shared = feed.as_ref().map(|feed| Shared {
+            feed,
+            claims: &claims,
+            path,
+            constraint,
+            model: &self.plant_model,
+            m,
         });
-        let wall_s = start.elapsed().as_secs_f64();
+        let (z0, outputs, discontinuities) = (&self.z0, &self.outputs, &self.discontinuities);
+        let integrator = self.options.integrator;
+        let (integrated, wall_s, blocks) = std::thread::scope(|scope| {
+            let workers: Vec<_> = match (&shared, recipe) {
+                (Some(shared), Some(recipe)) => references
+                    .into_iter()
+                    .map(|reference| {
+                        scope.spawn(move || match recipe.build(reference) {
+                            Ok(mut cl) => record_claimed(&mut cl, shared),
+                            // (cannot fail where `prepare` succeeded; the other threads
+                            // then take this one's share)
+                            Err(_) => Vec::new(),
+                        })
+                    })
+                    .collect(),
+                _ => Vec::new(),
+            };
+            let callback = |t: f64, y: &[f64], s: &Stats| {
+                times.push(t);
+                states.extend_from_slice(y);
+                solver.push(SolverSample {
+                    step: s.last_step,
+                    order: s.order,
+                    rhs_evals: s.rhs_evals,
+                    rejected: s.rejected,
+                });
+                if let Some(feed) = &feed
+                    && times.len().is_multiple_of(CHUNK)
+                {
+                    feed.publish(&times, &states, false);
+                }
+                ControlFlow::Continue(())
+            };
+            let start = Instant::now();
+            let integrated = with_integrator!(integrator, 2 * n, opts, |made| {
+                made.map(|mut integ| {
+                    integrate(
+                        &mut integ,
+                        closed_loop,
+                        z0,
+                        outputs,
+                        discontinuities,
+                        callback,
+                    )
+                })
+            });
+            let wall_s = start.elapsed().as_secs_f64();
+            let mut blocks = Vec::new();
+            if let (Some(feed), Some(shared)) = (&feed, &shared) {
+                // every path ends the feed: the recording threads wait on it
+                feed.publish(&times, &states, true);
+                if integrated.is_ok() {
+                    blocks = record_claimed(closed_loop, shared);
+                }
+                for w in workers {
+                    // a thread that panicked leaves its chunk out (`assemble` reports it)
+                    blocks.extend(w.join().unwrap_or_default());
+                }
+            }
+            (integrated, wall_s, blocks)
+        });
+        let (outcome, stats) = match integrated {
+            Ok(r) => r,
+            Err(e) => return Err(empty(integration_error(e))),
+        };
         let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
         result.scene = Some(self.run_scene());
@@ -717,7 +785,13 @@ impl PreparedSimulation {
             restarts: stats.restarts,
             wall_s,
         };
-        if let Err(error) = self.record(&mut result, &times, &states, &solver) {
+        let recorded = if feed.is_some() {
+            result.reserve(k, true);
+            assemble(&mut result, blocks, &times, &states, &solver)
+        } else {
+            self.record(&mut result, &times, &states, &solver)
+        };
+        if let Err(error) = recorded {
             return Err(RunFailure {
                 error,
                 partial: Box::new(result),
@@ -791,6 +865,7 @@ impl PreparedSimulation {
         }
     }
 
+    /// The record on this thread: states, and the full record of each sample.
     fn record(
         &mut self,
         r: &mut SimResult,
@@ -805,94 +880,21 @@ impl PreparedSimulation {
         let k = times.len();
         let full = self.options.recording == Recording::Full;
         r.reserve(k, full);
-        let push_states = |r: &mut SimResult, samples: std::ops::Range<usize>| {
-            for i in samples {
-                let z = &states[i * 2 * n..(i + 1) * 2 * n];
-                r.t.push(times[i]);
-                r.q.push(&z[..n]);
-                r.qd.push(&z[n..]);
-                r.solver.push(solver[i]);
-            }
-        };
         if !full {
-            push_states(r, 0..k);
+            push_states(r, times, states, solver, 0..k);
             return Ok(());
         }
-        let (path, constraint) = (&*self.path, &self.constraint);
-        let sample = |cl: &mut TaskClosedLoop, r: &mut SimResult, i: usize| {
+        for i in 0..k {
+            push_states(r, times, states, solver, i..i + 1);
             let z = &states[i * 2 * n..(i + 1) * 2 * n];
-            record_sample(cl, path, constraint, r, times[i], z)
-        };
-        let threads = match self.options.record_threads {
-            0 => record_threads(k),
-            t => t,
-        }
-        .clamp(1, k.max(1));
-        let Some(recipe) = self.recipe.as_deref().filter(|_| threads > 1) else {
-            for i in 0..k {
-                push_states(r, i..i + 1);
-                sample(closed_loop, r, i)?;
-            }
-            return Ok(());
-        };
-        // contiguous blocks, the last one on this thread (whose loop then ends at the
-        // last sample, as a serial recording leaves it); each block into a record of its
-        // own, joined in time order
-        let bounds: Vec<usize> = (0..=threads).map(|j| j * k / threads).collect();
-        let references: Vec<Option<TaskReference>> = (1..threads)
-            .map(|_| closed_loop.reference_mut().inner().try_clone())
-            .collect();
-        let (model, m) = (&r.model, self.m);
-        let block = |cl: &mut TaskClosedLoop, part: &mut SimResult, j: usize| {
-            part.reserve(bounds[j + 1] - bounds[j], true);
-            (bounds[j]..bounds[j + 1]).try_for_each(|i| sample(cl, part, i))
-        };
-        let parts: Vec<(SimResult, Result<()>)> = std::thread::scope(|scope| {
-            let workers: Vec<_> = references
-                .into_iter()
-                .enumerate()
-                .map(|(j, reference)| {
-                    scope.spawn(move || {
-                        let mut part = SimResult::new(model.clone(), m);
-                        let outcome = recipe
-                            .build(reference)
-                            .and_then(|mut cl| block(&mut cl, &mut part, j));
-                        (part, outcome)
-                    })
-                })
-                .collect();
-            let mut own = SimResult::new(model.clone(), m);
-            let own_outcome = block(closed_loop, &mut own, threads - 1);
-            let mut parts: Vec<_> = workers
-                .into_iter()
-                .map(|w| {
-                    w.join().unwrap_or_else(|_| {
-                        let error = Error::Integration {
-                            reason: "a recording thread panicked".into(),
-                        };
-                        (SimResult::new(model.clone(), m), Err(error))
-                    })
-                })
-                .collect();
-            parts.push((own, own_outcome));
-            parts
-        });
-        for (j, (part, outcome)) in parts.into_iter().enumerate() {
-            let done = part.tau.rows();
-            push_states(r, bounds[j]..bounds[j] + done);
-            r.append_full(part);
-            if let Err(e) = outcome {
-                // as a serial recording: the failing sample's states, none of the rest
-                push_states(r, bounds[j] + done..(bounds[j] + done + 1).min(k));
-                return Err(e);
-            }
+            record_sample(closed_loop, &*self.path, &self.constraint, r, times[i], z)?;
         }
         Ok(())
     }
 }
 
 /// Records the full sample at `(t, z)` into `r` (not its states): `cl` evaluated there.
-fn record_sample(
+pub(crate) fn record_sample(
     cl: &mut TaskClosedLoop,
     path: &dyn Path,
     constraint: &TaskConstraint,

@@ -125,3 +125,44 @@ fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads()
         assert!(f.partial == serial.partial, "{k} threads: partial record");
     }
 }
+
+#[test]
+fn an_integration_that_aborts_records_the_same_on_several_threads() {
+    let (mut task, options) = paper(0.5);
+    // the wrench fails from t = 0.3005 on (between output samples): the integration aborts
+    task.wrench = TaskWrench::Function(Arc::new(|t: f64| {
+        if t >= 0.3005 {
+            Err(hfmc_sim::Error::Path {
+                reason: "no wrench after 0.3005 s".into(),
+            })
+        } else {
+            Ok(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0))
+        }
+    }));
+    let outcome = |threads: usize| {
+        let o = SimOptions {
+            record_threads: threads,
+            ..options.clone()
+        };
+        let mut f = simulate(&task, &o).unwrap_err();
+        f.partial.stats.wall_s = 0.0;
+        f
+    };
+    let serial = outcome(1);
+    assert!(
+        serial.error.to_string().contains("aborted"),
+        "{}",
+        serial.error
+    );
+    let k = serial.partial.len();
+    assert!(k > 250 && k <= 301, "{k} samples");
+    assert_eq!(serial.partial.tau.rows(), k);
+    for threads in [2, 5] {
+        let f = outcome(threads);
+        assert_eq!(f.error.to_string(), serial.error.to_string());
+        assert!(
+            f.partial == serial.partial,
+            "{threads} threads: partial record"
+        );
+    }
+}

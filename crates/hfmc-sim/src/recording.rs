@@ -1,0 +1,198 @@
+//! The full recording of an ideal run on several threads, pipelined with the integration
+//! ([`crate::simulate::SimOptions::record_threads`]).
+//!
+//! The integrating thread publishes its output samples in chunks of [`CHUNK`] to a
+//! [`Feed`]; recording threads, each with its own copy of the closed loop, claim the chunks
+//! in increasing order ([`Claims`]) as soon as they are published, and the integrating
+//! thread joins them when the integration ends. Every sample's record is a function of
+//! `(t, z)` alone, so the chunks, joined in time order ([`assemble`]), are bit for bit the
+//! serial record; a failing sample stops the claims, and the record ends as a serial one
+//! would: every sample before it, and its states.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
+
+use hfmc_core::Model;
+
+use crate::error::{Error, Result};
+use crate::paths::{Path, TaskConstraint};
+use crate::result::SimResult;
+use crate::simulate::{TaskClosedLoop, record_sample};
+use crate::simulation::SolverSample;
+
+/// Output samples a claim covers.
+pub(crate) const CHUNK: usize = 64;
+
+/// The samples published so far: times and states `z` (row after row).
+#[derive(Default)]
+struct Published {
+    times: Vec<f64>,
+    states: Vec<f64>,
+    /// No more samples will come.
+    done: bool,
+}
+
+/// The output samples the integrating thread has published, for the recording threads.
+pub(crate) struct Feed {
+    width: usize,
+    published: Mutex<Published>,
+    more: Condvar,
+}
+
+impl Feed {
+    /// A feed of states of `width` (2n) for `samples` samples at most.
+    pub(crate) fn new(width: usize, samples: usize) -> Self {
+        Self {
+            width,
+            published: Mutex::new(Published {
+                times: Vec::with_capacity(samples),
+                states: Vec::with_capacity(samples * width),
+                done: false,
+            }),
+            more: Condvar::new(),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Published> {
+        self.published
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Publishes the samples of `times` (and their rows of `states`) not yet published;
+    /// `done`: the last of them.
+    pub(crate) fn publish(&self, times: &[f64], states: &[f64], done: bool) {
+        let mut p = self.lock();
+        let from = p.times.len();
+        p.times.extend_from_slice(&times[from..]);
+        p.states.extend_from_slice(&states[from * self.width..]);
+        p.done |= done;
+        drop(p);
+        self.more.notify_all();
+    }
+
+    /// Copies the samples `lo..lo + CHUNK` (fewer at the end) into `times`, `states` once
+    /// they are published; `false` when there is none (the feed is done before `lo`).
+    fn take(&self, lo: usize, times: &mut Vec<f64>, states: &mut Vec<f64>) -> bool {
+        let guard = self.lock();
+        let p = self
+            .more
+            .wait_while(guard, |p| !p.done && p.times.len() < lo + CHUNK)
+            .unwrap_or_else(PoisonError::into_inner);
+        let hi = p.times.len().min(lo + CHUNK);
+        if lo >= hi {
+            return false;
+        }
+        times.clear();
+        times.extend_from_slice(&p.times[lo..hi]);
+        states.clear();
+        states.extend_from_slice(&p.states[lo * self.width..hi * self.width]);
+        true
+    }
+}
+
+/// The next chunk to claim, and whether a sample failed (no more claims).
+#[derive(Default)]
+pub(crate) struct Claims {
+    next: AtomicUsize,
+    stop: AtomicBool,
+}
+
+/// A recorded chunk: its index, its full record (no states), and how it ended.
+pub(crate) struct Block {
+    chunk: usize,
+    part: SimResult,
+    outcome: Result<()>,
+}
+
+/// What every recording thread shares.
+pub(crate) struct Shared<'a> {
+    pub feed: &'a Feed,
+    pub claims: &'a Claims,
+    pub path: &'a dyn Path,
+    pub constraint: &'a TaskConstraint,
+    pub model: &'a Model,
+    pub m: usize,
+}
+
+/// Claims chunks and records them with `cl` until none is left or a sample failed.
+pub(crate) fn record_claimed(cl: &mut TaskClosedLoop, s: &Shared<'_>) -> Vec<Block> {
+    let width = s.feed.width;
+    let (mut times, mut states) = (Vec::with_capacity(CHUNK), Vec::with_capacity(CHUNK * width));
+    let mut blocks = Vec::new();
+    while !s.claims.stop.load(Ordering::Acquire) {
+        let chunk = s.claims.next.fetch_add(1, Ordering::AcqRel);
+        if !s.feed.take(chunk * CHUNK, &mut times, &mut states) {
+            break;
+        }
+        let mut part = SimResult::new(s.model.clone(), s.m);
+        part.reserve(times.len(), true);
+        let outcome = times
+            .iter()
+            .zip(states.chunks_exact(width))
+            .try_for_each(|(&t, z)| record_sample(cl, s.path, s.constraint, &mut part, t, z));
+        if outcome.is_err() {
+            s.claims.stop.store(true, Ordering::Release);
+        }
+        blocks.push(Block {
+            chunk,
+            part,
+            outcome,
+        });
+    }
+    blocks
+}
+
+/// Appends the states (`t`, `q`, `q̇`, solver figures) of `samples` to `r`.
+pub(crate) fn push_states(
+    r: &mut SimResult,
+    times: &[f64],
+    states: &[f64],
+    solver: &[SolverSample],
+    samples: std::ops::Range<usize>,
+) {
+    let n = r.dof();
+    for i in samples {
+        let z = &states[i * 2 * n..(i + 1) * 2 * n];
+        r.t.push(times[i]);
+        r.q.push(&z[..n]);
+        r.qd.push(&z[n..]);
+        r.solver.push(solver[i]);
+    }
+}
+
+/// Joins the blocks into `r` in time order, with the states of their samples: the record
+/// of every sample up to the first failure (whose states end it, as in a serial record),
+/// or of all of them.
+pub(crate) fn assemble(
+    r: &mut SimResult,
+    mut blocks: Vec<Block>,
+    times: &[f64],
+    states: &[f64],
+    solver: &[SolverSample],
+) -> Result<()> {
+    let k = times.len();
+    blocks.sort_by_key(|b| b.chunk);
+    let mut next = 0;
+    for b in blocks {
+        if b.chunk * CHUNK != next {
+            break;
+        }
+        let done = b.part.tau.rows();
+        push_states(r, times, states, solver, next..next + done);
+        r.append_full(b.part);
+        next += done;
+        if let Err(e) = b.outcome {
+            push_states(r, times, states, solver, next..(next + 1).min(k));
+            return Err(e);
+        }
+    }
+    if next != k {
+        // a recording thread panicked with its chunk
+        push_states(r, times, states, solver, next..(next + 1).min(k));
+        return Err(Error::Integration {
+            reason: format!("internal: the recording stopped at sample {next} of {k}"),
+        });
+    }
+    Ok(())
+}
