@@ -320,14 +320,17 @@ fn plant_and_model(
 }
 
 /// The number of threads [`SimOptions::record_threads`]` = 0` chooses for `samples`
-/// full-recording samples: one per core ([`std::thread::available_parallelism`]), but
-/// one thread per at least 500 samples, and 1 on a thread of a rayon pool (a worker of
-/// [`crate::batch::run_batch`], whose runs already fill the cores).
+/// full-recording samples: one per core ([`std::thread::available_parallelism`], read once
+/// per process), but at least 500 samples a thread; 1 below 1000 samples and on a thread
+/// of a rayon pool (a worker of [`crate::batch::run_batch`], whose runs already fill the
+/// cores).
 pub fn record_threads(samples: usize) -> usize {
-    if rayon::current_thread_index().is_some() {
+    if samples < 1000 || rayon::current_thread_index().is_some() {
         return 1;
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // the count of cores reads the process's CPU quota and affinity: once per process
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     cores.min(samples / 500).max(1)
 }
 

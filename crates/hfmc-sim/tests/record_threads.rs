@@ -166,3 +166,18 @@ fn an_integration_that_aborts_records_the_same_on_several_threads() {
         );
     }
 }
+
+#[test]
+fn the_automatic_count_is_one_thread_for_short_runs_and_inside_a_pool() {
+    use hfmc_sim::simulate::record_threads;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(record_threads(0), 1);
+    assert_eq!(record_threads(999), 1);
+    assert_eq!(record_threads(1000), cores.min(2));
+    assert_eq!(record_threads(1_000_000), cores);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    assert_eq!(pool.install(|| record_threads(1_000_000)), 1);
+}
