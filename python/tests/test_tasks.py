@@ -162,6 +162,38 @@ def test_point_tool_waypoints_on_cylinder() -> None:
     check_run(task, res, xml, "tip")
 
 
+def test_tasks_that_call_python_record_on_one_thread() -> None:
+    """A task whose evaluation calls into Python (a PointOnSurface on a Python object, a
+    custom path, a wrench function) keeps its full record on the calling thread: recording
+    threads would only take turns at the GIL. Built-in surfaces, paths and constant
+    wrenches do not call Python."""
+
+    class Plane:
+        def value(self, a):
+            return float(a[2])
+
+        def gradient(self, a):
+            return np.array([0.0, 0.0, 1.0])
+
+        def hessian(self, a):
+            return np.zeros((3, 3))
+
+    robot = hfmc.Robot.paper_arm()
+    sphere = hfmc.DiscOnSphere(center=(1, 0, 0.2), radius=0.4, rim_radius=0.02)
+    native = hfmc.Task(robot, sphere, hfmc.paths.great_circles(sphere), frame="ee")
+    assert not native._calls_python
+    ramp = hfmc.Task(robot, sphere, hfmc.paths.great_circles(sphere), frame="ee",
+                     wrench=lambda t: (0, 0, 20 * min(t, 1.0), 0, 0, 0))
+    assert ramp._calls_python
+    custom = hfmc.paths.custom(lambda t: (np.eye(4), np.zeros(6), np.zeros(6)), 1.0)
+    assert hfmc.Task(robot, sphere, custom, frame="ee")._calls_python
+    py_plane = hfmc.PointOnSurface(Plane())
+    on_py = hfmc.paths.waypoints(py_plane, [(0.6, 0.0, 0.0), (0.7, 0.0, 0.0)])
+    assert hfmc.Task(robot, py_plane, on_py, frame="ee")._calls_python
+    rust_sphere = hfmc.PointOnSurface.sphere((1, 0, 0.2), 0.4)
+    assert not hfmc.Task(robot, rust_sphere, hfmc.paths.great_circles(sphere), frame="ee")._calls_python
+
+
 def test_paths_and_errors() -> None:
     sphere = hfmc.DiscOnSphere(center=(1, 0, 0.2), radius=0.4, rim_radius=0.02)
     p = hfmc.paths.great_circles(sphere)

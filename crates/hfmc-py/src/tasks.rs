@@ -41,14 +41,23 @@ pub struct PyPath {
     /// The `hfmc.paths` function that made it and its arguments as read, for pickling
     /// (`None`: not picklable).
     pub(crate) made_by: Option<(&'static str, Py<PyTuple>)>,
+    /// Whether evaluating the path calls into Python (`custom`, or a path over a
+    /// `PointOnSurface` on a Python object).
+    pub(crate) calls_python: bool,
 }
 
 impl PyPath {
     /// A path made by `hfmc.paths.<function>(*args)`.
-    fn made(inner: Arc<dyn Path>, function: &'static str, args: Bound<'_, PyTuple>) -> Self {
+    fn made(
+        inner: Arc<dyn Path>,
+        function: &'static str,
+        args: Bound<'_, PyTuple>,
+        calls_python: bool,
+    ) -> Self {
         Self {
             inner,
             made_by: Some((function, args.unbind())),
+            calls_python,
         }
     }
 }
@@ -224,7 +233,8 @@ pub fn waypoints(
         dwell,
     )
         .into_pyobject(py)?;
-    Ok(PyPath::made(Arc::new(p), "waypoints", args))
+    let calls_python = crate::constraints::point_on_surface::calls_python(constraint);
+    Ok(PyPath::made(Arc::new(p), "waypoints", args, calls_python))
 }
 
 /// A raster on a plane (a DiscOnPlane): strokes of `length` along `along`, `spacing` apart
@@ -271,7 +281,8 @@ pub fn raster(
         dwell,
     )
         .into_pyobject(plane.py())?;
-    Ok(PyPath::made(Arc::new(p), "raster", args))
+    let calls_python = crate::constraints::point_on_surface::calls_python(plane);
+    Ok(PyPath::made(Arc::new(p), "raster", args, calls_python))
 }
 
 /// Great-circle arcs through `points` on a sphere (a DiscOnSphere), the orientation
@@ -307,7 +318,13 @@ pub fn great_circles(
         }
     };
     let args = (sphere.clone(), read_points, arc_durations, spin_rate).into_pyobject(py)?;
-    Ok(PyPath::made(Arc::new(p), "great_circles", args))
+    let calls_python = crate::constraints::point_on_surface::calls_python(sphere);
+    Ok(PyPath::made(
+        Arc::new(p),
+        "great_circles",
+        args,
+        calls_python,
+    ))
 }
 
 /// A path given by `fn(t) -> (pose (4, 4), twist (6,), twist_dot (6,))` on
@@ -351,7 +368,7 @@ pub fn custom(fn_: &Bound<'_, PyAny>, duration: f64, breakpoints: Vec<f64>) -> P
         })
     };
     let p = paths::custom(Arc::new(call), duration, &breakpoints).map_err(sim_err)?;
-    Ok(PyPath::made(Arc::new(p), "custom", args))
+    Ok(PyPath::made(Arc::new(p), "custom", args, true))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -370,6 +387,10 @@ pub struct PyTask {
     /// The path object and the wrench as read (a (6,) tuple or the callable), for pickling.
     path_object: Py<PyPath>,
     wrench_arg: Py<PyAny>,
+    /// Whether the task's evaluation calls into Python (a `PointOnSurface` on a Python
+    /// object, a custom path, a wrench function): its full record then stays on one thread,
+    /// since threads would only take turns at the GIL.
+    calls_python: bool,
 }
 
 fn wrench_of(w: &Bound<'_, PyAny>) -> PyResult<TaskWrench> {
@@ -430,13 +451,24 @@ impl PyTask {
             .map(|q| vector(q, "rest_posture", n))
             .transpose()?;
         task.validate().map_err(sim_err)?;
+        let calls_python = matches!(task.wrench, TaskWrench::Function(_))
+            || path.get().calls_python
+            || crate::constraints::point_on_surface::calls_python(constraint);
         Ok(Self {
             inner: task,
             robot: robot.clone().unbind(),
             constraint: constraint.clone().unbind(),
             path_object: path.clone().unbind(),
             wrench_arg,
+            calls_python,
         })
+    }
+
+    /// Whether the task's evaluation calls into Python (its full record then stays on the
+    /// calling thread).
+    #[getter]
+    fn _calls_python(&self) -> bool {
+        self.calls_python
     }
 
     /// The path (the object the task was made with).
@@ -765,7 +797,12 @@ pub fn simulate(
         control_rate,
         delay,
     )?;
-    let task = &task.get().inner;
+    let (calls_python, task) = (task.get().calls_python, &task.get().inner);
+    let mut options = options;
+    if calls_python {
+        // recording threads would only take turns at the GIL (4× slower, measured)
+        options.record_threads = 1;
+    }
     if let Some(slot) = &plant_errors
         && let Ok(mut s) = slot.lock()
     {

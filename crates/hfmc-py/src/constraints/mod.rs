@@ -15,7 +15,7 @@
 mod base;
 mod constrained_robot;
 mod discs;
-mod point_on_surface;
+pub(crate) mod point_on_surface;
 
 pub use base::{PyConstraint, projector_options};
 pub use constrained_robot::{PyConstrainedRobot, SharedSystem};

@@ -131,6 +131,13 @@ pub struct PyPointOnSurface {
     made_by: Option<(&'static str, Py<PyTuple>)>,
 }
 
+/// Whether `c` is a `PointOnSurface` on a Python object: its every evaluation calls into
+/// Python (and takes the GIL).
+pub(crate) fn calls_python(c: &Bound<'_, PyConstraint>) -> bool {
+    c.cast::<PyPointOnSurface>()
+        .is_ok_and(|p| p.get().surface.is_some())
+}
+
 impl PyPointOnSurface {
     /// The implicit surface the constraint evaluates (for paths over it).
     pub fn implicit_surface(&self) -> Arc<dyn ImplicitSurface> {
