@@ -12,6 +12,8 @@ import pytest
 
 import hfmc
 
+from test_plant import Floor
+
 ROBOTS = os.environ.get("EXAMPLE_ROBOT_DATA_DIR")
 needs_robots = pytest.mark.skipif(ROBOTS is None, reason="EXAMPLE_ROBOT_DATA_DIR is not set")
 
@@ -168,16 +170,6 @@ def test_tasks_that_call_python_record_on_one_thread() -> None:
     threads would only take turns at the GIL. Built-in surfaces, paths and constant
     wrenches do not call Python."""
 
-    class Plane:
-        def value(self, a):
-            return float(a[2])
-
-        def gradient(self, a):
-            return np.array([0.0, 0.0, 1.0])
-
-        def hessian(self, a):
-            return np.zeros((3, 3))
-
     robot = hfmc.Robot.paper_arm()
     sphere = hfmc.DiscOnSphere(center=(1, 0, 0.2), radius=0.4, rim_radius=0.02)
     native = hfmc.Task(robot, sphere, hfmc.paths.great_circles(sphere), frame="ee")
@@ -187,7 +179,7 @@ def test_tasks_that_call_python_record_on_one_thread() -> None:
     assert ramp._calls_python
     custom = hfmc.paths.custom(lambda t: (np.eye(4), np.zeros(6), np.zeros(6)), 1.0)
     assert hfmc.Task(robot, sphere, custom, frame="ee")._calls_python
-    py_plane = hfmc.PointOnSurface(Plane())
+    py_plane = hfmc.PointOnSurface(Floor())
     on_py = hfmc.paths.waypoints(py_plane, [(0.6, 0.0, 0.0), (0.7, 0.0, 0.0)])
     assert hfmc.Task(robot, py_plane, on_py, frame="ee")._calls_python
     rust_sphere = hfmc.PointOnSurface.sphere((1, 0, 0.2), 0.4)

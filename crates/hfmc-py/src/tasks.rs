@@ -785,7 +785,7 @@ pub fn simulate(
     control_rate: Option<f64>,
     delay: usize,
 ) -> PyResult<PySimResult> {
-    let (options, plant_errors) = simulate_options(
+    let (mut options, plant_errors) = simulate_options(
         controller,
         integrator,
         rtol,
@@ -798,7 +798,6 @@ pub fn simulate(
         delay,
     )?;
     let (calls_python, task) = (task.get().calls_python, &task.get().inner);
-    let mut options = options;
     if calls_python {
         // recording threads would only take turns at the GIL (4× slower, measured)
         options.record_threads = 1;

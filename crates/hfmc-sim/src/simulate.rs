@@ -15,7 +15,7 @@ use hfmc_core::Model;
 use hfmc_core::cone::cone_margin;
 use hfmc_core::constrained::ConstrainedRobot;
 use hfmc_core::constraints::Constraint;
-use hfmc_core::control::{ForceLaw, MotionLaw, MotionObserver};
+use hfmc_core::control::{ControlOutput, ForceLaw, MotionLaw, MotionObserver};
 
 use crate::error::{Error, Result};
 use crate::integrators::{
@@ -105,7 +105,8 @@ pub struct SimOptions {
     pub delay: usize,
     /// Threads for the full recording of a run with the ideal plant (its re-evaluation of
     /// controller and plant at every output sample): `0` chooses ([`record_threads`]), `1`
-    /// records on the calling thread after the integration. With more, the recording runs
+    /// records on the calling thread after the integration (at most one thread a chunk of
+    /// 64 samples is used). With more, the recording runs
     /// beside the integration: the other threads record the output samples in chunks as
     /// the integration publishes them, and the integrating thread joins them when it is
     /// done. The record is bit for bit the same for every count: each thread evaluates its
@@ -334,6 +335,18 @@ pub fn record_threads(samples: usize) -> usize {
     cores.min(samples / 500).max(1)
 }
 
+/// The recording threads of a run of `options` with `samples` output samples: 1 for a
+/// record of the states alone, [`record_threads`] for `record_threads = 0`, else the
+/// option's count, but never more than the record's chunks (a thread without one would
+/// only build its copy of the closed loop).
+fn recording_threads(options: &SimOptions, samples: usize) -> usize {
+    match (options.recording, options.record_threads) {
+        (Recording::States, _) => 1,
+        (Recording::Full, 0) => record_threads(samples),
+        (Recording::Full, t) => t.min(samples.div_ceil(CHUNK)).max(1),
+    }
+}
+
 fn check_options(o: &SimOptions) -> Result<()> {
     let pos = |what: &str, x: f64| crate::paths::check_positive(what, x);
     pos("rtol", o.rtol)?;
@@ -421,7 +434,23 @@ pub fn prepare(
     };
     let mut z0 = q0;
     z0.extend_from_slice(&qd0);
-    let recipe_plant_model = plant_model.clone();
+    let steps = (t_end / options.output_dt).round() as usize;
+    let mut outputs: Vec<f64> = (0..=steps).map(|i| i as f64 * options.output_dt).collect();
+    if let Some(last) = outputs.last_mut() {
+        *last = last.min(t_end);
+    }
+    if (outputs[outputs.len() - 1] - t_end).abs() > 1e-12 {
+        outputs.push(t_end);
+    }
+    // copies of the loop for a recording on several threads: only where more than one is
+    // used, and not with a law of the user's (its state could depend on what it saw before)
+    let laws = &controller_options.laws;
+    let ideal = options.plant.is_none() && options.control_rate.is_none();
+    let copies = ideal
+        && recording_threads(options, outputs.len()) > 1
+        && laws.motion.is_none()
+        && laws.force.is_none();
+    let recipe_plant_model = if copies { plant_model.clone() } else { None };
     let (plant, model_sys) = plant_and_model(task, sys, plant_model)?;
     let plant_model_used = plant.model().clone();
     let m = plant.dim();
@@ -460,19 +489,15 @@ pub fn prepare(
             }
             .into());
         }
-        // copies of the loop for a recording on several threads: not with a law of the
-        // user's (its state could depend on what it saw before)
-        let laws = &controller_options.laws;
-        let recipe =
-            (options.recording == Recording::Full && laws.motion.is_none() && laws.force.is_none())
-                .then(|| LoopRecipe {
-                    task: task.clone(),
-                    controller: controller_options.clone().into_owned(),
-                    t_end,
-                    plant_model: recipe_plant_model,
-                    gamma: options.gamma,
-                })
-                .map(Arc::new);
+        let recipe = copies
+            .then(|| LoopRecipe {
+                task: task.clone(),
+                controller: controller_options.clone().into_owned(),
+                t_end,
+                plant_model: recipe_plant_model,
+                gamma: options.gamma,
+            })
+            .map(Arc::new);
         let reference = LastSampleReference::new(reference, n);
         let closed_loop = ClosedLoop::new(plant, model_sys, controller, reference, options.gamma)?;
         (
@@ -482,14 +507,6 @@ pub fn prepare(
         )
     };
     let (engine, plant_model_used, recipe) = engine;
-    let steps = (t_end / options.output_dt).round() as usize;
-    let mut outputs: Vec<f64> = (0..=steps).map(|i| i as f64 * options.output_dt).collect();
-    if let Some(last) = outputs.last_mut() {
-        *last = last.min(t_end);
-    }
-    if (outputs[outputs.len() - 1] - t_end).abs() > 1e-12 {
-        outputs.push(t_end);
-    }
     let metadata = task_metadata(task, options, t_end);
     Ok(PreparedSimulation {
         engine,
@@ -687,11 +704,7 @@ impl PreparedSimulation {
         let k = self.outputs.len();
         let opts = Options::new(self.options.rtol, self.options.atol);
         // several recording threads: pipelined with the integration (crate::recording)
-        let threads = match (self.options.recording, self.options.record_threads) {
-            (Recording::States, _) => 1,
-            (Recording::Full, 0) => record_threads(k),
-            (Recording::Full, t) => t,
-        };
+        let threads = recording_threads(&self.options, k);
         let recipe = self.recipe.as_deref().filter(|_| threads > 1);
         let feed = recipe.map(|_| Feed::new(2 * n, k));
         let references: Vec<Option<TaskReference>> = match recipe {
@@ -911,14 +924,7 @@ pub(crate) fn record_sample(
     r.qd_ref.push(qd_ref);
     r.qdd_ref.push(qdd_ref);
     let out = cl.control_output();
-    r.tau.push(out.tau.as_slice());
-    r.tau_motion.push(out.tau_motion.as_slice());
-    r.tau_force.push(out.tau_force.as_slice());
-    r.lam_ref.push(out.lambda_ref.as_slice());
-    r.e_u.push(out.e_u.as_slice());
-    r.ed_u.push(out.e_u_dot.as_slice());
-    r.partition_index.push(out.partition_index);
-    r.force_mode.push(out.force_mode.code());
+    push_control(r, out);
     let cd = cl.plant_data();
     r.lam.push(cd.lambda()?.as_slice());
     let w = cl.plant().contact_wrench(cd, cd.lambda()?)?;
@@ -944,6 +950,19 @@ pub(crate) fn record_sample(
     r.tau_applied.push(out.tau.as_slice());
     r.friction_force.push(&[0.0; 3]);
     Ok(())
+}
+
+/// Records the controller's output of one sample into `r` (the ideal and the plant runs
+/// alike).
+fn push_control(r: &mut SimResult, out: &ControlOutput) {
+    r.tau.push(out.tau.as_slice());
+    r.tau_motion.push(out.tau_motion.as_slice());
+    r.tau_force.push(out.tau_force.as_slice());
+    r.lam_ref.push(out.lambda_ref.as_slice());
+    r.e_u.push(out.e_u.as_slice());
+    r.ed_u.push(out.e_u_dot.as_slice());
+    r.partition_index.push(out.partition_index);
+    r.force_mode.push(out.force_mode.code());
 }
 
 /// Simulates `task` (`hfmc.simulate`): [`prepare`] with the exact model, then
@@ -987,14 +1006,7 @@ impl Recorder for PlantRecorder<'_> {
         r.qd_ref.push(qd_ref);
         r.qdd_ref.push(qdd_ref);
         let out = lp.controller().output();
-        r.tau.push(out.tau.as_slice());
-        r.tau_motion.push(out.tau_motion.as_slice());
-        r.tau_force.push(out.tau_force.as_slice());
-        r.lam_ref.push(out.lambda_ref.as_slice());
-        r.e_u.push(out.e_u.as_slice());
-        r.ed_u.push(out.e_u_dot.as_slice());
-        r.partition_index.push(out.partition_index);
-        r.force_mode.push(out.force_mode.code());
+        push_control(r, out);
         let plant = lp.plant();
         let cd = plant.data();
         let m = r.lam.width;

@@ -35,6 +35,17 @@ fn run(task: &Task, options: &SimOptions, threads: usize) -> SimResult {
     r
 }
 
+/// The failure of `task` with `threads` recording threads (the wall time zeroed).
+fn failure(task: &Task, options: &SimOptions, threads: usize) -> hfmc_sim::RunFailure {
+    let o = SimOptions {
+        record_threads: threads,
+        ..options.clone()
+    };
+    let mut f = simulate(task, &o).unwrap_err();
+    f.partial.stats.wall_s = 0.0;
+    f
+}
+
 fn assert_same_for_threads(task: &Task, options: &SimOptions, threads: &[usize]) {
     let serial = run(task, options, 1);
     assert!(serial.tau.rows() == serial.len() && serial.len() > 100);
@@ -105,15 +116,7 @@ fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads()
             Ok(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0))
         }
     }));
-    let outcome = |threads: usize| {
-        let o = SimOptions {
-            record_threads: threads,
-            ..options.clone()
-        };
-        let mut f = simulate(&task, &o).unwrap_err();
-        f.partial.stats.wall_s = 0.0;
-        f
-    };
+    let outcome = |threads: usize| failure(&task, &options, threads);
     let serial = outcome(1);
     assert!(serial.error.to_string().contains("no wrench at t = 0.321"));
     // every sample before the failing one, and its states
@@ -139,15 +142,7 @@ fn an_integration_that_aborts_records_the_same_on_several_threads() {
             Ok(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0))
         }
     }));
-    let outcome = |threads: usize| {
-        let o = SimOptions {
-            record_threads: threads,
-            ..options.clone()
-        };
-        let mut f = simulate(&task, &o).unwrap_err();
-        f.partial.stats.wall_s = 0.0;
-        f
-    };
+    let outcome = |threads: usize| failure(&task, &options, threads);
     let serial = outcome(1);
     assert!(
         serial.error.to_string().contains("aborted"),
