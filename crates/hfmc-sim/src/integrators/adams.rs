@@ -268,6 +268,10 @@ impl Abm {
     }
 
     /// `INTRP`: the interpolating polynomial of the last step at `xout`.
+    ///
+    /// The loops run over slices of fixed length (no bounds checks inside them) and `1/i`
+    /// comes from a table; the operations and their order are those of Shampine and
+    /// Gordon's `INTRP`, so the values are unchanged bit for bit.
     fn intrp(&self, xout: f64, out: &mut [f64]) {
         let n = self.n();
         let hi = xout - self.x;
@@ -275,33 +279,44 @@ impl Abm {
         let mut g = [0.0f64; KMAX + 3];
         let mut w = [0.0f64; KMAX + 3];
         g[1] = 1.0;
-        for (i, wi) in w.iter_mut().enumerate().take(ki + 1).skip(1) {
-            *wi = 1.0 / i as f64;
-        }
+        w[1..=ki].copy_from_slice(&RECIPROCALS[1..=ki]);
         let mut term = 0.0;
         for j in 2..=ki {
             let psijm1 = self.psi[j - 1];
             let gamma = (hi + term) / psijm1;
             let eta = hi / psijm1;
-            for i in 1..=ki + 1 - j {
-                w[i] = gamma * w[i] - eta * w[i + 1];
+            // w[i] = γ w[i] − η w[i+1] for i = 1..=ki+1−j (w[i+1] read before it changes)
+            let wj = &mut w[1..ki + 3 - j];
+            for i in 0..wj.len() - 1 {
+                wj[i] = gamma * wj[i] - eta * wj[i + 1];
             }
             g[j] = w[1];
             term = psijm1;
         }
+        let out = &mut out[..n];
+        let phi = &self.phi[..ki * n];
         out.fill(0.0);
-        for j in 1..=ki {
-            let i = ki + 1 - j;
-            let gi = g[i];
-            for (l, o) in out.iter_mut().enumerate() {
-                *o += gi * self.phi[(i - 1) * n + l];
+        for (gi, col) in g[1..=ki].iter().zip(phi.chunks_exact(n.max(1))).rev() {
+            for (o, p) in out.iter_mut().zip(col) {
+                *o += gi * p;
             }
         }
-        for (o, y) in out.iter_mut().zip(&self.y) {
+        for (o, y) in out.iter_mut().zip(&self.y[..n]) {
             *o = y + hi * *o;
         }
     }
 }
+
+/// `1/i` for `i = 1..=KMAX+1` (index 0 unused), as `INTRP` divides them.
+const RECIPROCALS: [f64; KMAX + 3] = {
+    let mut r = [0.0f64; KMAX + 3];
+    let mut i = 1;
+    while i < KMAX + 3 {
+        r[i] = 1.0 / i as f64;
+        i += 1;
+    }
+    r
+};
 
 impl Stepper for Abm {
     fn t(&self) -> f64 {

@@ -11,9 +11,10 @@
 //! evaluates `q_d(t)` exactly at every right-hand-side call. The general damped-Newton
 //! solver of [`crate::ik`] gives the same branch (tested).
 
-use nalgebra::{Matrix3, Matrix6, Vector6};
+use nalgebra::{DMatrix, Matrix3, Vector6};
 
 use hfmc_core::algorithms::{frame_jacobian, frame_jdot_qdot_from_poses};
+use hfmc_core::linalg::{lu_in_place, lu_solve_slice};
 use hfmc_core::robots::{PAPER_ARM_LENGTHS, paper_arm, paper_arm_wrist_rotation};
 use hfmc_core::spatial::Se3;
 use hfmc_core::{Data, FrameId, Model};
@@ -108,6 +109,9 @@ pub struct PaperArmReference<R: PoseReference> {
     data: Data,
     table_t: Vec<f64>,
     table_q: Vec<[f64; 6]>,
+    /// `J(q_d)`'s LU factors (6×6, allocated once) and permutation, for `q̇_d` and `q̈_d`.
+    lu: DMatrix<f64>,
+    perm: [usize; 6],
 }
 
 impl<R: PoseReference> PaperArmReference<R> {
@@ -146,6 +150,8 @@ impl<R: PoseReference> PaperArmReference<R> {
             data,
             table_t,
             table_q,
+            lu: DMatrix::zeros(6, 6),
+            perm: [0; 6],
         })
     }
 
@@ -203,22 +209,21 @@ impl<R: PoseReference + Send> JointReferenceSource for PaperArmReference<R> {
         let g = self.reference.eval(t)?;
         self.position_of(t, &g.pose, q)?;
         let jac = frame_jacobian(&self.model, &mut self.data, q, self.frame)?;
-        let mut j6 = Matrix6::zeros();
-        j6.copy_from(jac);
-        let lu = j6.lu();
-        let v = g.twist.to_vector();
-        let x = lu.solve(&v).ok_or_else(|| {
-            Error::from(hfmc_core::Error::Singular {
-                what: "the paper arm's Jacobian along the reference",
-                pivot: 0,
-                value: 0.0,
-            })
-        })?;
-        qd.copy_from_slice(x.as_slice());
+        // J q̇_d = V_d and J q̈_d = V̇_d − J̇ q̇_d with one LU of J (the crate's 6×6 kernel:
+        // partial pivoting, a pivot below 1e-13 max |J| is an error naming it)
+        self.lu.as_mut_slice().copy_from_slice(jac.as_slice());
+        lu_in_place(
+            &mut self.lu,
+            &mut self.perm,
+            "the paper arm's Jacobian along the reference",
+        )?;
+        let mut work = [0.0; 6];
+        qd.copy_from_slice(g.twist.to_vector().as_slice());
+        lu_solve_slice(&self.lu, &self.perm, qd, &mut work);
         let jdqd = frame_jdot_qdot_from_poses(&self.model, &mut self.data, qd, self.frame)?;
         let rhs: Vector6<f64> = g.twist_dot.to_vector() - jdqd;
-        let y = lu.solve(&rhs).expect("same factorisation as above");
-        qdd.copy_from_slice(y.as_slice());
+        qdd.copy_from_slice(rhs.as_slice());
+        lu_solve_slice(&self.lu, &self.perm, qdd, &mut work);
         Ok(())
     }
 }
