@@ -5,9 +5,10 @@
 //! [`Feed`]; recording threads, each with its own copy of the closed loop, claim the chunks
 //! in increasing order ([`Claims`]) as soon as they are published, and the integrating
 //! thread joins them when the integration ends. Every sample's record is a function of
-//! `(t, z)` alone, so the chunks, joined in time order ([`assemble`]), are bit for bit the
-//! serial record; a failing sample stops the claims, and the record ends as a serial one
-//! would: every sample before it, and its states.
+//! `(t, z)` alone, so the chunks, each written in place at its rows of the result
+//! ([`RowSink`]) and taken in time order ([`assemble`]), are bit for bit the serial record;
+//! a failing sample stops the claims, and the record ends as a serial one would: every
+//! sample before it, and its states.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, PoisonError};
@@ -16,7 +17,7 @@ use hfmc_core::Model;
 
 use crate::error::{Error, Result};
 use crate::paths::{Path, TaskConstraint};
-use crate::result::SimResult;
+use crate::result::{RowSink, SimResult};
 use crate::simulate::{TaskClosedLoop, record_sample};
 use crate::simulation::SolverSample;
 
@@ -98,11 +99,12 @@ pub(crate) struct Claims {
     stop: AtomicBool,
 }
 
-/// A recorded chunk: its index, its full record (no states), and how it ended.
+/// A recorded chunk: its index, and its rows written to the [`RowSink`], or the error of
+/// its failing sample and the chunk's record up to it (not written).
 pub(crate) struct Block {
     chunk: usize,
-    part: SimResult,
-    outcome: Result<()>,
+    rows: usize,
+    failure: Option<(Error, SimResult)>,
 }
 
 /// What every recording thread shares.
@@ -113,6 +115,8 @@ pub(crate) struct Shared<'a> {
     pub constraint: &'a TaskConstraint,
     pub model: &'a Model,
     pub m: usize,
+    /// Where the chunks' rows go.
+    pub sink: &'a RowSink,
 }
 
 /// Claims chunks and records them with `cl` until none is left or a sample failed.
@@ -120,25 +124,42 @@ pub(crate) fn record_claimed(cl: &mut TaskClosedLoop, s: &Shared<'_>) -> Vec<Blo
     let width = s.feed.width;
     let (mut times, mut states) = (Vec::with_capacity(CHUNK), Vec::with_capacity(CHUNK * width));
     let mut blocks = Vec::new();
+    // one chunk's record at a time, written to the sink and emptied for the next
+    let mut part = SimResult::new(s.model.clone(), s.m);
+    part.reserve(CHUNK, true);
     while !s.claims.stop.load(Ordering::Acquire) {
         let chunk = s.claims.next.fetch_add(1, Ordering::AcqRel);
         if !s.feed.take(chunk * CHUNK, &mut times, &mut states) {
             break;
         }
-        let mut part = SimResult::new(s.model.clone(), s.m);
-        part.reserve(times.len(), true);
         let outcome = times
             .iter()
             .zip(states.chunks_exact(width))
             .try_for_each(|(&t, z)| record_sample(cl, s.path, s.constraint, &mut part, t, z));
-        if outcome.is_err() {
-            s.claims.stop.store(true, Ordering::Release);
+        match outcome {
+            Ok(()) => {
+                let rows = times.len();
+                // SAFETY: the chunk's rows are this thread's alone (claimed once, from
+                // `Claims::next`), and the result is untouched until the threads are
+                // joined
+                unsafe { s.sink.write(chunk * CHUNK, &mut part, rows) };
+                part.clear_full();
+                blocks.push(Block {
+                    chunk,
+                    rows,
+                    failure: None,
+                });
+            }
+            Err(e) => {
+                s.claims.stop.store(true, Ordering::Release);
+                blocks.push(Block {
+                    chunk,
+                    rows: 0,
+                    failure: Some((e, part)),
+                });
+                break;
+            }
         }
-        blocks.push(Block {
-            chunk,
-            part,
-            outcome,
-        });
     }
     blocks
 }
@@ -161,11 +182,12 @@ pub(crate) fn push_states(
     }
 }
 
-/// Joins the blocks into `r` in time order, with the states of their samples: the record
-/// of every sample up to the first failure (whose states end it, as in a serial record),
-/// or of all of them.
+/// Ends the record `r` (the sink's result) with the blocks in time order, and the states
+/// of their samples: the record of every sample up to the first failure (whose states end
+/// it, as in a serial record), or of all of them.
 pub(crate) fn assemble(
     r: &mut SimResult,
+    sink: RowSink,
     mut blocks: Vec<Block>,
     times: &[f64],
     states: &[f64],
@@ -173,19 +195,30 @@ pub(crate) fn assemble(
 ) -> Result<()> {
     let k = times.len();
     blocks.sort_by_key(|b| b.chunk);
+    // the chunks recorded in order from the first, up to a failing one or a gap
     let mut next = 0;
+    let mut failure = None;
     for b in blocks {
         if b.chunk * CHUNK != next {
             break;
         }
-        let done = b.part.tau.rows();
-        push_states(r, times, states, solver, next..next + done);
-        r.append_full(b.part);
-        next += done;
-        if let Err(e) = b.outcome {
-            push_states(r, times, states, solver, next..(next + 1).min(k));
-            return Err(e);
+        if b.failure.is_some() {
+            failure = b.failure;
+            break;
         }
+        next += b.rows;
+    }
+    // SAFETY: `r` is the sink's result, untouched since the sink was made, and rows
+    // `0..next` are those of the complete chunks `0..next / CHUNK` before any gap
+    unsafe { sink.finish(r, next) };
+    push_states(r, times, states, solver, 0..next);
+    if let Some((e, part)) = failure {
+        let done = part.tau.rows();
+        push_states(r, times, states, solver, next..next + done);
+        r.append_full(part);
+        let next = next + done;
+        push_states(r, times, states, solver, next..(next + 1).min(k));
+        return Err(e);
     }
     if next != k {
         // a recording thread panicked with its chunk

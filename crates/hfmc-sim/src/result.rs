@@ -178,105 +178,76 @@ impl SimResult {
         if !full {
             return;
         }
-        for table in [
-            &mut self.q_ref,
-            &mut self.qd_ref,
-            &mut self.qdd_ref,
-            &mut self.tau,
-            &mut self.tau_motion,
-            &mut self.tau_force,
-            &mut self.lam,
-            &mut self.lam_ref,
-            &mut self.force,
-            &mut self.torque,
-            &mut self.omega,
-            &mut self.position,
-            &mut self.e_u,
-            &mut self.ed_u,
-            &mut self.ref_position,
-            &mut self.ref_rotation,
-            &mut self.ref_twist,
-            &mut self.measured_wrench,
-            &mut self.tau_applied,
-            &mut self.friction_force,
-        ] {
+        let c = self.full_columns();
+        for table in c.tables {
             table.data.reserve(rows * table.width);
         }
-        for column in [&mut self.gap, &mut self.axis_angle, &mut self.cone_margin] {
+        for column in c.scalars {
             column.reserve(rows);
         }
-        self.partition_index.reserve(rows);
-        self.contact_state.reserve(rows);
-        self.force_mode.reserve(rows);
+        c.partition_index.reserve(rows);
+        for column in c.codes {
+            column.reserve(rows);
+        }
+    }
+
+    /// The full record's columns (every column but `t`, `q`, `q̇` and the solver
+    /// figures), listed once for [`Self::reserve`], [`Self::append_full`] and
+    /// [`RowSink`].
+    fn full_columns(&mut self) -> FullColumns<'_> {
+        FullColumns {
+            tables: [
+                &mut self.q_ref,
+                &mut self.qd_ref,
+                &mut self.qdd_ref,
+                &mut self.tau,
+                &mut self.tau_motion,
+                &mut self.tau_force,
+                &mut self.lam,
+                &mut self.lam_ref,
+                &mut self.force,
+                &mut self.torque,
+                &mut self.omega,
+                &mut self.position,
+                &mut self.e_u,
+                &mut self.ed_u,
+                &mut self.ref_position,
+                &mut self.ref_rotation,
+                &mut self.ref_twist,
+                &mut self.measured_wrench,
+                &mut self.tau_applied,
+                &mut self.friction_force,
+            ],
+            scalars: [&mut self.gap, &mut self.axis_angle, &mut self.cone_margin],
+            partition_index: &mut self.partition_index,
+            codes: [&mut self.contact_state, &mut self.force_mode],
+        }
     }
 
     /// Appends the full-recording columns of `other` (every column but `t`, `q`, `q̇`
     /// and the solver figures, which the caller appends): the rows of a block of samples
     /// recorded apart ([`crate::simulate::SimOptions::record_threads`]).
-    pub(crate) fn append_full(&mut self, other: SimResult) {
-        let SimResult {
-            q_ref,
-            qd_ref,
-            qdd_ref,
-            tau,
-            tau_motion,
-            tau_force,
-            lam,
-            lam_ref,
-            force,
-            torque,
-            gap,
-            axis_angle,
-            cone_margin,
-            omega,
-            position,
-            e_u,
-            ed_u,
-            ref_position,
-            ref_rotation,
-            ref_twist,
-            partition_index,
-            contact_state,
-            force_mode,
-            measured_wrench,
-            tau_applied,
-            friction_force,
-            ..
-        } = other;
-        for (to, from) in [
-            (&mut self.q_ref, q_ref),
-            (&mut self.qd_ref, qd_ref),
-            (&mut self.qdd_ref, qdd_ref),
-            (&mut self.tau, tau),
-            (&mut self.tau_motion, tau_motion),
-            (&mut self.tau_force, tau_force),
-            (&mut self.lam, lam),
-            (&mut self.lam_ref, lam_ref),
-            (&mut self.force, force),
-            (&mut self.torque, torque),
-            (&mut self.omega, omega),
-            (&mut self.position, position),
-            (&mut self.e_u, e_u),
-            (&mut self.ed_u, ed_u),
-            (&mut self.ref_position, ref_position),
-            (&mut self.ref_rotation, ref_rotation),
-            (&mut self.ref_twist, ref_twist),
-            (&mut self.measured_wrench, measured_wrench),
-            (&mut self.tau_applied, tau_applied),
-            (&mut self.friction_force, friction_force),
-        ] {
+    pub(crate) fn append_full(&mut self, mut other: SimResult) {
+        let (to, from) = (self.full_columns(), other.full_columns());
+        for (to, from) in to.tables.into_iter().zip(from.tables) {
             to.data.extend_from_slice(&from.data);
         }
-        for (to, from) in [
-            (&mut self.gap, gap),
-            (&mut self.axis_angle, axis_angle),
-            (&mut self.cone_margin, cone_margin),
-        ] {
-            to.extend_from_slice(&from);
+        for (to, from) in to.scalars.into_iter().zip(from.scalars) {
+            to.extend_from_slice(from);
         }
-        self.partition_index.extend_from_slice(&partition_index);
-        self.contact_state.extend_from_slice(&contact_state);
-        self.force_mode.extend_from_slice(&force_mode);
+        to.partition_index.extend_from_slice(from.partition_index);
+        for (to, from) in to.codes.into_iter().zip(from.codes) {
+            to.extend_from_slice(from);
+        }
+    }
+
+    /// Empties the full-recording columns, keeping their capacity.
+    pub(crate) fn clear_full(&mut self) {
+        let c = self.full_columns();
+        c.tables.into_iter().for_each(|t| t.data.clear());
+        c.scalars.into_iter().for_each(Vec::clear);
+        c.partition_index.clear();
+        c.codes.into_iter().for_each(Vec::clear);
     }
 
     /// Number of samples.
@@ -639,4 +610,240 @@ fn arr3(x: &[f64]) -> [f64; 3] {
 
 fn arr6(x: &[f64]) -> [f64; 6] {
     [x[0], x[1], x[2], x[3], x[4], x[5]]
+}
+
+/// The full record's columns of a [`SimResult`], borrowed together.
+struct FullColumns<'a> {
+    tables: [&'a mut Table; 20],
+    scalars: [&'a mut Vec<f64>; 3],
+    partition_index: &'a mut Vec<usize>,
+    /// `contact_state`, `force_mode`.
+    codes: [&'a mut Vec<u8>; 2],
+}
+
+/// One column's storage for [`RowSink`]: its first element and its row's width.
+struct RawColumn<T> {
+    ptr: *mut T,
+    width: usize,
+}
+
+impl<T: Copy> RawColumn<T> {
+    fn new(v: &mut Vec<T>, width: usize, rows: usize) -> Self {
+        v.clear();
+        v.reserve_exact(rows * width);
+        Self {
+            ptr: v.as_mut_ptr(),
+            width,
+        }
+    }
+
+    /// # Safety
+    /// `src` holds whole rows, and rows `row0..row0 + src.len() / width` lie within the
+    /// reserved rows and are written by no one else.
+    unsafe fn write(&self, row0: usize, src: &[T]) {
+        // SAFETY: within the reservation (the caller's contract), and `src` cannot
+        // overlap it (it is another vector's storage)
+        unsafe {
+            std::ptr::copy_nonoverlapping(src.as_ptr(), self.ptr.add(row0 * self.width), src.len())
+        }
+    }
+}
+
+/// The full-record columns of a run's result, reserved for every output sample, which the
+/// recording threads ([`crate::recording`]) fill in place: each writes the rows of the
+/// chunks it claimed, so that no copy of the whole record is left to make when they are
+/// done (joining the chunks by copying took 3 ms of the paper run's 13 ms and 8 ms of
+/// the UR5 raster's 40 on this project's machine).
+///
+/// The columns' lengths are set by [`RowSink::finish`], once every row up to it is
+/// written; until then the result must not be touched (its columns are this sink's).
+pub(crate) struct RowSink {
+    tables: Vec<RawColumn<f64>>,
+    scalars: Vec<RawColumn<f64>>,
+    partition_index: RawColumn<usize>,
+    codes: Vec<RawColumn<u8>>,
+    rows: usize,
+}
+
+// SAFETY: the sink is only raw storage; its users write disjoint rows (the chunks each
+// thread claimed exclusively) and the result is read only after the threads are joined
+unsafe impl Send for RowSink {}
+unsafe impl Sync for RowSink {}
+
+impl RowSink {
+    /// Empties the full columns of `r` and reserves `rows` rows in each.
+    pub(crate) fn new(r: &mut SimResult, rows: usize) -> Self {
+        let c = r.full_columns();
+        Self {
+            tables: c
+                .tables
+                .into_iter()
+                .map(|t| {
+                    let w = t.width;
+                    RawColumn::new(&mut t.data, w, rows)
+                })
+                .collect(),
+            scalars: c
+                .scalars
+                .into_iter()
+                .map(|v| RawColumn::new(v, 1, rows))
+                .collect(),
+            partition_index: RawColumn::new(c.partition_index, 1, rows),
+            codes: c
+                .codes
+                .into_iter()
+                .map(|v| RawColumn::new(v, 1, rows))
+                .collect(),
+            rows,
+        }
+    }
+
+    /// Writes the full record of `part` (`len` complete rows in every full column) at
+    /// rows `row0..row0 + len`.
+    ///
+    /// # Safety
+    /// No other thread writes these rows, and the result is not touched until
+    /// [`Self::finish`].
+    pub(crate) unsafe fn write(&self, row0: usize, part: &mut SimResult, len: usize) {
+        assert!(row0 + len <= self.rows, "rows within the reservation");
+        let c = part.full_columns();
+        // SAFETY: every write is of `len` rows at `row0` (checked against the
+        // reservation above: the lengths are checked next), the caller's exclusive rows
+        unsafe {
+            for (to, from) in self.tables.iter().zip(c.tables) {
+                assert_eq!(from.data.len(), len * to.width, "complete rows");
+                to.write(row0, &from.data);
+            }
+            for (to, from) in self.scalars.iter().zip(c.scalars) {
+                assert_eq!(from.len(), len, "complete rows");
+                to.write(row0, from);
+            }
+            assert_eq!(c.partition_index.len(), len, "complete rows");
+            self.partition_index.write(row0, c.partition_index);
+            for (to, from) in self.codes.iter().zip(c.codes) {
+                assert_eq!(from.len(), len, "complete rows");
+                to.write(row0, from);
+            }
+        }
+    }
+
+    /// Gives the full columns of `r` (the result the sink was made from) their first
+    /// `rows` rows.
+    ///
+    /// # Safety
+    /// `r` is the sink's result, untouched since [`Self::new`], and rows `0..rows` were
+    /// written by [`Self::write`] and are complete.
+    pub(crate) unsafe fn finish(self, r: &mut SimResult, rows: usize) {
+        assert!(rows <= self.rows, "rows within the reservation");
+        let c = r.full_columns();
+        // SAFETY: the caller's contract: initialised up to `rows` rows, within capacity
+        unsafe {
+            for (t, raw) in c.tables.into_iter().zip(&self.tables) {
+                assert_eq!(t.data.as_mut_ptr(), raw.ptr, "the sink's result");
+                t.data.set_len(rows * t.width);
+            }
+            for (v, raw) in c.scalars.into_iter().zip(&self.scalars) {
+                assert_eq!(v.as_mut_ptr(), raw.ptr, "the sink's result");
+                v.set_len(rows);
+            }
+            assert_eq!(
+                c.partition_index.as_mut_ptr(),
+                self.partition_index.ptr,
+                "the sink's result"
+            );
+            c.partition_index.set_len(rows);
+            for (v, raw) in c.codes.into_iter().zip(&self.codes) {
+                assert_eq!(v.as_mut_ptr(), raw.ptr, "the sink's result");
+                v.set_len(rows);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A result of `rows` samples whose every full-record entry is distinct (from `base`).
+    fn filled(rows: usize, base: f64) -> SimResult {
+        let mut r = SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        let mut x = base;
+        let mut next = || {
+            x += 1.0;
+            x
+        };
+        for _ in 0..rows {
+            let c = r.full_columns();
+            for t in c.tables {
+                let row: Vec<f64> = (0..t.width).map(|_| next()).collect();
+                t.push(&row);
+            }
+            for v in c.scalars {
+                v.push(next());
+            }
+            c.partition_index.push(next() as usize);
+            for v in c.codes {
+                v.push(next() as u8);
+            }
+        }
+        r
+    }
+
+    /// Every full-record column of `r`, as numbers.
+    fn columns(r: &mut SimResult) -> Vec<Vec<f64>> {
+        let c = r.full_columns();
+        let mut out: Vec<Vec<f64>> = c.tables.iter().map(|t| t.data.clone()).collect();
+        out.extend(c.scalars.iter().map(|v| v.to_vec()));
+        out.push(c.partition_index.iter().map(|&i| i as f64).collect());
+        out.extend(
+            c.codes
+                .iter()
+                .map(|v| v.iter().map(|&b| f64::from(b)).collect()),
+        );
+        out
+    }
+
+    #[test]
+    fn row_sink_places_parts_written_from_threads_in_any_order() {
+        let mut parts = [filled(3, 0.0), filled(2, 1000.0), filled(4, 2000.0)];
+        // the same rows appended in order
+        let mut expected = SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        for p in &parts {
+            expected.append_full(p.clone());
+        }
+        let mut r = SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        let sink = RowSink::new(&mut r, 9);
+        let [a, b, c] = &mut parts;
+        std::thread::scope(|s| {
+            let sink = &sink;
+            // SAFETY: disjoint rows (5..9, 3..5, 0..3); `r` untouched until `finish`
+            s.spawn(move || unsafe { sink.write(5, c, 4) });
+            s.spawn(move || unsafe { sink.write(3, b, 2) });
+            unsafe { sink.write(0, a, 3) };
+        });
+        // SAFETY: rows 0..9 written, `r` untouched
+        unsafe { sink.finish(&mut r, 9) };
+        assert_eq!(columns(&mut r), columns(&mut expected));
+        // a shorter end keeps the first rows
+        let mut r2 = SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        let sink = RowSink::new(&mut r2, 9);
+        // SAFETY: rows 0..3, `r2` untouched
+        unsafe {
+            sink.write(0, &mut parts[0], 3);
+            sink.finish(&mut r2, 3);
+        }
+        assert_eq!(columns(&mut r2), columns(&mut parts[0].clone()));
+        assert_eq!(r2.tau.rows(), 3);
+    }
+
+    #[test]
+    #[should_panic(expected = "complete rows")]
+    fn row_sink_refuses_a_ragged_part() {
+        let mut part = filled(2, 0.0);
+        part.tau.data.pop();
+        let mut r = SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        let sink = RowSink::new(&mut r, 4);
+        // SAFETY: rows 0..2 of a fresh sink
+        unsafe { sink.write(0, &mut part, 2) };
+    }
 }

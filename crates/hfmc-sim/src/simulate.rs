@@ -25,7 +25,7 @@ use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
 use crate::plant::run::{OutputSample, PlantLoop, Recorder, Stepwise};
 use crate::recording::{CHUNK, Claims, Feed, Shared, assemble, push_states, record_claimed};
-use crate::result::{RunStats, SimResult};
+use crate::result::{RowSink, RunStats, SimResult};
 use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
 
@@ -714,17 +714,21 @@ impl PreparedSimulation {
             None => Vec::new(),
         };
         let claims = Claims::default();
+        let mut result = SimResult::new(self.plant_model.clone(), m);
+        // the recording threads' rows go straight into the result's full columns
+        let sink = feed.as_ref().map(|_| RowSink::new(&mut result, k));
         let mut times: Vec<f64> = Vec::with_capacity(k);
         let mut states: Vec<f64> = Vec::with_capacity(k * 2 * n);
         let mut solver: Vec<SolverSample> = Vec::with_capacity(k);
         let (path, constraint) = (&*self.path, &self.constraint);
-        let shared = feed.as_ref().map(|feed| Shared {
+        let shared = feed.as_ref().zip(sink.as_ref()).map(|(feed, sink)| Shared {
             feed,
             claims: &claims,
             path,
             constraint,
             model: &self.plant_model,
             m,
+            sink,
         });
         let (z0, outputs, discontinuities) = (&self.z0, &self.outputs, &self.discontinuities);
         let integrator = self.options.integrator;
@@ -791,7 +795,6 @@ impl PreparedSimulation {
             Ok(r) => r,
             Err(e) => return Err(empty(integration_error(e))),
         };
-        let mut result = SimResult::new(self.plant_model.clone(), m);
         result.metadata = self.metadata.clone();
         result.scene = Some(self.run_scene());
         result.stats = RunStats {
@@ -801,9 +804,10 @@ impl PreparedSimulation {
             restarts: stats.restarts,
             wall_s,
         };
-        let recorded = if feed.is_some() {
-            result.reserve(k, true);
-            assemble(&mut result, blocks, &times, &states, &solver)
+        let recorded = if let Some(sink) = sink {
+            // (the full columns are the sink's: reserved already)
+            result.reserve(k, false);
+            assemble(&mut result, sink, blocks, &times, &states, &solver)
         } else {
             self.record(&mut result, &times, &states, &solver)
         };
