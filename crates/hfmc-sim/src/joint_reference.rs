@@ -19,6 +19,14 @@
 //! are exactly `q̇_d`, `q̈_d`, and it reaches the path's pose to the interpolation error
 //! (`O(h⁶)`: ~1e-13 m on the tasks tested). Evaluation allocates nothing.
 //!
+//! Without a null space (n ≤ 6) the knot does not depend on the integration: `q` is the
+//! pose's projection of any nearby prediction (to Newton's tolerance) and `q̇ = J_W⁺ V_d`
+//! there. The set-up then predicts the next knot by a Taylor step from the last one (its
+//! `q̈` and the jerk of the last two knots of the piece) instead of RK4's three
+//! evaluations of the reference dynamics: the knots equal RK4's to 1.4e-13
+//! (`tests/reference_setup.rs`), and the UR5 raster's set-up takes 41 M instructions
+//! instead of 71 M (callgrind).
+//!
 //! `σ_min(J)` at each knot ([`PathJointReference::knot_sigma_min`]) agrees with the SVD
 //! of `J` to rounding (≤ 3.1e-15 relative on the tasks tested): for n ≥ 6 it is computed
 //! by inverse iteration warm-started from the last knot and accepted only with a
@@ -771,25 +779,46 @@ impl PathJointReference {
                 // path is sampled once per time: at the midpoint (stages 2 and 3) and at
                 // t1 (stage 4, the projection and, where the left limit is the sample,
                 // the knot)
-                let t_half = t0 + 0.5 * h;
-                let s_half = sample(path, t_half, false)?;
                 let s1 = sample(path, t1, true)?;
-                k1v.copy_from_slice(&qd);
-                // the stage at t0 is the q̈ just stored with the knot at t0 (the same path
-                // sample, right limit, and the same projected (q, q̇)): reuse it
-                k1a.copy_from_slice(&out.qdd[out.qdd.len() - nn..]);
-                add(&mut q2, &q, &k1v, 0.5 * h);
-                add(&mut v2, &qd, &k1a, 0.5 * h);
-                dynamics.qdd(t_half, &s_half, &q2, &v2, &mut k2a)?;
-                add(&mut q3, &q, &v2, 0.5 * h);
-                add(&mut v3, &qd, &k2a, 0.5 * h);
-                dynamics.qdd(t_half, &s_half, &q3, &v3, &mut k3a)?;
-                add(&mut q4, &q, &v3, h);
-                add(&mut v4, &qd, &k3a, h);
-                dynamics.qdd(t1, &s1, &q4, &v4, &mut k4a)?;
-                for i in 0..nn {
-                    q[i] += h / 6.0 * (k1v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                    qd[i] += h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i]);
+                // the q̈ just stored with the knot at t0 (the same path sample, right
+                // limit, and the same projected (q, q̇))
+                let qdd0 = &out.qdd[out.qdd.len() - nn..];
+                if nn <= 6 {
+                    // no null space: the knot is the pose's projection (Newton, to its
+                    // tolerance) of any nearby q, and q̇ is J_W⁺ V_d there, whatever the
+                    // prediction, so a Taylor step from the last knot (its q̈, and the jerk
+                    // of the last two knots of this piece) stands in for RK4's three
+                    // evaluations of the reference dynamics; Newton then starts ~h⁴ away
+                    let kk = out.knots.len();
+                    let jerk_dt = if k > 1 { t0 - out.knots[kk - 2] } else { 0.0 };
+                    let prev = &out.qdd[(kk.max(2) - 2) * nn..(kk.max(2) - 1) * nn];
+                    for i in 0..nn {
+                        let jerk = if jerk_dt > 0.0 {
+                            (qdd0[i] - prev[i]) / jerk_dt
+                        } else {
+                            0.0
+                        };
+                        q[i] += h * (qd[i] + 0.5 * h * (qdd0[i] + h / 3.0 * jerk));
+                        qd[i] += h * (qdd0[i] + 0.5 * h * jerk);
+                    }
+                } else {
+                    let t_half = t0 + 0.5 * h;
+                    let s_half = sample(path, t_half, false)?;
+                    k1v.copy_from_slice(&qd);
+                    k1a.copy_from_slice(qdd0);
+                    add(&mut q2, &q, &k1v, 0.5 * h);
+                    add(&mut v2, &qd, &k1a, 0.5 * h);
+                    dynamics.qdd(t_half, &s_half, &q2, &v2, &mut k2a)?;
+                    add(&mut q3, &q, &v2, 0.5 * h);
+                    add(&mut v3, &qd, &k2a, 0.5 * h);
+                    dynamics.qdd(t_half, &s_half, &q3, &v3, &mut k3a)?;
+                    add(&mut q4, &q, &v3, h);
+                    add(&mut v4, &qd, &k3a, h);
+                    dynamics.qdd(t1, &s1, &q4, &v4, &mut k4a)?;
+                    for i in 0..nn {
+                        q[i] += h / 6.0 * (k1v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                        qd[i] += h / 6.0 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i]);
+                    }
                 }
                 // project on the path's pose and twist at t1: Newton leaves J and the
                 // forward kinematics at its solution, which the velocity projection,

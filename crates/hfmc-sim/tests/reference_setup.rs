@@ -1,8 +1,10 @@
 //! The joint reference's set-up (`PathJointReference::new_until`) against a copy of the
 //! implementation it replaced (commit 6a3a769, kept below as `old`): the knots and
-//! `(q, q̇, q̈)` there are bit-identical on the UR5 raster, the Panda on a sphere (rest
-//! posture; and with joint weights), a UR5 point tool on a cylinder and the 3-axis gantry,
-//! and `knot_sigma_min` equals the SVD of `J(q)` at every knot to 1e-12 relative.
+//! `(q, q̇, q̈)` there are bit-identical on the Panda on a sphere (rest posture; and with
+//! joint weights), and equal to 1e-12 (Newton's tolerance: the new set-up predicts the next
+//! knot by a Taylor step where there is no null space, n ≤ 6, instead of RK4) on the UR5
+//! raster, a UR5 point tool on a cylinder and the 3-axis gantry; `knot_sigma_min` equals
+//! the SVD of `J(q)` at every knot to 1e-12 relative.
 
 use crate::common;
 
@@ -328,11 +330,18 @@ fn svd_sigma_min(model: &Model, data: &mut Data, task: &Task, q: &[f64]) -> f64 
     j.singular_values().min()
 }
 
+/// For n ≤ 6, the new knots' `q`, `q̇`, `q̈` against the old ones, relative to `1 + |x|`
+/// (measured: at most 1.4e-13, 8.8e-14, 1.2e-13, on the UR5 raster).
+const BOUND_Q: f64 = 1e-12;
+const BOUND_QD: f64 = 1e-12;
+const BOUND_QDD: f64 = 1e-12;
+
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
 }
 
-/// New against old on `task` up to `t_stop`: bit for bit in the knots and `(q, q̇, q̈)`,
+/// New against old on `task` up to `t_stop`: bit for bit in the knots, and in `(q, q̇, q̈)`
+/// for n > 6 (to the `BOUND_*` for n ≤ 6),
 /// `σ_min` against the SVD to 1e-12 relative (and the old one's to the same).
 fn check(name: &str, task: &Task, options: &ReferenceOptions, t_stop: f64) {
     let n = task.model.dof();
@@ -361,9 +370,25 @@ fn check(name: &str, task: &Task, options: &ReferenceOptions, t_stop: f64) {
     assert!(old.knots.len() > 100, "{name}: {} knots", old.knots.len());
     assert_eq!(bits(new.knots()), bits(&old.knots), "{name}: knots");
     let (q, qd, qdd) = new.knot_states();
-    assert_eq!(bits(q), bits(&old.q), "{name}: q");
-    assert_eq!(bits(qd), bits(&old.qd), "{name}: q̇");
-    assert_eq!(bits(qdd), bits(&old.qdd), "{name}: q̈");
+    if n > 6 {
+        assert_eq!(bits(q), bits(&old.q), "{name}: q");
+        assert_eq!(bits(qd), bits(&old.qd), "{name}: q̇");
+        assert_eq!(bits(qdd), bits(&old.qdd), "{name}: q̈");
+    } else {
+        // without a null space the knots are Newton's projections from a Taylor step
+        // instead of RK4's: the same up to Newton's tolerance (1e-13 in the pose)
+        let dev = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / (1.0 + y.abs())))
+        };
+        let (dq, dqd, dqdd) = (dev(q, &old.q), dev(qd, &old.qd), dev(qdd, &old.qdd));
+        eprintln!("{name}: |Δq| {dq:.1e}, |Δq̇| {dqd:.1e}, |Δq̈| {dqdd:.1e}");
+        assert!(
+            dq <= BOUND_Q && dqd <= BOUND_QD && dqdd <= BOUND_QDD,
+            "{name}: |Δq| {dq:e}, |Δq̇| {dqd:e}, |Δq̈| {dqdd:e}"
+        );
+    }
     let mut data = Data::new(&task.model);
     let mut worst: f64 = 0.0;
     for (k, (&s, &s_old)) in new.knot_sigma_min().iter().zip(&old.sigma).enumerate() {
@@ -377,13 +402,13 @@ fn check(name: &str, task: &Task, options: &ReferenceOptions, t_stop: f64) {
         );
     }
     eprintln!(
-        "{name}: {} knots bit-identical, σ_min vs SVD ≤ {worst:.1e} relative",
+        "{name}: {} knots, σ_min vs SVD ≤ {worst:.1e} relative",
         old.knots.len()
     );
 }
 
 #[test]
-fn ur5_raster_reference_is_bit_identical_to_the_old_set_up() {
+fn ur5_raster_reference_equals_the_old_set_up_to_newtons_tolerance() {
     let Some(task) = ur5_raster_task() else {
         return;
     };
@@ -428,7 +453,7 @@ fn panda_sphere_reference_is_bit_identical_to_the_old_set_up() {
 }
 
 #[test]
-fn cylinder_and_gantry_references_are_bit_identical_to_the_old_set_up() {
+fn cylinder_and_gantry_references_equal_the_old_set_up_to_newtons_tolerance() {
     if let Some(model) = ur5_with_tip() {
         let cyl = Arc::new(Cylinder {
             center: Vector3::new(0.45, 0.0, 0.0),
