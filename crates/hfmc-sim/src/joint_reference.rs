@@ -21,11 +21,12 @@
 //!
 //! Without a null space (n ≤ 6) the knot does not depend on the integration: `q` is the
 //! pose's projection of any nearby prediction (to Newton's tolerance) and `q̇ = J_W⁺ V_d`
-//! there. The set-up then predicts the next knot by a Taylor step from the last one (its
-//! `q̈` and the jerk of the last two knots of the piece) instead of RK4's three
-//! evaluations of the reference dynamics: the knots equal RK4's to 1.4e-13
-//! (`tests/reference_setup.rs`), and the UR5 raster's set-up takes 41 M instructions
-//! instead of 71 M (callgrind).
+//! there. The set-up then predicts the next knot by extrapolating the quintic Hermite
+//! piece of the last two knots one step (a second-order Taylor step on a piece's first
+//! step) instead of RK4's three evaluations of the reference dynamics: the knots equal
+//! RK4's to 1.5e-13 (`tests/reference_setup.rs`), and the UR5 raster's set-up takes
+//! 37.3 M instructions instead of 71.5 M (callgrind; Newton still takes one iteration at
+//! 1 338 of its 2 004 knots, against every knot after a second-order Taylor step).
 //!
 //! `σ_min(J)` at each knot ([`PathJointReference::knot_sigma_min`]) agrees with the SVD
 //! of `J` to rounding (≤ 3.1e-15 relative on the tasks tested): for n ≥ 6 it is computed
@@ -786,20 +787,35 @@ impl PathJointReference {
                 if nn <= 6 {
                     // no null space: the knot is the pose's projection (Newton, to its
                     // tolerance) of any nearby q, and q̇ is J_W⁺ V_d there, whatever the
-                    // prediction, so a Taylor step from the last knot (its q̈, and the jerk
-                    // of the last two knots of this piece) stands in for RK4's three
-                    // evaluations of the reference dynamics; Newton then starts ~h⁴ away
+                    // prediction (q̇'s is only kept finite), so an extrapolation of the
+                    // last knots stands in for RK4's three evaluations of the reference
+                    // dynamics
                     let kk = out.knots.len();
-                    let jerk_dt = if k > 1 { t0 - out.knots[kk - 2] } else { 0.0 };
-                    let prev = &out.qdd[(kk.max(2) - 2) * nn..(kk.max(2) - 1) * nn];
-                    for i in 0..nn {
-                        let jerk = if jerk_dt > 0.0 {
-                            (qdd0[i] - prev[i]) / jerk_dt
-                        } else {
-                            0.0
-                        };
-                        q[i] += h * (qd[i] + 0.5 * h * (qdd0[i] + h / 3.0 * jerk));
-                        qd[i] += h * (qdd0[i] + 0.5 * h * jerk);
+                    let tau = if k > 1 { t0 - out.knots[kk - 2] } else { 0.0 };
+                    if tau > 0.0 && (h - tau).abs() <= 1e-9 * tau {
+                        // the quintic Hermite piece of the last two knots (equal steps),
+                        // extrapolated one step: its basis at s = 2 is (−31, −14τ, −2τ²)
+                        // for (q, q̇, q̈) at the earlier knot, (32, −16τ, 4τ²) at the later
+                        let p = (kk - 2) * nn;
+                        let (qa, va, aa) =
+                            (&out.q[p..p + nn], &out.qd[p..p + nn], &out.qdd[p..p + nn]);
+                        let (qb, vb, ab) = (
+                            &out.q[p + nn..p + 2 * nn],
+                            &out.qd[p + nn..p + 2 * nn],
+                            &out.qdd[p + nn..p + 2 * nn],
+                        );
+                        for i in 0..nn {
+                            q[i] = (32.0 * qb[i] - 31.0 * qa[i])
+                                - tau
+                                    * ((14.0 * va[i] + 16.0 * vb[i])
+                                        + tau * (2.0 * aa[i] - 4.0 * ab[i]));
+                            qd[i] += h * qdd0[i];
+                        }
+                    } else {
+                        for i in 0..nn {
+                            q[i] += h * (qd[i] + 0.5 * h * qdd0[i]);
+                            qd[i] += h * qdd0[i];
+                        }
                     }
                 } else {
                     let t_half = t0 + 0.5 * h;

@@ -2,7 +2,7 @@
 //! implementation it replaced (commit 6a3a769, kept below as `old`): the knots and
 //! `(q, q̇, q̈)` there are bit-identical on the Panda on a sphere (rest posture; and with
 //! joint weights), and equal to 1e-12 (Newton's tolerance: the new set-up predicts the next
-//! knot by a Taylor step where there is no null space, n ≤ 6, instead of RK4) on the UR5
+//! knot by extrapolating the last two where there is no null space, n ≤ 6, instead of RK4) on the UR5
 //! raster, a UR5 point tool on a cylinder and the 3-axis gantry; `knot_sigma_min` equals
 //! the SVD of `J(q)` at every knot to 1e-12 relative.
 
@@ -331,7 +331,7 @@ fn svd_sigma_min(model: &Model, data: &mut Data, task: &Task, q: &[f64]) -> f64 
 }
 
 /// For n ≤ 6, the new knots' `q`, `q̇`, `q̈` against the old ones, relative to `1 + |x|`
-/// (measured: at most 1.4e-13, 8.8e-14, 1.2e-13, on the UR5 raster).
+/// (measured: at most 1.5e-13 (the gantry), 9.0e-14, 1.2e-13 (the UR5 raster)).
 const BOUND_Q: f64 = 1e-12;
 const BOUND_QD: f64 = 1e-12;
 const BOUND_QDD: f64 = 1e-12;
