@@ -181,7 +181,7 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
         }
         return (sin_kernel(x, 0.0), cos_kernel(x, 0.0));
     }
-    if !(ax < 1024.0) {
+    if ax >= 1024.0 || ax.is_nan() {
         return libm::sincos(x);
     }
     // k = round(x · 2/π) by the 1.5·2⁵² shift (no rounding instruction in baseline x86-64)
