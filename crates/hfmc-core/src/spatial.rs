@@ -162,100 +162,15 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
-/// `(sin x, cos x)` for the joint angles of forward kinematics (error < 1 ulp, tested
-/// against the C library). For `|x| < 1024` one Cody–Waite reduction by `π/2` (a 33-bit
-/// head, so `k·P1` and `x − k·P1` are exact, and a tail `P1T` whose rounding the
-/// reduced argument carries as `y0 + y1`), then odd and even polynomials on
-/// `[−π/4, π/4]` (near-minimax fits, relative error below 0.1 ulp, made for this crate with
-/// mpmath's `chebyfit`) and the quadrant's swap and signs without branches; about 55
-/// instructions against about 95 for the `libm` crate's `sincos`, which keeps the cases the
-/// short reduction cannot do exactly (`|x| ≥ 1024`, a reduced argument below `2⁻²⁰`, where
-/// the head and tail lose digits to cancellation) and non-finite `x` (NaN for both).
+/// `(sin x, cos x)` for the joint angles of forward kinematics, by the `libm` crate's
+/// `sincos` (pure Rust, error < 1 ulp): about half the instructions of a call of the C
+/// library's `sincos` (callgrind). Non-finite `x` gives NaN for both, as the C library
+/// does. (A Cody–Waite reduction with this crate's own polynomials, inlined and
+/// branch-free in the quadrant, took 83 instructions instead of 95 but made the Jacobian
+/// 12 % and RNEA 5 % slower in alternating timings: reverted.)
 #[inline]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    let ax = x.abs();
-    if ax <= std::f64::consts::FRAC_PI_4 {
-        if ax < TINY {
-            // sin x = x and cos x = 1 to working precision (and sin(−0) = −0)
-            return (x, 1.0);
-        }
-        return (sin_kernel(x, 0.0), cos_kernel(x, 0.0));
-    }
-    if ax >= 1024.0 || ax.is_nan() {
-        return libm::sincos(x);
-    }
-    // k = round(x · 2/π) by the 1.5·2⁵² shift (no rounding instruction in baseline x86-64)
-    const TO_INT: f64 = 1.5 / f64::EPSILON;
-    let k = (x * INV_FRAC_PI_2 + TO_INT) - TO_INT;
-    let r = x - k * PIO2_HEAD;
-    let w = k * PIO2_TAIL;
-    let y0 = r - w;
-    if y0.abs() < REDUCED_MIN {
-        return libm::sincos(x);
-    }
-    let y1 = (r - y0) - w;
-    let (s, c) = (sin_kernel(y0, y1), cos_kernel(y0, y1));
-    // quadrant k mod 4: 0 (s, c), 1 (c, −s), 2 (−s, −c), 3 (−c, s)
-    let quadrant = k as i64 as u64;
-    let (s, c) = if quadrant & 1 == 0 { (s, c) } else { (c, s) };
-    let sign_s = (quadrant & 2) << 62;
-    let sign_c = (quadrant.wrapping_add(1) & 2) << 62;
-    (
-        f64::from_bits(s.to_bits() ^ sign_s),
-        f64::from_bits(c.to_bits() ^ sign_c),
-    )
-}
-
-/// `π/2` to its first 33 bits (`k · PIO2_HEAD` is exact for `|k| < 2²⁰`).
-const PIO2_HEAD: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);
-/// `π/2 − PIO2_HEAD` rounded (error 3.5e-27).
-const PIO2_TAIL: f64 = 6.077100506506192e-11;
-const INV_FRAC_PI_2: f64 = std::f64::consts::FRAC_2_PI;
-/// `2⁻²⁷`: below it `x³/6 < ulp(x)/2` and `x²/2 < ulp(1)/4`.
-const TINY: f64 = 1.0 / (1u64 << 27) as f64;
-/// Below this reduced argument [`sin_cos`] leaves the reduction to `libm`.
-const REDUCED_MIN: f64 = 1.0 / (1u64 << 20) as f64;
-
-/// `sin(x + y)` for `|x| ≤ π/4` and a tail `|y| ≤ ulp(x)`: `x + x³ P(x²)`, the tail to first
-/// order (`cos x ≈ 1 − x²/2`).
-#[inline(always)]
-fn sin_kernel(x: f64, y: f64) -> f64 {
-    const S: [f64; 6] = [
-        -0.16666666666666666,
-        0.008333333333330948,
-        -0.00019841269836758574,
-        2.755731610255244e-06,
-        -2.5051131845003624e-08,
-        1.5918129294866608e-10,
-    ];
-    let z = x * x;
-    let w = z * z;
-    // P(z) − S0 over z, in two halves for independent chains
-    let r = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
-    let v = z * x;
-    // x + v (S0 + z r) + y (1 − z/2)
-    x + (v * (S[0] + z * r) + y * (1.0 - 0.5 * z))
-}
-
-/// `cos(x + y)` for `|x| ≤ π/4` and a tail `|y| ≤ ulp(x)`: `1 − x²/2 + x⁴ Q(x²)`, with
-/// `1 − x²/2`'s rounding error carried (`(1 − h) − hz`, exact), the tail to first order
-/// (`−y sin x ≈ −x y`).
-#[inline(always)]
-fn cos_kernel(x: f64, y: f64) -> f64 {
-    const C: [f64; 6] = [
-        0.041666666666666664,
-        -0.0013888888888887398,
-        2.480158729876569e-05,
-        -2.7557317271729793e-07,
-        2.08761462684032e-09,
-        -1.1382632425521717e-11,
-    ];
-    let z = x * x;
-    let w = z * z;
-    let q = C[0] + z * (C[1] + z * C[2]) + w * z * (C[3] + z * (C[4] + z * C[5]));
-    let hz = 0.5 * z;
-    let h = 1.0 - hz;
-    h + (((1.0 - h) - hz) + (w * q - x * y))
+    libm::sincos(x)
 }
 
 /// A twist or spatial acceleration `(v, ω)`.
@@ -767,8 +682,7 @@ mod tests {
             );
         }
         assert!(worst > 0.0, "compares something");
-        // measured: 3.2 % (3.1 % for the `libm` crate's sincos; 11 % without the reduced
-        // argument's tail y1)
+        // measured: 3.1 % (a reduction without the reduced argument's tail: 11 %)
         let results = 4 * xs.len();
         assert!(
             differ * 25 < results,
