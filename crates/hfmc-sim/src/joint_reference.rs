@@ -25,7 +25,7 @@
 //! piece of the last two knots one step (a second-order Taylor step on a piece's first
 //! step) instead of RK4's three evaluations of the reference dynamics: the knots equal
 //! RK4's to 1.5e-13 (`tests/reference_setup.rs`), and the UR5 raster's set-up takes
-//! 37.3 M instructions instead of 71.5 M (callgrind; Newton still takes one iteration at
+//! 37.4 M instructions instead of 71.5 M (callgrind; Newton still takes one iteration at
 //! 1 338 of its 2 004 knots, against every knot after a second-order Taylor step).
 //!
 //! `σ_min(J)` at each knot ([`PathJointReference::knot_sigma_min`]) agrees with the SVD
@@ -776,10 +776,8 @@ impl PathJointReference {
                     a + (b - a) * (k as f64) / (steps as f64)
                 };
                 let h = t1 - t0;
-                // RK4 on (q, q̇); the stage at t1 takes the left limit of the path. The
-                // path is sampled once per time: at the midpoint (stages 2 and 3) and at
-                // t1 (stage 4, the projection and, where the left limit is the sample,
-                // the knot)
+                // the path at t1, left limit: RK4's stage 4 (n > 6), the projection and,
+                // where the left limit is the sample, the knot
                 let s1 = sample(path, t1, true)?;
                 // the q̈ just stored with the knot at t0 (the same path sample, right
                 // limit, and the same projected (q, q̇))
@@ -818,6 +816,7 @@ impl PathJointReference {
                         }
                     }
                 } else {
+                    // RK4 on (q, q̇), the path sampled once at the midpoint (stages 2, 3)
                     let t_half = t0 + 0.5 * h;
                     let s_half = sample(path, t_half, false)?;
                     k1v.copy_from_slice(&qd);

@@ -99,12 +99,11 @@ pub(crate) struct Claims {
     stop: AtomicBool,
 }
 
-/// A recorded chunk: its index, and its rows written to the [`RowSink`], or the error of
-/// its failing sample and the chunk's record up to it (not written).
+/// A recorded chunk: its index, and the number of its rows written to the [`RowSink`], or
+/// the error of its failing sample and the chunk's record up to it (not written).
 pub(crate) struct Block {
     chunk: usize,
-    rows: usize,
-    failure: Option<(Error, SimResult)>,
+    written: std::result::Result<usize, (Error, SimResult)>,
 }
 
 /// What every recording thread shares.
@@ -146,16 +145,14 @@ pub(crate) fn record_claimed(cl: &mut TaskClosedLoop, s: &Shared<'_>) -> Vec<Blo
                 part.clear_full();
                 blocks.push(Block {
                     chunk,
-                    rows,
-                    failure: None,
+                    written: Ok(rows),
                 });
             }
             Err(e) => {
                 s.claims.stop.store(true, Ordering::Release);
                 blocks.push(Block {
                     chunk,
-                    rows: 0,
-                    failure: Some((e, part)),
+                    written: Err((e, part)),
                 });
                 break;
             }
@@ -202,11 +199,13 @@ pub(crate) fn assemble(
         if b.chunk * CHUNK != next {
             break;
         }
-        if b.failure.is_some() {
-            failure = b.failure;
-            break;
+        match b.written {
+            Ok(rows) => next += rows,
+            Err(f) => {
+                failure = Some(f);
+                break;
+            }
         }
-        next += b.rows;
     }
     // SAFETY: `r` is the sink's result, untouched since the sink was made, and rows
     // `0..next` are those of the complete chunks `0..next / CHUNK` before any gap
