@@ -19,7 +19,7 @@ use hfmc_core::control::{ControlOutput, ForceLaw, MotionLaw, MotionObserver};
 
 use crate::error::{Error, Result};
 use crate::integrators::{
-    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, SolveReport, Stats,
+    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, Rk23, SolveReport, Stats,
 };
 use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
@@ -37,14 +37,18 @@ pub enum IntegratorKind {
     Adams,
     /// Dormand–Prince 5(4) (as ode45 / scipy's RK45).
     Rk45,
+    /// Bogacki–Shampine 3(2) (as ode23 / scipy's RK23): the cheapest per step; suits
+    /// sampled control, whose every sample restarts the integrator.
+    Rk23,
 }
 
 impl IntegratorKind {
-    /// `"adams"` or `"rk45"`.
+    /// `"adams"`, `"rk45"` or `"rk23"`.
     pub fn name(&self) -> &'static str {
         match self {
             Self::Adams => "adams",
             Self::Rk45 => "rk45",
+            Self::Rk23 => "rk23",
         }
     }
 
@@ -53,9 +57,10 @@ impl IntegratorKind {
         match s {
             "adams" => Ok(Self::Adams),
             "rk45" => Ok(Self::Rk45),
+            "rk23" => Ok(Self::Rk23),
             _ => Err(hfmc_core::Error::InvalidParameter {
                 what: "integrator".into(),
-                reason: format!("'{s}' is not one of adams | rk45"),
+                reason: format!("'{s}' is not one of adams | rk45 | rk23"),
             }
             .into()),
         }
@@ -558,7 +563,7 @@ fn task_metadata(task: &Task, o: &SimOptions, t_end: f64) -> Vec<(String, String
 }
 
 /// `$body` with `$made` bound to the integrator of kind `$kind` for a state of `$dim`
-/// (`Result<Adams | Dopri5, IntegrationError>`): the one place that maps an
+/// (`Result<Adams | Dopri5 | Rk23, IntegrationError>`): the one place that maps an
 /// [`IntegratorKind`] to its type (a closure can't be generic over it).
 macro_rules! with_integrator {
     ($kind:expr, $dim:expr, $opts:expr, |$made:ident| $body:expr) => {
@@ -569,6 +574,10 @@ macro_rules! with_integrator {
             }
             IntegratorKind::Rk45 => {
                 let $made = Dopri5::new($dim, $opts);
+                $body
+            }
+            IntegratorKind::Rk23 => {
+                let $made = Rk23::new($dim, $opts);
                 $body
             }
         }

@@ -4,7 +4,7 @@
 use std::ops::ControlFlow;
 
 use hfmc_sim::integrators::{
-    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, RhsError, Stats, system,
+    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, RhsError, Rk23, Stats, system,
 };
 
 /// Which method to build.
@@ -12,9 +12,10 @@ use hfmc_sim::integrators::{
 enum Method {
     Dp,
     Abm,
+    Bs,
 }
 
-const METHODS: [Method; 2] = [Method::Dp, Method::Abm];
+const METHODS: [Method; 3] = [Method::Dp, Method::Abm, Method::Bs];
 
 /// Runs either method: returns the final state and the statistics.
 #[allow(clippy::too_many_arguments)]
@@ -41,6 +42,7 @@ fn run<S: OdeSystem>(
     let report = match method {
         Method::Dp => Dopri5::new(n, opts)?.solve(sys, t0, y0, outputs, discs, &mut f)?,
         Method::Abm => Adams::new(n, opts)?.solve(sys, t0, y0, outputs, discs, &mut f)?,
+        Method::Bs => Rk23::new(n, opts)?.solve(sys, t0, y0, outputs, discs, &mut f)?,
     };
     assert!(!report.interrupted);
     assert_eq!(report.t, t_end);
@@ -79,6 +81,9 @@ const AREN_Y0: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_4];
 /// scipy 1.17.1 `solve_ivp` on the same problem and tolerances (rtol = atol), one period:
 /// `(tol, RK45 nfev, LSODA nfev, LSODA ‖y(T) − y0‖₂)`.
 const SCIPY: [(f64, u64, u64, f64); 2] = [(1e-6, 1004, 881, 4.54e-2), (1e-9, 3056, 1649, 6.36e-5)];
+
+/// The same for scipy's `RK23`: `(tol, nfev, ‖y(T) − y0‖₂)`.
+const SCIPY_RK23: [(f64, u64, f64); 2] = [(1e-6, 2477, 5.43e-2), (1e-9, 24701, 5.23e-5)];
 
 fn arenstorf() -> impl OdeSystem {
     system(4, |_t, y, dy| {
@@ -155,6 +160,30 @@ fn arenstorf_efficiency_vs_scipy() {
     }
 }
 
+/// Bogacki–Shampine is scipy's `RK23` step for step: the same evaluations (to the
+/// round-off of the step-size decisions) and the same error.
+#[test]
+fn rk23_matches_scipy_rk23() {
+    for (tol, nfev, err_ref) in SCIPY_RK23 {
+        let (err, st) = arenstorf_run(Method::Bs, tol);
+        println!(
+            "arenstorf tol={tol:e}: Rk23 {} evals (scipy RK23 {nfev}), error {err:.3e} \
+             (scipy {err_ref:.3e})",
+            st.rhs_evals
+        );
+        let rel = (st.rhs_evals as f64 - nfev as f64).abs() / nfev as f64;
+        assert!(
+            rel <= 0.02,
+            "Rk23 uses {} evaluations, RK23 {nfev}",
+            st.rhs_evals
+        );
+        assert!(
+            (err / err_ref).ln().abs() < 0.1f64.ln_1p(),
+            "error {err:e} vs {err_ref:e}"
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Orders.
 
@@ -186,6 +215,42 @@ fn dopri5_fixed_step_order_is_five() {
     println!("Dopri5 fixed-step errors {e1:.3e} {e2:.3e} {e3:.3e}: orders {p1:.2} {p2:.2}");
     assert!(p1 >= 4.7 && p2 >= 4.7, "observed orders {p1} {p2}");
     assert!(p1 <= 5.6 && p2 <= 5.6, "observed orders {p1} {p2}");
+}
+
+#[test]
+fn rk23_fixed_step_order_is_three() {
+    let exact = 2.0f64.sin().exp();
+    let err = |h: f64| {
+        let (y, stats) = run(
+            Method::Bs,
+            Options::new(1e-3, 1e-3).with_fixed_step(h),
+            &mut exp_sin(),
+            0.0,
+            &[1.0],
+            &[2.0],
+            &[],
+            |_, _, _| {},
+        )
+        .unwrap();
+        assert_eq!(stats.rejected, 0);
+        assert_eq!(stats.steps, (2.0 / h).round() as u64);
+        // four stages on the first step, three (FSAL) on each other
+        assert_eq!(stats.rhs_evals, 3 * stats.steps + 1);
+        (y[0] - exact).abs()
+    };
+    let (e1, e2, e3) = (err(0.1), err(0.05), err(0.025));
+    let (p1, p2) = (log2(e1 / e2), log2(e2 / e3));
+    println!("Rk23 fixed-step errors {e1:.3e} {e2:.3e} {e3:.3e}: orders {p1:.2} {p2:.2}");
+    assert!(p1 >= 2.7 && p2 >= 2.7, "observed orders {p1} {p2}");
+    assert!(p1 <= 3.4 && p2 <= 3.4, "observed orders {p1} {p2}");
+}
+
+#[test]
+fn rk23_adaptive_order_is_three() {
+    let tols = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
+    let p = observed_order(Method::Bs, 12, &tols, 20.0);
+    println!("Rk23 observed order (error vs evaluations): {p:.2}");
+    assert!((2.5..=3.6).contains(&p), "observed order {p}");
 }
 
 /// Least-squares slope of `log(err)` against `log(rhs evals)` over a tolerance sweep.
@@ -310,6 +375,32 @@ fn poly_exact(p: usize, t: f64) -> f64 {
 }
 
 #[test]
+fn rk23_exact_for_degree_up_to_two() {
+    let t_end = 3.0;
+    for p in 0..=3 {
+        let (y, _) = run(
+            Method::Bs,
+            tol(1e-4, 1e-4),
+            &mut poly(p),
+            0.0,
+            &[0.0],
+            &[t_end],
+            &[],
+            |_, _, _| {},
+        )
+        .unwrap();
+        let exact = poly_exact(p, t_end);
+        let rel = ((y[0] - exact) / exact).abs();
+        println!("Rk23 degree {p}: rel. error {rel:.2e}");
+        if p <= 2 {
+            assert!(rel < 1e-13, "degree {p}: rel. error {rel:e}");
+        } else {
+            assert!(rel > 1e-10, "degree {p}: suspiciously exact ({rel:e})");
+        }
+    }
+}
+
+#[test]
 fn dopri5_exact_for_degree_up_to_four() {
     let t_end = 3.0;
     for p in 0..=5 {
@@ -384,12 +475,17 @@ fn adams_exact_for_degree_up_to_max_order() {
 fn harmonic_oscillator_at_many_outputs() {
     let outputs: Vec<f64> = (0..=2000).map(|i| i as f64 * 0.01).collect();
     for m in METHODS {
+        // the 3rd-order pair at a tolerance its steps still span several outputs at
+        let (tolerance, bound) = match m {
+            Method::Bs => (1e-6, 1e-4),
+            _ => (1e-9, 1e-7),
+        };
         let mut max_err: f64 = 0.0;
         let mut count = 0;
         let mut last_steps = 0;
         let (_, stats) = run(
             m,
-            tol(1e-9, 1e-9),
+            tol(tolerance, tolerance),
             &mut harmonic(),
             0.0,
             &[1.0, 0.0],
@@ -415,20 +511,21 @@ fn harmonic_oscillator_at_many_outputs() {
         assert_eq!(count, outputs.len());
         // Far fewer steps than outputs: the outputs come from interpolation.
         assert!(stats.steps < outputs.len() as u64 / 4);
-        assert!(max_err < 1e-7, "{m:?}: max error {max_err:e}");
+        assert!(max_err < bound, "{m:?}: max error {max_err:e}");
     }
 }
 
 /// The interpolant between steps is as accurate as the steps: with big steps the error at
 /// points inside steps is of the same size as at the step ends, and it shrinks like
-/// `h^5` for Dopri5's 4th-order dense output (local error `O(h^5)`).
+/// `h^5` for Dopri5's 4th-order dense output (local error `O(h^5)`), like the global
+/// `h³` for Rk23's.
 #[test]
 fn dense_output_accuracy_between_steps() {
-    let interior_error = |h: f64| {
+    let interior_error = |m: Method, h: f64| {
         let outputs: Vec<f64> = (1..=400).map(|i| i as f64 * 0.005).collect();
         let mut max_err: f64 = 0.0;
         run(
-            Method::Dp,
+            m,
             tol(1e-3, 1e-3).with_fixed_step(h),
             &mut exp_sin(),
             0.0,
@@ -440,10 +537,21 @@ fn dense_output_accuracy_between_steps() {
         .unwrap();
         max_err
     };
-    let (e1, e2) = (interior_error(0.2), interior_error(0.1));
+    let (e1, e2) = (
+        interior_error(Method::Dp, 0.2),
+        interior_error(Method::Dp, 0.1),
+    );
     let p = log2(e1 / e2);
     println!("dense output errors {e1:.2e} {e2:.2e}: order {p:.2}");
     assert!(p >= 3.7, "dense output order {p}");
+    // Rk23's cubic Hermite interpolant: O(h⁴) locally, so the global O(h³) dominates
+    let (e1, e2) = (
+        interior_error(Method::Bs, 0.1),
+        interior_error(Method::Bs, 0.05),
+    );
+    let p = log2(e1 / e2);
+    println!("Rk23 dense output errors {e1:.2e} {e2:.2e}: order {p:.2}");
+    assert!((2.7..=3.5).contains(&p), "Rk23 dense output order {p}");
 
     // Adaptive: interpolated values as accurate as a run that steps on every output.
     for m in METHODS {
@@ -841,6 +949,7 @@ fn invalid_options_are_errors() {
             let e = match m {
                 Method::Dp => Dopri5::new(2, opts.clone()).map(|_| ()),
                 Method::Abm => Adams::new(2, opts.clone()).map(|_| ()),
+                Method::Bs => Rk23::new(2, opts.clone()).map(|_| ()),
             };
             assert!(
                 matches!(
@@ -941,6 +1050,14 @@ fn invalid_options_are_errors() {
                 &[],
                 |_, _, _| ControlFlow::Continue(()),
             ),
+            Method::Bs => Rk23::new(2, tol(1e-6, 1e-6)).unwrap().solve(
+                &mut sys3,
+                0.0,
+                &[1.0, 0.0],
+                &[1.0],
+                &[],
+                |_, _, _| ControlFlow::Continue(()),
+            ),
         };
         assert!(matches!(
             e,
@@ -955,6 +1072,12 @@ fn invalid_options_are_errors() {
                 |_, _, _| ControlFlow::Continue(()),
             ),
             Method::Abm => Adams::new(2, tol(1e-6, 1e-6)).unwrap().resume(
+                &mut harmonic(),
+                &[1.0],
+                &[],
+                |_, _, _| ControlFlow::Continue(()),
+            ),
+            Method::Bs => Rk23::new(2, tol(1e-6, 1e-6)).unwrap().resume(
                 &mut harmonic(),
                 &[1.0],
                 &[],
@@ -1014,11 +1137,13 @@ fn zero_order_hold<I: Integrator>(int: &mut I) {
 fn resume_after_input_change_and_after_errors() {
     zero_order_hold(&mut Dopri5::new(1, tol(1e-8, 1e-8)).unwrap());
     zero_order_hold(&mut Adams::new(1, tol(1e-8, 1e-8)).unwrap());
+    zero_order_hold(&mut Rk23::new(1, tol(1e-8, 1e-8)).unwrap());
     for m in METHODS {
         let opts = tol(1e-8, 1e-8).with_max_steps(25);
         let (errors, err) = match m {
             Method::Dp => resume_until_done(&mut Dopri5::new(2, opts).unwrap()),
             Method::Abm => resume_until_done(&mut Adams::new(2, opts).unwrap()),
+            Method::Bs => resume_until_done(&mut Rk23::new(2, opts).unwrap()),
         };
         println!("{m:?}: {errors} TooManySteps errors before reaching t = 10, error {err:.2e}");
         assert!(errors >= 2);

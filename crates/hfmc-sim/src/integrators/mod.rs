@@ -276,9 +276,12 @@ macro_rules! impl_integrator {
 }
 
 mod adams;
+mod bs23;
 mod dopri5;
+mod erk;
 
 pub use adams::Adams;
+pub use bs23::Rk23;
 pub use dopri5::Dopri5;
 
 use std::error::Error as StdError;

@@ -45,7 +45,7 @@ use super::contact::{Phase, PlantSystem};
 use super::sensor::FtSensor;
 use super::{BOUNCE_SPEED, ContactModel, Plant};
 use crate::error::{Error, Result};
-use crate::integrators::{Adams, Dopri5, IntegrationError, OdeSystem, RhsError, Stats};
+use crate::integrators::{Adams, Dopri5, IntegrationError, OdeSystem, RhsError, Rk23, Stats};
 use crate::simulation::{JointReferenceSource, SolverSample};
 use crate::task::{BoxedController, TaskReference};
 
@@ -167,6 +167,7 @@ macro_rules! stepwise {
 }
 stepwise!(Adams);
 stepwise!(Dopri5);
+stepwise!(Rk23);
 
 /// The plant, the controller on its model, the reference and the sensor: the system the
 /// loop integrates (an [`OdeSystem`] in `z = (q, q̇)`).
