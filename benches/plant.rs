@@ -1,8 +1,9 @@
 //! `simulate/polish_sphere_realistic` (issue 9, target 4): the paper's whole 3 s polishing
 //! run (`simulate/polish_sphere`'s set-up and recording: states on the 1 ms grid) with the
 //! realistic plant: unilateral contact, Coulomb friction μ = 0.3 at the disc, and the
-//! controller sampled at 1 kHz with zero-order hold (each sample a restart of Adams).
-//! Goal: under 50 ms.
+//! controller sampled at 1 kHz with zero-order hold (each sample a restart of the
+//! integrator), integrated with Bogacki–Shampine 3(2) (`IntegratorKind::Rk23`; within
+//! 2.8e-7 rad of a run at 1e-10, `tests/plant_liftoff.rs`). Goal: under 50 ms.
 //!
 //! With `HFMC_COUNT=N` in the environment the bench runs the simulation `N` times and exits
 //! without criterion: for instruction counts under `valgrind --tool=callgrind`
@@ -26,6 +27,9 @@ fn setup() -> (hfmc_sim::Task, hfmc_sim::SimOptions) {
         ..Plant::default()
     });
     options.control_rate = Some(1000.0);
+    // a one-step method of low order: every control sample restarts the integrator
+    // (Adams restarts at order 1: 38 k right-hand sides instead of 14 k)
+    options.integrator = hfmc_sim::simulate::IntegratorKind::Rk23;
     (task, options)
 }
 
@@ -55,6 +59,7 @@ fn main() {
         .and_then(|v| v.parse::<usize>().ok())
     {
         let (task, mut options) = setup();
+        // `HFMC_INTEGRATOR=adams|rk45|rk23` overrides the bench's Rk23
         if let Ok(name) = std::env::var("HFMC_INTEGRATOR") {
             options.integrator = hfmc_sim::simulate::IntegratorKind::from_name(&name).unwrap();
         }

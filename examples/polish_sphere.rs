@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release --example polish_sphere -- [--out PATH] [--controller computed_torque|augmented_pd]
-//!     [--integrator adams|rk45] [--rtol X] [--atol X] [--gamma X] [--t-end X]
+//!     [--integrator adams|rk45|rk23] [--rtol X] [--atol X] [--gamma X] [--t-end X]
 //! ```
 
 use std::process::ExitCode;
@@ -12,7 +12,7 @@ use hfmc::sim::scenarios::{ControllerKind, IntegratorKind, PolishSphere};
 
 fn usage() -> &'static str {
     "usage: polish_sphere [--out PATH] [--controller computed_torque|augmented_pd] \
-     [--integrator adams|rk45] [--rtol X] [--atol X] [--gamma X] [--t-end X]"
+     [--integrator adams|rk45|rk23] [--rtol X] [--atol X] [--gamma X] [--t-end X]"
 }
 
 fn parse() -> Result<(PolishSphere, String), String> {

@@ -407,7 +407,7 @@ class HybridController:
 # --- scenarios (hfmc.scenarios) -----------------------------------------------------------
 
 _Controller = Literal["computed_torque", "augmented_pd"]
-_Integrator = Literal["adams", "rk45"]
+_Integrator = Literal["adams", "rk45", "rk23"]
 _Recording = Literal["full", "states"]
 
 class _SolverTrace(TypedDict):
@@ -447,6 +447,7 @@ class Plant:
         restitution: float = 0.0,
         friction: float = 0.0,
         viscous_friction: float = 0.0,
+        sliding_velocity_scale: Optional[float] = None,
         joint_friction: bool = False,
         torque_limits: bool = False,
         ft_noise: Optional[Union[float, npt.ArrayLike]] = None,

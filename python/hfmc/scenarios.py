@@ -2,7 +2,7 @@
 
 - :func:`polish_sphere` (``**options``) makes a :class:`PolishSphere`, the configuration of
   the run of ``docs/polish-sphere.md`` (von Wattenwyl, Clerici & Brauchli 2000, §10–11):
-  ``controller="computed_torque" | "augmented_pd"``, ``integrator="adams" | "rk45"``,
+  ``controller="computed_torque" | "augmented_pd"``, ``integrator="adams" | "rk45" | "rk23"``,
   ``rtol=1e-6``, ``atol=1e-6``, ``gamma=5.0`` (stabilisation), ``t_end=3.0`` (≤ 3 s, the
   length of the path), ``output_dt=1e-3``, ``kp=10.0``, ``kd=None`` (``2·sqrt(kp)``,
   critically damped), ``normal_force=20.0`` (N), ``plant_disc_mass=2.0`` (kg; another

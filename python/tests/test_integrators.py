@@ -2,7 +2,8 @@
 
 Dormand–Prince must use as many right-hand-side evaluations as scipy's RK45 (within 10 %)
 with an equal (to 1e-4 relative: the same method, sums in another order) or better final
-error; Adams (ode113's method) no more than scipy's LSODA,
+error; Bogacki–Shampine as many as scipy's RK23 (within 2 %) with the same final error (to
+1 %); Adams (ode113's method) no more than scipy's LSODA,
 with an equal or better final error.
 """
 
@@ -49,6 +50,16 @@ def test_dormand_prince_matches_scipy_rk45(tol: float) -> None:
     # the same method and step-size control: the errors agree to a few digits; only the
     # order of floating-point sums differs, so "equal" is equal to 1e-4 relative
     assert e_ours <= e_ref * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-8])
+def test_bogacki_shampine_matches_scipy_rk23(tol: float) -> None:
+    ours = hfmc.solve_ivp(arenstorf, (0.0, T), Y0, method="rk23", rtol=tol, atol=tol)
+    ref = scipy_integrate.solve_ivp(arenstorf, (0.0, T), Y0, method="RK23", rtol=tol, atol=tol)
+    e_ours, e_ref = final_error(ours["y"][:, -1]), final_error(ref.y[:, -1])
+    print(f"rk23 tol={tol}: hfmc {ours['nfev']} evals, error {e_ours:.2e}; scipy {ref.nfev}, {e_ref:.2e}")
+    assert abs(ours["nfev"] - ref.nfev) <= 0.02 * ref.nfev
+    assert abs(e_ours - e_ref) <= 0.01 * e_ref
 
 
 @pytest.mark.parametrize("tol", [1e-6, 1e-9])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -118,12 +119,19 @@ def test_coulomb_friction_opposes_sliding_with_mu_lambda():
     res = hfmc.simulate(task, controller={"kp": 400.0, "kd": 40.0}, plant=plant,
                         control_rate=1000.0, t_end=1.0)
     speed = np.linalg.norm(res.qd[:, :2], axis=1)  # the tool frame is the world's (Cartesian)
-    sliding = np.flatnonzero(speed > 0.01)  # ≫ v_s = 1e-4 m/s: v/√(v² + v_s²) > 1 − 5e-5
+    sliding = np.flatnonzero(speed > 0.01)  # ≫ v_s = 1e-3 m/s: v/√(v² + v_s²) > 1 − 5e-3
     assert len(sliding) > 200
+    vs = plant.sliding_velocity_scale
     for i in sliding:
         f, lam_n, v = res.friction_force[i], res.force[i, 2], res.qd[i, :2]
-        assert abs(np.linalg.norm(f) - 0.3 * lam_n) < 1e-4 * lam_n
+        # the regularised Coulomb law, |f_t| = μ λ_n |v_t| / √(|v_t|² + v_s²), to round-off
+        s = np.linalg.norm(v)
+        assert abs(np.linalg.norm(f) - 0.3 * lam_n * s / np.hypot(s, vs)) < 1e-9 * lam_n
+        assert abs(np.linalg.norm(f) - 0.3 * lam_n) < 5e-3 * lam_n
         assert np.dot(f[:2], v) < 0 and abs(f[2]) < 1e-12
+    # another scale is the user's to choose, and pickles
+    p2 = pickle.loads(pickle.dumps(hfmc.Plant(friction=0.3, sliding_velocity_scale=1e-4)))
+    assert p2.sliding_velocity_scale == 1e-4
     # a perfect sensor reads the whole contact force, friction included (under sampled
     # control: the reading at the sample, recorded after it)
     i = sliding[len(sliding) // 2]

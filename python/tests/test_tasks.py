@@ -214,11 +214,13 @@ def test_defaults_come_from_rust() -> None:
     assert d["speed"] == 0.05 and d["kp"] == 10.0 and d["kd"] == 2 * math.sqrt(10.0)
     assert d["partition_dt"] == 0.3 and d["rtol"] == 1e-6 and d["gamma"] == 5.0
     assert list(d["heading"]) == [1.0, 0.0, 0.0] and d["integrator"] == "adams"
+    assert d["sliding_velocity_scale"] == 1e-3 == hfmc.Plant().sliding_velocity_scale
     # the Python signatures leave them to Rust (None) and say so
     import inspect
 
     for fn, keys in [(hfmc.paths.waypoints, ["speed", "spin_rate", "heading", "dwell"]),
-                     (hfmc.simulate, ["rtol", "atol", "gamma", "output_dt", "integrator"])]:
+                     (hfmc.simulate, ["rtol", "atol", "gamma", "output_dt", "integrator"]),
+                     (hfmc.Plant, ["sliding_velocity_scale"])]:
         sig = inspect.signature(fn)
         for k in keys:
             assert sig.parameters[k].default is None, (fn, k)

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use hfmc_sim::integrators::{
-    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, RhsError, Stats,
+    Adams, Dopri5, IntegrationError, Integrator, OdeSystem, Options, RhsError, Rk23, Stats,
 };
 
 use crate::conversions::{check_finite, float_array, fmt_shape, vector_out};
@@ -72,7 +72,8 @@ fn solve_with<I: Integrator>(
 
 /// Integrates `dy/dt = fun(t, y)` from `t_span[0]` to `t_span[1]` with hfmc's
 /// `"adams"` (variable-step, variable-order Adams–Bashforth–Moulton, as MATLAB's ode113)
-/// or `"rk45"` (Dormand–Prince 5(4) with dense output, as scipy's RK45). Returns a dict:
+/// `"rk45"` (Dormand–Prince 5(4) with dense output, as scipy's RK45) or `"rk23"`
+/// (Bogacki–Shampine 3(2), as scipy's RK23). Returns a dict:
 /// `t` (k,), `y` (n, k) — scipy's layout — and the counters `nfev`, `steps`, `rejected`,
 /// `restarts`, `order`.
 #[pyfunction]
@@ -165,9 +166,21 @@ pub fn solve_ivp<'py>(
                 &mut out,
             )
         }
+        "rk23" => {
+            let mut a = Rk23::new(n, opts).map_err(solver_error)?;
+            solve_with(
+                &mut a,
+                &mut sys,
+                t0,
+                &y0,
+                &t_eval,
+                &discontinuities,
+                &mut out,
+            )
+        }
         other => {
             return Err(input_error(format!(
-                "method '{other}' is not one of adams | rk45"
+                "method '{other}' is not one of adams | rk45 | rk23"
             )));
         }
     };

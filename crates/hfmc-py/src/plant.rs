@@ -19,7 +19,8 @@ pub(crate) type ErrorSlot = Arc<Mutex<Option<PyErr>>>;
 /// A plant that differs from the controller's ideal. `robot`: another `hfmc.Robot` (a model
 /// error; `None`: the task's). `contact`: `"bilateral"` (the paper's) or `"unilateral"`
 /// (λ_n ≥ 0: lift-off and re-contact, with Newton's `restitution`). `friction`: Coulomb μ at
-/// the contact (regularised below 1e-4 m/s of sliding), `viscous_friction` (N per m/s);
+/// the contact (regularised below 1e-3 m/s of sliding), `viscous_friction` (N per m/s),
+/// `sliding_velocity_scale` v_s (m/s; `None`: the default);
 /// `joint_friction`: the URDF's `<dynamics damping friction>`; `torque_limits`: the URDF's
 /// effort limits saturate τ. The F/T sensor at the tool: `ft_noise` σ (a float for every
 /// component, or (6,)), `ft_bias` (6,), `ft_cutoff_hz` (first-order low-pass), `seed`.
@@ -47,7 +48,7 @@ fn six(x: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector6<f64>> {
 #[pymethods]
 impl PyPlant {
     #[new]
-    #[pyo3(signature = (robot=None, contact="bilateral", restitution=0.0, friction=0.0, viscous_friction=0.0, joint_friction=false, torque_limits=false, ft_noise=None, ft_bias=None, ft_cutoff_hz=None, seed=0, disturbance=None))]
+    #[pyo3(signature = (robot=None, contact="bilateral", restitution=0.0, friction=0.0, viscous_friction=0.0, sliding_velocity_scale=None, joint_friction=false, torque_limits=false, ft_noise=None, ft_bias=None, ft_cutoff_hz=None, seed=0, disturbance=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: Option<PyRef<'_, PyRobot>>,
@@ -55,6 +56,7 @@ impl PyPlant {
         restitution: f64,
         friction: f64,
         viscous_friction: f64,
+        sliding_velocity_scale: Option<f64>,
         joint_friction: bool,
         torque_limits: bool,
         ft_noise: Option<&Bound<'_, PyAny>>,
@@ -111,6 +113,8 @@ impl PyPlant {
             restitution,
             friction,
             viscous_friction,
+            sliding_velocity_scale: sliding_velocity_scale
+                .unwrap_or(hfmc_sim::plant::DEFAULT_SLIDING_SCALE),
             joint_friction,
             torque_limits,
             sensor: FtSensorOptions {
@@ -177,6 +181,7 @@ impl PyPlant {
         kwargs.set_item("restitution", p.restitution)?;
         kwargs.set_item("friction", p.friction)?;
         kwargs.set_item("viscous_friction", p.viscous_friction)?;
+        kwargs.set_item("sliding_velocity_scale", p.sliding_velocity_scale)?;
         kwargs.set_item("joint_friction", p.joint_friction)?;
         kwargs.set_item("torque_limits", p.torque_limits)?;
         kwargs.set_item("ft_noise", six(&p.sensor.noise_std))?;

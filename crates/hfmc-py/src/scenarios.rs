@@ -179,7 +179,7 @@ impl PyPolishSphere {
         self.config.controller.name()
     }
 
-    /// `"adams"` or `"rk45"`.
+    /// `"adams"`, `"rk45"` or `"rk23"`.
     #[getter]
     fn integrator(&self) -> &'static str {
         self.config.integrator.name()

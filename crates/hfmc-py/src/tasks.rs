@@ -1038,5 +1038,9 @@ pub fn task_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("atol", s.atol)?;
     d.set_item("gamma", s.gamma)?;
     d.set_item("output_dt", s.output_dt)?;
+    d.set_item(
+        "sliding_velocity_scale",
+        hfmc_sim::plant::DEFAULT_SLIDING_SCALE,
+    )?;
     Ok(d)
 }

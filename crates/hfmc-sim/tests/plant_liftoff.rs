@@ -11,7 +11,7 @@ use crate::common;
 
 use common::cartesian::task as cartesian_task;
 use hfmc_sim::plant::{ContactModel, EventKind, Plant};
-use hfmc_sim::simulate::{SimOptions, simulate};
+use hfmc_sim::simulate::{IntegratorKind, SimOptions, simulate};
 use hfmc_sim::task::Task;
 use nalgebra::Vector3;
 
@@ -151,8 +151,10 @@ fn bilateral_contact_pulls_the_tool_with_the_surface() {
 
 #[test]
 fn the_paper_run_on_a_realistic_plant_keeps_contact_and_slides_with_coulomb_friction() {
-    // target 4's run (the criterion bench `simulate/polish_sphere_realistic`): unilateral
-    // contact, μ = 0.3, 1 kHz sampled control, the paper's gains
+    // target 4's run (the criterion bench `simulate/polish_sphere_realistic`, integrated
+    // with Rk23): unilateral contact, μ = 0.3, 1 kHz sampled control, the paper's gains;
+    // with Rk23 and with Adams at the default tolerances, each within 1e-6 rad of a run at
+    // 1e-10 (Dormand–Prince)
     let cfg = hfmc_sim::scenarios::PolishSphere::default();
     let (task, mut options) = cfg.task().unwrap();
     options.plant = Some(Plant {
@@ -161,17 +163,53 @@ fn the_paper_run_on_a_realistic_plant_keeps_contact_and_slides_with_coulomb_fric
         ..Plant::default()
     });
     options.control_rate = Some(RATE);
-    let r = simulate(&task, &options).unwrap();
-    println!(
-        "realistic paper run: {} steps, {} rhs, {} restarts, events {:?}, cone {:?}",
-        r.stats.steps, r.stats.rhs_evals, r.stats.restarts, r.events, r.cone_check
-    );
+    let tight = simulate(
+        &task,
+        &SimOptions {
+            integrator: IntegratorKind::Rk45,
+            rtol: 1e-10,
+            atol: 1e-10,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    for integrator in [IntegratorKind::Rk23, IntegratorKind::Adams] {
+        let r = simulate(
+            &task,
+            &SimOptions {
+                integrator,
+                ..options.clone()
+            },
+        )
+        .unwrap();
+        let dq =
+            r.q.data
+                .iter()
+                .zip(&tight.q.data)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+        println!(
+            "realistic paper run, {}: {} steps, {} rhs, {} restarts, max |q − q_tight| = \
+             {dq:.2e} rad, events {:?}, cone {:?}",
+            integrator.name(),
+            r.stats.steps,
+            r.stats.rhs_evals,
+            r.stats.restarts,
+            r.events,
+            r.cone_check
+        );
+        assert!(dq < 1e-6, "{}: {dq:e} rad", integrator.name());
+        realistic_run_checks(&r);
+    }
+}
+
+fn realistic_run_checks(r: &hfmc_sim::result::SimResult) {
     assert!(r.events.is_empty(), "{:?}", r.events);
     assert!(r.contact_state.iter().all(|&c| c == 1));
     // one check per control sample (3000 of them, t = 0 included)
     assert_eq!(r.cone_check.samples, 3000);
-    // while sliding well above v_s = 1e-4 m/s the friction force is μ λ_n (to the
-    // regularisation, v/√(v² + v_s²) ≥ 1 − 5e-7 at 0.1 m/s)
+    // while sliding well above v_s = 1e-3 m/s the friction force is μ λ_n (to the
+    // regularisation, v/√(v² + v_s²) ≥ 1 − 5e-5 at 0.1 m/s)
     let mut checked = 0;
     for i in 0..r.len() {
         let f = r.friction_force.row(i);

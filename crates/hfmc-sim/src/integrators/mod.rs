@@ -1,6 +1,6 @@
 //! Allocation-free ODE integrators for `y' = f(t, y)`, `y ∈ Rⁿ`.
 //!
-//! Two explicit methods share one driver:
+//! Three explicit methods share one driver:
 //!
 //! * [`Dopri5`] — the Dormand–Prince 5(4) Runge–Kutta pair (the method of MATLAB's `ode45`
 //!   and scipy's `RK45`). Seven stages with FSAL, so six right-hand-side evaluations per
@@ -13,6 +13,12 @@
 //!   & Wanner, II.4). Output between steps comes from Shampine's 4th-order continuous
 //!   extension (the dense output of Hairer's `DOPRI5`), so the steps never have to land
 //!   on output times.
+//! * [`Rk23`] — the Bogacki–Shampine 3(2) pair (MATLAB's `ode23`, scipy's `RK23`): four
+//!   stages with FSAL, three evaluations per step, controlled like [`Dopri5`] with the
+//!   exponent −1/3, cubic Hermite dense output. Both pairs run on one generic core.
+//!   It is the cheap choice when the right-hand side jumps often (a sampled
+//!   controller's zero-order hold restarts the integrator at every sample, which costs a
+//!   one-step method one evaluation, and a sampling period's steps need no high order).
 //! * [`Adams`] — variable-step, variable-order Adams–Bashforth–Moulton PECE with local
 //!   extrapolation: the `DE`/`STEP`/`INTRP` algorithm of Shampine & Gordon (*Computer
 //!   Solution of Ordinary Differential Equations*, 1975), which is also MATLAB's `ode113`.
@@ -33,12 +39,12 @@
 //!   accepted when the order-`k` local error estimate is `≤ 1`. For `n` components this is
 //!   up to `√n` times stricter than the RMS norm of [`Dopri5`] at the same tolerances.
 //!
-//! Both integrators take the same [`Options`], drive any [`OdeSystem`], stop exactly at
+//! All integrators take the same [`Options`], drive any [`OdeSystem`], stop exactly at
 //! declared discontinuity times and restart there (fresh start: new initial step, order 1
 //! for Adams; the right-hand side is evaluated strictly inside each interval between
 //! discontinuities, so either one-sided convention works), report the solution at
 //! user-given output times through a callback (which may stop the integration), and keep
-//! [`Stats`]. All buffers are allocated by `new`; [`Dopri5::solve`] / [`Adams::solve`]
+//! [`Stats`]. All buffers are allocated by `new`; [`Dopri5::solve`] / [`Adams::solve`] / [`Rk23::solve`]
 //! (fresh start) and `resume` (continue from where the last call stopped) do not allocate.
 //!
 //! Failures are [`IntegrationError`]s, never panics: a NaN or infinite right-hand side value
@@ -807,7 +813,7 @@ pub(crate) trait Stepper {
     fn interpolate(&self, t: f64, out: &mut [f64]);
 }
 
-/// Driver state shared by both integrators.
+/// Driver state shared by the integrators.
 #[derive(Clone, Debug)]
 pub(crate) struct Driver {
     pub opts: Checked,

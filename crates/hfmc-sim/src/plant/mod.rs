@@ -40,9 +40,15 @@
 //! opposes the sliding velocity `v_t = v − (nᵀv) n` of the contact point (the tool frame's
 //! origin, `v` the linear part of its body twist): Coulomb's law `|f_t| = μ λ_n` once
 //! sliding is well above the velocity scale `v_s` ([`Plant::sliding_velocity_scale`],
-//! default [`DEFAULT_SLIDING_SCALE`] = 1e-4 m/s: at the paper's 0.1 m/s polishing speed
-//! the Coulomb force is within 5·10⁻⁷ of `μ λ_n`), regularised to a steep viscous law
-//! below it so that the right-hand side stays continuous. `λ_n` depends on the friction
+//! default [`DEFAULT_SLIDING_SCALE`] = 1e-3 m/s: at the paper's 0.1 m/s polishing speed
+//! the Coulomb force is within 5·10⁻⁵ of `μ λ_n`), regularised to a steep viscous law
+//! below it so that the right-hand side stays continuous. The scale sets how stiff the
+//! law is where the sliding stops (a stuck tool creeps at about `v_s` times the ratio of
+//! the tangential load to `μ λ_n`): with 1e-4 m/s the paper's realistic run (unilateral
+//! contact, μ = 0.3, 1 kHz control, `benches/plant.rs`) takes 26 377 right-hand sides with
+//! [`IntegratorKind::Rk23`](crate::simulate::IntegratorKind::Rk23) instead of 13 756, for a
+//! path error that differs by 0.1 % (0.1775 m against 0.1773 m: the paper's soft gains
+//! do not overcome the friction at the arcs' corners). `λ_n` depends on the friction
 //! torque itself (through the constrained dynamics); that dependence is linear and is
 //! solved exactly at every evaluation (see [`contact::PlantSystem`]).
 //!
@@ -74,7 +80,7 @@ pub use run::{ConeCheck, EventKind, PlantEvent};
 pub use sensor::{FtSensor, FtSensorOptions};
 
 /// Default [`Plant::sliding_velocity_scale`] `v_s` (m/s).
-pub const DEFAULT_SLIDING_SCALE: f64 = 1e-4;
+pub const DEFAULT_SLIDING_SCALE: f64 = 1e-3;
 /// Velocity scale `ω_s` of the joint friction's regularisation (rad/s or m/s).
 pub const JOINT_VELOCITY_SCALE: f64 = 1e-3;
 /// A rebound slower than this (in the units of the normal row's rate, m/s for every
