@@ -104,7 +104,9 @@ pub struct SimOptions {
     /// The plant (`None`: the exact model, bilateral, frictionless: the paper's).
     pub plant: Option<Plant>,
     /// The controller's rate (Hz; `None`: continuous, the paper's): zero-order hold, each
-    /// sample a declared discontinuity.
+    /// sample a declared discontinuity. Use it with [`IntegratorKind::Rk23`]: Adams
+    /// restarts at order 1 at every sample (about 10 right-hand sides per 1 ms sample
+    /// against Rk23's 4; docs/tasks.md).
     pub control_rate: Option<f64>,
     /// Delay of the applied torque in whole control samples (needs `control_rate`).
     pub delay: usize,
