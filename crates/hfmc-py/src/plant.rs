@@ -124,7 +124,6 @@ impl PyPlant {
                 seed,
             },
             disturbance,
-            ..Plant::default()
         };
         // the checks that need no task (the robot's are made by simulate)
         inner.check_options().map_err(sim_err)?;
