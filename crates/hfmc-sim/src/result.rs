@@ -178,76 +178,62 @@ impl SimResult {
         if !full {
             return;
         }
-        let c = self.full_columns();
-        for table in c.tables {
-            table.data.reserve(rows * table.width);
-        }
-        for column in c.scalars {
-            column.reserve(rows);
-        }
-        c.partition_index.reserve(rows);
-        for column in c.codes {
-            column.reserve(rows);
+        for c in self.full_columns() {
+            on_column!(c, |v, width| v.reserve(rows * width));
         }
     }
 
     /// The full record's columns (every column but `t`, `q`, `q̇` and the solver
     /// figures), listed once for [`Self::reserve`], [`Self::append_full`] and
     /// [`RowSink`].
-    fn full_columns(&mut self) -> FullColumns<'_> {
-        FullColumns {
-            tables: [
-                &mut self.q_ref,
-                &mut self.qd_ref,
-                &mut self.qdd_ref,
-                &mut self.tau,
-                &mut self.tau_motion,
-                &mut self.tau_force,
-                &mut self.lam,
-                &mut self.lam_ref,
-                &mut self.force,
-                &mut self.torque,
-                &mut self.omega,
-                &mut self.position,
-                &mut self.e_u,
-                &mut self.ed_u,
-                &mut self.ref_position,
-                &mut self.ref_rotation,
-                &mut self.ref_twist,
-                &mut self.measured_wrench,
-                &mut self.tau_applied,
-                &mut self.friction_force,
-            ],
-            scalars: [&mut self.gap, &mut self.axis_angle, &mut self.cone_margin],
-            partition_index: &mut self.partition_index,
-            codes: [&mut self.contact_state, &mut self.force_mode],
+    fn full_columns(&mut self) -> [Column<'_>; FULL_COLUMNS] {
+        fn t(table: &mut Table) -> Column<'_> {
+            Column::Real(&mut table.data, table.width)
         }
+        [
+            t(&mut self.q_ref),
+            t(&mut self.qd_ref),
+            t(&mut self.qdd_ref),
+            t(&mut self.tau),
+            t(&mut self.tau_motion),
+            t(&mut self.tau_force),
+            t(&mut self.lam),
+            t(&mut self.lam_ref),
+            t(&mut self.force),
+            t(&mut self.torque),
+            t(&mut self.omega),
+            t(&mut self.position),
+            t(&mut self.e_u),
+            t(&mut self.ed_u),
+            t(&mut self.ref_position),
+            t(&mut self.ref_rotation),
+            t(&mut self.ref_twist),
+            t(&mut self.measured_wrench),
+            t(&mut self.tau_applied),
+            t(&mut self.friction_force),
+            Column::Real(&mut self.gap, 1),
+            Column::Real(&mut self.axis_angle, 1),
+            Column::Real(&mut self.cone_margin, 1),
+            Column::Index(&mut self.partition_index),
+            Column::Code(&mut self.contact_state),
+            Column::Code(&mut self.force_mode),
+        ]
     }
 
     /// Appends the full-recording columns of `other` (every column but `t`, `q`, `q̇`
     /// and the solver figures, which the caller appends): the rows of a block of samples
     /// recorded apart ([`crate::simulate::SimOptions::record_threads`]).
     pub(crate) fn append_full(&mut self, mut other: SimResult) {
-        let (to, from) = (self.full_columns(), other.full_columns());
-        for (to, from) in to.tables.into_iter().zip(from.tables) {
-            to.data.extend_from_slice(&from.data);
-        }
-        for (to, from) in to.scalars.into_iter().zip(from.scalars) {
-            to.extend_from_slice(from);
-        }
-        to.partition_index.extend_from_slice(from.partition_index);
-        for (to, from) in to.codes.into_iter().zip(from.codes) {
-            to.extend_from_slice(from);
+        for (to, from) in self.full_columns().into_iter().zip(other.full_columns()) {
+            on_columns!(to, from, |to, from, _width| to.extend_from_slice(from));
         }
     }
 
     /// Empties the full-recording columns, keeping their capacity.
     pub(crate) fn clear_full(&mut self) {
-        let c = self.full_columns();
-        c.tables.into_iter().for_each(|t| t.data.clear());
-        c.scalars.into_iter().for_each(Vec::clear);
-        c.partition_index.clear();
-        c.codes.into_iter().for_each(Vec::clear);
+        for c in self.full_columns() {
+            on_column!(c, |v, _width| v.clear());
+        }
     }
 
     /// Number of samples.
@@ -612,14 +598,57 @@ fn arr6(x: &[f64]) -> [f64; 6] {
     [x[0], x[1], x[2], x[3], x[4], x[5]]
 }
 
-/// The full record's columns of a [`SimResult`], borrowed together.
-struct FullColumns<'a> {
-    tables: [&'a mut Table; 20],
-    scalars: [&'a mut Vec<f64>; 3],
-    partition_index: &'a mut Vec<usize>,
+/// How many columns [`SimResult::full_columns`] lists.
+const FULL_COLUMNS: usize = 26;
+
+/// One column of the full record, borrowed: its entries (rows of `width`) by type.
+enum Column<'a> {
+    /// A table (rows of its width) or a scalar column (width 1).
+    Real(&'a mut Vec<f64>, usize),
+    /// `partition_index`.
+    Index(&'a mut Vec<usize>),
     /// `contact_state`, `force_mode`.
-    codes: [&'a mut Vec<u8>; 2],
+    Code(&'a mut Vec<u8>),
 }
+
+/// `$body` with `$v` bound to the vector of the [`Column`] `$c` (whatever its element
+/// type) and `$w` to its row's width: one walk over the columns for every element type.
+macro_rules! on_column {
+    ($c:expr, |$v:ident, $w:ident| $body:expr) => {
+        match $c {
+            Column::Real($v, $w) => $body,
+            Column::Index($v) => {
+                let $w = 1usize;
+                $body
+            }
+            Column::Code($v) => {
+                let $w = 1usize;
+                $body
+            }
+        }
+    };
+}
+use on_column;
+
+/// [`on_column!`] for two columns of the same place in the list (so of the same type):
+/// `$a` and `$b` their vectors, `$w` the first's width.
+macro_rules! on_columns {
+    ($a:expr, $b:expr, |$x:ident, $y:ident, $w:ident| $body:expr) => {
+        match ($a, $b) {
+            (Column::Real($x, $w), Column::Real($y, _)) => $body,
+            (Column::Index($x), Column::Index($y)) => {
+                let $w = 1usize;
+                $body
+            }
+            (Column::Code($x), Column::Code($y)) => {
+                let $w = 1usize;
+                $body
+            }
+            _ => unreachable!("the same list of columns on both sides"),
+        }
+    };
+}
+use on_columns;
 
 /// One column's storage for [`RowSink`]: its first element and its row's width.
 struct RawColumn<T> {
@@ -658,11 +687,28 @@ impl<T: Copy> RawColumn<T> {
 /// The columns' lengths are set by [`RowSink::finish`], once every row up to it is
 /// written; until then the result must not be touched (its columns are this sink's).
 pub(crate) struct RowSink {
-    tables: Vec<RawColumn<f64>>,
-    scalars: Vec<RawColumn<f64>>,
-    partition_index: RawColumn<usize>,
-    codes: Vec<RawColumn<u8>>,
+    columns: Vec<RawAny>,
     rows: usize,
+}
+
+/// A [`RawColumn`] of a [`Column`]'s element type.
+enum RawAny {
+    Real(RawColumn<f64>),
+    Index(RawColumn<usize>),
+    Code(RawColumn<u8>),
+}
+
+/// `$body` with `$raw` bound to the [`RawColumn`] of `$r` and `$v` to the vector of the
+/// [`Column`] `$c` at the same place of the list (so of the same element type).
+macro_rules! on_raw {
+    ($r:expr, $c:expr, |$raw:ident, $v:ident| $body:expr) => {
+        match ($r, $c) {
+            (RawAny::Real($raw), Column::Real($v, _)) => $body,
+            (RawAny::Index($raw), Column::Index($v)) => $body,
+            (RawAny::Code($raw), Column::Code($v)) => $body,
+            _ => unreachable!("the sink's columns are its result's"),
+        }
+    };
 }
 
 // SAFETY: the sink is only raw storage; its users write disjoint rows (the chunks each
@@ -673,29 +719,16 @@ unsafe impl Sync for RowSink {}
 impl RowSink {
     /// Empties the full columns of `r` and reserves `rows` rows in each.
     pub(crate) fn new(r: &mut SimResult, rows: usize) -> Self {
-        let c = r.full_columns();
-        Self {
-            tables: c
-                .tables
-                .into_iter()
-                .map(|t| {
-                    let w = t.width;
-                    RawColumn::new(&mut t.data, w, rows)
-                })
-                .collect(),
-            scalars: c
-                .scalars
-                .into_iter()
-                .map(|v| RawColumn::new(v, 1, rows))
-                .collect(),
-            partition_index: RawColumn::new(c.partition_index, 1, rows),
-            codes: c
-                .codes
-                .into_iter()
-                .map(|v| RawColumn::new(v, 1, rows))
-                .collect(),
-            rows,
-        }
+        let columns = r
+            .full_columns()
+            .into_iter()
+            .map(|c| match c {
+                Column::Real(v, w) => RawAny::Real(RawColumn::new(v, w, rows)),
+                Column::Index(v) => RawAny::Index(RawColumn::new(v, 1, rows)),
+                Column::Code(v) => RawAny::Code(RawColumn::new(v, 1, rows)),
+            })
+            .collect();
+        Self { columns, rows }
     }
 
     /// Writes the full record of `part` (`len` complete rows in every full column) at
@@ -706,24 +739,13 @@ impl RowSink {
     /// [`Self::finish`].
     pub(crate) unsafe fn write(&self, row0: usize, part: &mut SimResult, len: usize) {
         assert!(row0 + len <= self.rows, "rows within the reservation");
-        let c = part.full_columns();
-        // SAFETY: every write is of `len` rows at `row0` (checked against the
-        // reservation above: the lengths are checked next), the caller's exclusive rows
-        unsafe {
-            for (to, from) in self.tables.iter().zip(c.tables) {
-                assert_eq!(from.data.len(), len * to.width, "complete rows");
-                to.write(row0, &from.data);
-            }
-            for (to, from) in self.scalars.iter().zip(c.scalars) {
-                assert_eq!(from.len(), len, "complete rows");
-                to.write(row0, from);
-            }
-            assert_eq!(c.partition_index.len(), len, "complete rows");
-            self.partition_index.write(row0, c.partition_index);
-            for (to, from) in self.codes.iter().zip(c.codes) {
-                assert_eq!(from.len(), len, "complete rows");
-                to.write(row0, from);
-            }
+        for (to, from) in self.columns.iter().zip(part.full_columns()) {
+            on_raw!(to, from, |to, from| {
+                assert_eq!(from.len(), len * to.width, "complete rows");
+                // SAFETY: `len` rows at `row0` (checked against the reservation above),
+                // complete (checked), the caller's exclusive rows
+                unsafe { to.write(row0, from) }
+            });
         }
     }
 
@@ -735,27 +757,13 @@ impl RowSink {
     /// written by [`Self::write`] and are complete.
     pub(crate) unsafe fn finish(self, r: &mut SimResult, rows: usize) {
         assert!(rows <= self.rows, "rows within the reservation");
-        let c = r.full_columns();
-        // SAFETY: the caller's contract: initialised up to `rows` rows, within capacity
-        unsafe {
-            for (t, raw) in c.tables.into_iter().zip(&self.tables) {
-                assert_eq!(t.data.as_mut_ptr(), raw.ptr, "the sink's result");
-                t.data.set_len(rows * t.width);
-            }
-            for (v, raw) in c.scalars.into_iter().zip(&self.scalars) {
+        for (raw, c) in self.columns.iter().zip(r.full_columns()) {
+            on_raw!(raw, c, |raw, v| {
                 assert_eq!(v.as_mut_ptr(), raw.ptr, "the sink's result");
-                v.set_len(rows);
-            }
-            assert_eq!(
-                c.partition_index.as_mut_ptr(),
-                self.partition_index.ptr,
-                "the sink's result"
-            );
-            c.partition_index.set_len(rows);
-            for (v, raw) in c.codes.into_iter().zip(&self.codes) {
-                assert_eq!(v.as_mut_ptr(), raw.ptr, "the sink's result");
-                v.set_len(rows);
-            }
+                // SAFETY: the caller's contract: initialised up to `rows` rows, within
+                // the capacity reserved by `new`
+                unsafe { v.set_len(rows * raw.width) }
+            });
         }
     }
 }
@@ -773,17 +781,12 @@ mod tests {
             x
         };
         for _ in 0..rows {
-            let c = r.full_columns();
-            for t in c.tables {
-                let row: Vec<f64> = (0..t.width).map(|_| next()).collect();
-                t.push(&row);
-            }
-            for v in c.scalars {
-                v.push(next());
-            }
-            c.partition_index.push(next() as usize);
-            for v in c.codes {
-                v.push(next() as u8);
+            for c in r.full_columns() {
+                match c {
+                    Column::Real(v, w) => (0..w).for_each(|_| v.push(next())),
+                    Column::Index(v) => v.push(next() as usize),
+                    Column::Code(v) => v.push(next() as u8),
+                }
             }
         }
         r
@@ -791,16 +794,14 @@ mod tests {
 
     /// Every full-record column of `r`, as numbers.
     fn columns(r: &mut SimResult) -> Vec<Vec<f64>> {
-        let c = r.full_columns();
-        let mut out: Vec<Vec<f64>> = c.tables.iter().map(|t| t.data.clone()).collect();
-        out.extend(c.scalars.iter().map(|v| v.to_vec()));
-        out.push(c.partition_index.iter().map(|&i| i as f64).collect());
-        out.extend(
-            c.codes
-                .iter()
-                .map(|v| v.iter().map(|&b| f64::from(b)).collect()),
-        );
-        out
+        r.full_columns()
+            .into_iter()
+            .map(|c| match c {
+                Column::Real(v, _) => v.clone(),
+                Column::Index(v) => v.iter().map(|&i| i as f64).collect(),
+                Column::Code(v) => v.iter().map(|&b| f64::from(b)).collect(),
+            })
+            .collect()
     }
 
     #[test]
