@@ -141,43 +141,18 @@ pub fn solve_ivp<'py>(
         }
         e => new_err(Kind::Solver, e.to_string()),
     };
+    // the same solve with the method's type
+    macro_rules! solve {
+        ($method:ty) => {{
+            let mut a = <$method>::new(n, opts).map_err(solver_error)?;
+            let (outputs, events) = (&t_eval, &discontinuities);
+            solve_with(&mut a, &mut sys, t0, &y0, outputs, events, &mut out)
+        }};
+    }
     let (result, stats) = match method {
-        "adams" => {
-            let mut a = Adams::new(n, opts).map_err(solver_error)?;
-            solve_with(
-                &mut a,
-                &mut sys,
-                t0,
-                &y0,
-                &t_eval,
-                &discontinuities,
-                &mut out,
-            )
-        }
-        "rk45" => {
-            let mut a = Dopri5::new(n, opts).map_err(solver_error)?;
-            solve_with(
-                &mut a,
-                &mut sys,
-                t0,
-                &y0,
-                &t_eval,
-                &discontinuities,
-                &mut out,
-            )
-        }
-        "rk23" => {
-            let mut a = Rk23::new(n, opts).map_err(solver_error)?;
-            solve_with(
-                &mut a,
-                &mut sys,
-                t0,
-                &y0,
-                &t_eval,
-                &discontinuities,
-                &mut out,
-            )
-        }
+        "adams" => solve!(Adams),
+        "rk45" => solve!(Dopri5),
+        "rk23" => solve!(Rk23),
         other => {
             return Err(input_error(format!(
                 "method '{other}' is not one of adams | rk45 | rk23"

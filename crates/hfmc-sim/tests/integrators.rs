@@ -191,12 +191,13 @@ fn log2(x: f64) -> f64 {
     x.log2()
 }
 
-#[test]
-fn dopri5_fixed_step_order_is_five() {
+/// The observed orders `(p1, p2)` of `method` with the fixed steps `h`, `h/2`, `h/4` on
+/// `exp_sin` over [0, 2] (error halvings in log2), and the statistics of the first run.
+fn fixed_step_orders(method: Method, h: f64) -> (f64, f64, Stats) {
     let exact = 2.0f64.sin().exp();
     let err = |h: f64| {
         let (y, stats) = run(
-            Method::Dp,
+            method,
             Options::new(1e-3, 1e-3).with_fixed_step(h),
             &mut exp_sin(),
             0.0,
@@ -208,39 +209,26 @@ fn dopri5_fixed_step_order_is_five() {
         .unwrap();
         assert_eq!(stats.rejected, 0);
         assert_eq!(stats.steps, (2.0 / h).round() as u64);
-        (y[0] - exact).abs()
+        ((y[0] - exact).abs(), stats)
     };
-    let (e1, e2, e3) = (err(0.2), err(0.1), err(0.05));
+    let ((e1, stats), (e2, _), (e3, _)) = (err(h), err(h / 2.0), err(h / 4.0));
     let (p1, p2) = (log2(e1 / e2), log2(e2 / e3));
-    println!("Dopri5 fixed-step errors {e1:.3e} {e2:.3e} {e3:.3e}: orders {p1:.2} {p2:.2}");
+    println!("{method:?} fixed-step errors {e1:.3e} {e2:.3e} {e3:.3e}: orders {p1:.2} {p2:.2}");
+    (p1, p2, stats)
+}
+
+#[test]
+fn dopri5_fixed_step_order_is_five() {
+    let (p1, p2, _) = fixed_step_orders(Method::Dp, 0.2);
     assert!(p1 >= 4.7 && p2 >= 4.7, "observed orders {p1} {p2}");
     assert!(p1 <= 5.6 && p2 <= 5.6, "observed orders {p1} {p2}");
 }
 
 #[test]
 fn rk23_fixed_step_order_is_three() {
-    let exact = 2.0f64.sin().exp();
-    let err = |h: f64| {
-        let (y, stats) = run(
-            Method::Bs,
-            Options::new(1e-3, 1e-3).with_fixed_step(h),
-            &mut exp_sin(),
-            0.0,
-            &[1.0],
-            &[2.0],
-            &[],
-            |_, _, _| {},
-        )
-        .unwrap();
-        assert_eq!(stats.rejected, 0);
-        assert_eq!(stats.steps, (2.0 / h).round() as u64);
-        // four stages on the first step, three (FSAL) on each other
-        assert_eq!(stats.rhs_evals, 3 * stats.steps + 1);
-        (y[0] - exact).abs()
-    };
-    let (e1, e2, e3) = (err(0.1), err(0.05), err(0.025));
-    let (p1, p2) = (log2(e1 / e2), log2(e2 / e3));
-    println!("Rk23 fixed-step errors {e1:.3e} {e2:.3e} {e3:.3e}: orders {p1:.2} {p2:.2}");
+    let (p1, p2, stats) = fixed_step_orders(Method::Bs, 0.1);
+    // four stages on the first step, three (FSAL) on each other
+    assert_eq!(stats.rhs_evals, 3 * stats.steps + 1);
     assert!(p1 >= 2.7 && p2 >= 2.7, "observed orders {p1} {p2}");
     assert!(p1 <= 3.4 && p2 <= 3.4, "observed orders {p1} {p2}");
 }
@@ -374,12 +362,13 @@ fn poly_exact(p: usize, t: f64) -> f64 {
     (0..=p).map(|j| t.powi(j as i32 + 1)).sum()
 }
 
-#[test]
-fn rk23_exact_for_degree_up_to_two() {
+/// `method` integrates `y' = p(t)` exactly (to round-off) for every degree up to `exact`
+/// of the polynomial `p`, and not for the next one.
+fn exact_for_degrees_up_to(method: Method, exact: usize) {
     let t_end = 3.0;
-    for p in 0..=3 {
-        let (y, _) = run(
-            Method::Bs,
+    for p in 0..=exact + 1 {
+        let (y, stats) = run(
+            method,
             tol(1e-4, 1e-4),
             &mut poly(p),
             0.0,
@@ -389,10 +378,13 @@ fn rk23_exact_for_degree_up_to_two() {
             |_, _, _| {},
         )
         .unwrap();
-        let exact = poly_exact(p, t_end);
-        let rel = ((y[0] - exact) / exact).abs();
-        println!("Rk23 degree {p}: rel. error {rel:.2e}");
-        if p <= 2 {
+        let want = poly_exact(p, t_end);
+        let rel = ((y[0] - want) / want).abs();
+        println!(
+            "{method:?} degree {p}: rel. error {rel:.2e} in {} steps",
+            stats.steps
+        );
+        if p <= exact {
             assert!(rel < 1e-13, "degree {p}: rel. error {rel:e}");
         } else {
             assert!(rel > 1e-10, "degree {p}: suspiciously exact ({rel:e})");
@@ -401,32 +393,13 @@ fn rk23_exact_for_degree_up_to_two() {
 }
 
 #[test]
+fn rk23_exact_for_degree_up_to_two() {
+    exact_for_degrees_up_to(Method::Bs, 2);
+}
+
+#[test]
 fn dopri5_exact_for_degree_up_to_four() {
-    let t_end = 3.0;
-    for p in 0..=5 {
-        let (y, stats) = run(
-            Method::Dp,
-            tol(1e-4, 1e-4),
-            &mut poly(p),
-            0.0,
-            &[0.0],
-            &[t_end],
-            &[],
-            |_, _, _| {},
-        )
-        .unwrap();
-        let exact = poly_exact(p, t_end);
-        let rel = ((y[0] - exact) / exact).abs();
-        println!(
-            "Dopri5 degree {p}: rel. error {rel:.2e} in {} steps",
-            stats.steps
-        );
-        if p <= 4 {
-            assert!(rel < 1e-13, "degree {p}: rel. error {rel:e}");
-        } else {
-            assert!(rel > 1e-10, "degree {p}: suspiciously exact ({rel:e})");
-        }
-    }
+    exact_for_degrees_up_to(Method::Dp, 4);
 }
 
 #[test]

@@ -147,6 +147,20 @@ impl<T: Tableau> Erk<T> {
         Ok((100.0 * h0).min(h1).min(interval).min(self.opts.h_max))
     }
 
+    /// Stage 1, `f(t, y)`, at the current state (a start's, after a discontinuity).
+    fn first_stage<S: OdeSystem + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        seg: &Segment,
+        stats: &mut Stats,
+    ) -> Result<(), IntegrationError> {
+        let (n, t) = (self.n(), self.t);
+        if !eval(sys, seg.eval_time(t), &self.y, &mut self.k[..n], stats)? {
+            return Err(IntegrationError::NonFinite { t, retries: 0 });
+        }
+        Ok(())
+    }
+
     /// Computes stages 2..s, the new solution (in `ynew`) and the error norm for a step of
     /// size `h` from `t` to `t_new`. `Ok(None)` if the right-hand side returned a
     /// non-finite value or the error norm is not a number.
@@ -248,11 +262,7 @@ impl<T: Tableau> Stepper for Erk<T> {
         seg: &Segment,
         stats: &mut Stats,
     ) -> Result<(), IntegrationError> {
-        let n = self.n();
-        let t = self.t;
-        if !eval(sys, seg.eval_time(t), &self.y, &mut self.k[..n], stats)? {
-            return Err(IntegrationError::NonFinite { t, retries: 0 });
-        }
+        self.first_stage(sys, seg, stats)?;
         self.h_abs = match (self.opts.fixed_step, self.opts.h_init) {
             (Some(h), _) => h,
             (None, Some(h)) => h.min(self.opts.h_max),
@@ -270,11 +280,7 @@ impl<T: Tableau> Stepper for Erk<T> {
         if self.opts.fixed_step.is_some() || self.h_abs.is_nan() || self.h_abs <= 0.0 {
             return self.start(sys, seg, stats);
         }
-        let n = self.n();
-        let t = self.t;
-        if !eval(sys, seg.eval_time(t), &self.y, &mut self.k[..n], stats)? {
-            return Err(IntegrationError::NonFinite { t, retries: 0 });
-        }
+        self.first_stage(sys, seg, stats)?;
         self.h_abs = self.h_abs.min(self.opts.h_max);
         Ok(())
     }
