@@ -60,13 +60,16 @@ impl Feed {
             .unwrap_or_else(PoisonError::into_inner)
     }
 
-    /// Publishes the samples of `times` (and their rows of `states`) not yet published;
-    /// `done`: the last of them.
-    pub(crate) fn publish(&self, times: &[f64], states: &[f64], done: bool) {
+    /// Publishes the samples of the states recorded in `r` (`t`, `q`, `q̇`) not yet
+    /// published; `done`: the last of them.
+    pub(crate) fn publish(&self, r: &SimResult, done: bool) {
         let mut p = self.lock();
         let from = p.times.len();
-        p.times.extend_from_slice(&times[from..]);
-        p.states.extend_from_slice(&states[from * self.width..]);
+        p.times.extend_from_slice(&r.t[from..]);
+        for i in from..r.t.len() {
+            p.states.extend_from_slice(r.q.row(i));
+            p.states.extend_from_slice(r.qd.row(i));
+        }
         p.done |= done;
         drop(p);
         self.more.notify_all();
@@ -139,8 +142,8 @@ pub(crate) fn record_claimed(cl: &mut TaskClosedLoop, s: &Shared<'_>) -> Vec<Blo
             Ok(()) => {
                 let rows = times.len();
                 // SAFETY: the chunk's rows are this thread's alone (claimed once, from
-                // `Claims::next`), and the result is untouched until the threads are
-                // joined
+                // `Claims::next`), and the result's full columns are untouched until the
+                // threads are joined
                 unsafe { s.sink.write(chunk * CHUNK, &mut part, rows) };
                 part.clear_full();
                 blocks.push(Block {
@@ -161,36 +164,30 @@ pub(crate) fn record_claimed(cl: &mut TaskClosedLoop, s: &Shared<'_>) -> Vec<Blo
     blocks
 }
 
-/// Appends the states (`t`, `q`, `q̇`, solver figures) of `samples` to `r`.
-pub(crate) fn push_states(
-    r: &mut SimResult,
-    times: &[f64],
-    states: &[f64],
-    solver: &[SolverSample],
-    samples: std::ops::Range<usize>,
-) {
+/// Appends the states of one output sample (`t`, `z = (q, q̇)`, the solver's figures)
+/// to `r`.
+pub(crate) fn push_state(r: &mut SimResult, t: f64, z: &[f64], solver: SolverSample) {
     let n = r.dof();
-    for i in samples {
-        let z = &states[i * 2 * n..(i + 1) * 2 * n];
-        r.t.push(times[i]);
-        r.q.push(&z[..n]);
-        r.qd.push(&z[n..]);
-        r.solver.push(solver[i]);
-    }
+    r.t.push(t);
+    r.q.push(&z[..n]);
+    r.qd.push(&z[n..]);
+    r.solver.push(solver);
+}
+
+/// Keeps the states of the first `rows` output samples of `r` (fewer if it has fewer).
+pub(crate) fn keep_states(r: &mut SimResult, rows: usize) {
+    let rows = rows.min(r.t.len());
+    r.t.truncate(rows);
+    r.q.data.truncate(rows * r.q.width);
+    r.qd.data.truncate(rows * r.qd.width);
+    r.solver.truncate(rows);
 }
 
 /// Ends the record `r` (the sink's result) with the blocks in time order, and the states
 /// of their samples: the record of every sample up to the first failure (whose states end
 /// it, as in a serial record), or of all of them.
-pub(crate) fn assemble(
-    r: &mut SimResult,
-    sink: RowSink,
-    mut blocks: Vec<Block>,
-    times: &[f64],
-    states: &[f64],
-    solver: &[SolverSample],
-) -> Result<()> {
-    let k = times.len();
+pub(crate) fn assemble(r: &mut SimResult, sink: RowSink, mut blocks: Vec<Block>) -> Result<()> {
+    let k = r.t.len();
     blocks.sort_by_key(|b| b.chunk);
     // the chunks recorded in order from the first, up to a failing one or a gap
     let mut next = 0;
@@ -207,21 +204,20 @@ pub(crate) fn assemble(
             }
         }
     }
-    // SAFETY: `r` is the sink's result, untouched since the sink was made, and rows
-    // `0..next` are those of the complete chunks `0..next / CHUNK` before any gap
+    // SAFETY: `r` is the sink's result, its full columns untouched since the sink was
+    // made, and rows `0..next` are those of the complete chunks `0..next / CHUNK` before
+    // any gap
     unsafe { sink.finish(r, next) };
-    push_states(r, times, states, solver, 0..next);
     if let Some((e, part)) = failure {
+        // the failing sample's states end the record
         let done = part.tau.rows();
-        push_states(r, times, states, solver, next..next + done);
         r.append_full(part);
-        let next = next + done;
-        push_states(r, times, states, solver, next..(next + 1).min(k));
+        keep_states(r, next + done + 1);
         return Err(e);
     }
     if next != k {
         // a recording thread panicked with its chunk
-        push_states(r, times, states, solver, next..(next + 1).min(k));
+        keep_states(r, next + 1);
         return Err(Error::Integration {
             reason: format!("internal: the recording stopped at sample {next} of {k}"),
         });

@@ -685,7 +685,8 @@ impl<T: Copy> RawColumn<T> {
 /// the UR5 raster's 40 on this project's machine).
 ///
 /// The columns' lengths are set by [`RowSink::finish`], once every row up to it is
-/// written; until then the result must not be touched (its columns are this sink's).
+/// written; until then the result's full columns must not be touched (they are this
+/// sink's; its states, `t`, `q`, `q̇` and the solver figures, are not).
 pub(crate) struct RowSink {
     columns: Vec<RawAny>,
     rows: usize,
@@ -753,8 +754,8 @@ impl RowSink {
     /// `rows` rows.
     ///
     /// # Safety
-    /// `r` is the sink's result, untouched since [`Self::new`], and rows `0..rows` were
-    /// written by [`Self::write`] and are complete.
+    /// `r` is the sink's result, its full columns untouched since [`Self::new`], and rows
+    /// `0..rows` were written by [`Self::write`] and are complete.
     pub(crate) unsafe fn finish(self, r: &mut SimResult, rows: usize) {
         assert!(rows <= self.rows, "rows within the reservation");
         for (raw, c) in self.columns.iter().zip(r.full_columns()) {

@@ -24,7 +24,9 @@ use crate::integrators::{
 use crate::paths::{Path, TaskConstraint};
 use crate::plant::Plant;
 use crate::plant::run::{OutputSample, PlantLoop, Recorder, Stepwise};
-use crate::recording::{CHUNK, Claims, Feed, Shared, assemble, push_states, record_claimed};
+use crate::recording::{
+    CHUNK, Claims, Feed, Shared, assemble, keep_states, push_state, record_claimed,
+};
 use crate::result::{RowSink, RunStats, SimResult};
 use crate::simulation::{ClosedLoop, JointReferenceSource, SolverSample};
 use crate::task::{ControllerOptions, Task, TaskReference};
@@ -726,11 +728,10 @@ impl PreparedSimulation {
         };
         let claims = Claims::default();
         let mut result = SimResult::new(self.plant_model.clone(), m);
-        // the recording threads' rows go straight into the result's full columns
+        // the recording threads' rows go straight into the result's full columns, and the
+        // integration's states into its state columns
         let sink = feed.as_ref().map(|_| RowSink::new(&mut result, k));
-        let mut times: Vec<f64> = Vec::with_capacity(k);
-        let mut states: Vec<f64> = Vec::with_capacity(k * 2 * n);
-        let mut solver: Vec<SolverSample> = Vec::with_capacity(k);
+        result.reserve(k, false);
         let (path, constraint) = (&*self.path, &self.constraint);
         let shared = feed.as_ref().zip(sink.as_ref()).map(|(feed, sink)| Shared {
             feed,
@@ -758,19 +759,19 @@ impl PreparedSimulation {
                     .collect(),
                 _ => Vec::new(),
             };
+            let states = &mut result;
             let callback = |t: f64, y: &[f64], s: &Stats| {
-                times.push(t);
-                states.extend_from_slice(y);
-                solver.push(SolverSample {
+                let solver = SolverSample {
                     step: s.last_step,
                     order: s.order,
                     rhs_evals: s.rhs_evals,
                     rejected: s.rejected,
-                });
+                };
+                push_state(states, t, y, solver);
                 if let Some(feed) = &feed
-                    && times.len().is_multiple_of(CHUNK)
+                    && states.t.len().is_multiple_of(CHUNK)
                 {
-                    feed.publish(&times, &states, false);
+                    feed.publish(states, false);
                 }
                 ControlFlow::Continue(())
             };
@@ -791,7 +792,7 @@ impl PreparedSimulation {
             let mut blocks = Vec::new();
             if let (Some(feed), Some(shared)) = (&feed, &shared) {
                 // every path ends the feed: the recording threads wait on it
-                feed.publish(&times, &states, true);
+                feed.publish(&result, true);
                 if integrated.is_ok() {
                     blocks = record_claimed(closed_loop, shared);
                 }
@@ -816,11 +817,9 @@ impl PreparedSimulation {
             wall_s,
         };
         let recorded = if let Some(sink) = sink {
-            // (the full columns are the sink's: reserved already)
-            result.reserve(k, false);
-            assemble(&mut result, sink, blocks, &times, &states, &solver)
+            assemble(&mut result, sink, blocks)
         } else {
-            self.record(&mut result, &times, &states, &solver)
+            self.record(&mut result)
         };
         if let Err(error) = recorded {
             return Err(RunFailure {
@@ -897,28 +896,25 @@ impl PreparedSimulation {
     }
 
     /// The record on this thread: states, and the full record of each sample.
-    fn record(
-        &mut self,
-        r: &mut SimResult,
-        times: &[f64],
-        states: &[f64],
-        solver: &[SolverSample],
-    ) -> Result<()> {
+    fn record(&mut self, r: &mut SimResult) -> Result<()> {
         let Engine::Ideal(closed_loop) = &mut self.engine else {
             return Ok(());
         };
-        let n = closed_loop.dof();
-        let k = times.len();
-        let full = self.options.recording == Recording::Full;
-        r.reserve(k, full);
-        if !full {
-            push_states(r, times, states, solver, 0..k);
+        if self.options.recording != Recording::Full {
             return Ok(());
         }
+        let (n, k) = (closed_loop.dof(), r.len());
+        r.reserve(k, true);
+        let mut z = vec![0.0; 2 * n];
         for i in 0..k {
-            push_states(r, times, states, solver, i..i + 1);
-            let z = &states[i * 2 * n..(i + 1) * 2 * n];
-            record_sample(closed_loop, &*self.path, &self.constraint, r, times[i], z)?;
+            z[..n].copy_from_slice(r.q.row(i));
+            z[n..].copy_from_slice(r.qd.row(i));
+            if let Err(e) = record_sample(closed_loop, &*self.path, &self.constraint, r, r.t[i], &z)
+            {
+                // the failing sample's states end the record
+                keep_states(r, i + 1);
+                return Err(e);
+            }
         }
         Ok(())
     }
