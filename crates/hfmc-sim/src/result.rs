@@ -2,6 +2,7 @@
 //! output sample, and its MCAP log (`docs/mcap-log.md`).
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use hfmc_core::Model;
 use hfmc_core::spatial::Se3;
@@ -175,11 +176,33 @@ impl SimResult {
         for table in [&mut self.q, &mut self.qd] {
             table.data.reserve(rows * table.width);
         }
-        if !full {
-            return;
+        if full {
+            self.reserve_full(rows);
         }
+    }
+
+    /// Makes room for `rows` more samples in the full record's columns (every column
+    /// but the states and solver figures).
+    pub(crate) fn reserve_full(&mut self, rows: usize) {
         for c in self.full_columns() {
             on_column!(c, |v, width| v.reserve(rows * width));
+        }
+    }
+
+    /// Writes the storage reserved for the record's columns (capacity beyond their
+    /// lengths) once, a byte a page, until `stop` is set: the kernel then has mapped and
+    /// zeroed those pages before the rows are written. Run on a core that would
+    /// otherwise wait (beside a run's set-up, [`crate::simulate()`], which sets `stop`
+    /// when the set-up is done), it takes page faults of a fresh record off the run: the
+    /// UR5 raster's full record is about 10 MB, 2 500 pages, and each fault cost about
+    /// 2 µs on this project's machine. The record's contents are unchanged.
+    pub(crate) fn touch_storage(&mut self, stop: &AtomicBool) {
+        let mut go = touch_spare(&mut self.t, stop)
+            && touch_spare(&mut self.q.data, stop)
+            && touch_spare(&mut self.qd.data, stop)
+            && touch_spare(&mut self.solver, stop);
+        for c in self.full_columns() {
+            go = go && on_column!(c, |v, _width| touch_spare(v, stop));
         }
     }
 
@@ -598,6 +621,25 @@ fn arr6(x: &[f64]) -> [f64; 6] {
     [x[0], x[1], x[2], x[3], x[4], x[5]]
 }
 
+/// Writes one byte of every 4 KiB of `v`'s spare capacity (uninitialised storage the
+/// vector owns; its length and contents are left as they are), so that its pages are
+/// mapped before the rows are written; false if it stopped early because `stop` was set.
+fn touch_spare<T>(v: &mut Vec<T>, stop: &AtomicBool) -> bool {
+    let spare = v.spare_capacity_mut();
+    let bytes = std::mem::size_of_val(spare);
+    let base = spare.as_mut_ptr().cast::<u8>();
+    for offset in (0..bytes).step_by(4096) {
+        if stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        // SAFETY: `offset < bytes`, within the spare capacity, which is this vector's
+        // allocation and uninitialised (any byte may be written there); volatile so that
+        // the write, which nothing reads, is not left out
+        unsafe { base.add(offset).write_volatile(0) };
+    }
+    true
+}
+
 /// How many columns [`SimResult::full_columns`] lists.
 const FULL_COLUMNS: usize = 26;
 
@@ -836,6 +878,32 @@ mod tests {
         }
         assert_eq!(columns(&mut r2), columns(&mut parts[0].clone()));
         assert_eq!(r2.tau.rows(), 3);
+    }
+
+    #[test]
+    fn paging_in_the_storage_leaves_the_record_and_its_capacity_as_they_are() {
+        let mut r = filled(5, 0.0);
+        r.reserve(3000, true);
+        let before = r.clone();
+        let capacity = |r: &mut SimResult| {
+            let mut c = vec![r.t.capacity(), r.q.data.capacity(), r.solver.capacity()];
+            for col in r.full_columns() {
+                on_column!(col, |v, _width| c.push(v.capacity()));
+            }
+            c
+        };
+        let caps = capacity(&mut r);
+        assert!(caps.iter().all(|&c| c >= 3000));
+        r.touch_storage(&AtomicBool::new(false));
+        assert!(r == before);
+        assert_eq!(capacity(&mut r), caps);
+        // a set flag stops it before the first page; an unset one goes through
+        let mut v: Vec<f64> = Vec::with_capacity(10_000);
+        assert!(!touch_spare(&mut v, &AtomicBool::new(true)));
+        assert!(touch_spare(&mut v, &AtomicBool::new(false)));
+        assert!(v.is_empty() && v.capacity() == 10_000);
+        // nothing to touch: done
+        assert!(touch_spare(&mut Vec::<u8>::new(), &AtomicBool::new(false)));
     }
 
     #[test]

@@ -245,17 +245,22 @@ impl PolishSphere {
         Ok((task, options))
     }
 
+    /// The plant's robot when it differs from the model: the same arm, with its disc's
+    /// mass off the model's.
+    fn plant_model(&self, task: &Task) -> Result<Option<hfmc_core::Model>> {
+        if self.plant_disc_mass == 2.0 {
+            Ok(None)
+        } else {
+            Ok(Some(with_disc_mass(&task.model, self.plant_disc_mass)?))
+        }
+    }
+
     /// Builds the reference, its inverse kinematics, the partition schedule and the
     /// controller.
     pub fn prepare(&self) -> Result<PreparedRun> {
         self.validate()?;
         let (task, options) = self.task()?;
-        // the plant: the same arm, with its disc's mass possibly off the model's
-        let plant = if self.plant_disc_mass == 2.0 {
-            None
-        } else {
-            Some(with_disc_mass(&task.model, self.plant_disc_mass)?)
-        };
+        let plant = self.plant_model(&task)?;
         let mut sim = crate::simulate::prepare(&task, &options, plant)?;
         sim.set_metadata(self.metadata());
         let outputs = sim.output_times().to_vec();
@@ -269,14 +274,18 @@ impl PolishSphere {
 
     /// Prepares and runs. A failure is a [`RunFailure`]: the error and every sample
     /// recorded before it (an empty record when the set-up failed).
+    ///
+    /// As [`crate::simulate()`], the result's storage is made on another core beside the
+    /// set-up where the run has one to spare.
     pub fn run(&self) -> std::result::Result<SimResult, RunFailure> {
-        match self.prepare() {
-            Ok(mut p) => p.run(),
-            Err(error) => Err(RunFailure {
-                error,
-                partial: Box::new(SimResult::new(hfmc_core::robots::paper_arm(), 3)),
-            }),
-        }
+        let empty = || SimResult::new(hfmc_core::robots::paper_arm(), 3);
+        let failed = |error| RunFailure {
+            error,
+            partial: Box::new(empty()),
+        };
+        let (task, options) = self.validate().and_then(|()| self.task()).map_err(failed)?;
+        let plant = self.plant_model(&task).map_err(failed)?;
+        crate::simulate::prepare_and_run(&task, &options, plant, Some(self.metadata()), empty)
     }
 }
 

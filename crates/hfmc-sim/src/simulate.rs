@@ -698,9 +698,31 @@ impl PreparedSimulation {
 
     /// Integrates and records.
     pub fn run(&mut self) -> std::result::Result<SimResult, RunFailure> {
-        if matches!(self.engine, Engine::Plant(_)) {
-            return self.run_plant();
+        self.run_into(None)
+    }
+
+    /// The result's storage: `storage` (a record made by [`SimResult::with_storage`] for
+    /// this run's robot and rows, its pages already mapped) or a new record, for the
+    /// plant's robot.
+    fn result_storage(&self, storage: Option<SimResult>) -> SimResult {
+        match storage {
+            Some(mut r) if r.dof() == self.plant_model.dof() && r.dim() == self.m => {
+                r.model = self.plant_model.clone();
+                r
+            }
+            _ => SimResult::new(self.plant_model.clone(), self.m),
         }
+    }
+
+    /// [`Self::run`], recording into `storage` if given ([`Self::result_storage`]).
+    fn run_into(
+        &mut self,
+        storage: Option<SimResult>,
+    ) -> std::result::Result<SimResult, RunFailure> {
+        if matches!(self.engine, Engine::Plant(_)) {
+            return self.run_plant(storage);
+        }
+        let mut result = self.result_storage(storage);
         let m = self.m;
         let plant_model = &self.plant_model;
         let empty = |error: Error| RunFailure {
@@ -727,7 +749,6 @@ impl PreparedSimulation {
             None => Vec::new(),
         };
         let claims = Claims::default();
-        let mut result = SimResult::new(self.plant_model.clone(), m);
         // the recording threads' rows go straight into the result's full columns, and the
         // integration's states into its state columns
         let sink = feed.as_ref().map(|_| RowSink::new(&mut result, k));
@@ -842,8 +863,13 @@ impl PreparedSimulation {
     }
 
     /// [`Self::run`] with a [`Plant`] or sampled control ([`crate::plant::run`]).
-    fn run_plant(&mut self) -> std::result::Result<SimResult, RunFailure> {
-        let mut result = SimResult::new(self.plant_model.clone(), self.m);
+    fn run_plant(
+        &mut self,
+        storage: Option<SimResult>,
+    ) -> std::result::Result<SimResult, RunFailure> {
+        let mut result = self.result_storage(storage);
+        let full = self.options.recording == Recording::Full;
+        result.reserve(self.outputs.len(), full);
         result.metadata = self.metadata.clone();
         result.scene = Some(self.run_scene());
         let Engine::Plant(lp) = &mut self.engine else {
@@ -859,7 +885,7 @@ impl PreparedSimulation {
         let opts = Options::new(self.options.rtol, self.options.atol);
         let mut rec = PlantRecorder {
             result: &mut result,
-            full: self.options.recording == Recording::Full,
+            full,
             path: self.path.as_ref(),
             constraint: &self.constraint,
         };
@@ -904,7 +930,7 @@ impl PreparedSimulation {
             return Ok(());
         }
         let (n, k) = (closed_loop.dof(), r.len());
-        r.reserve(k, true);
+        r.reserve_full(k);
         let mut z = vec![0.0; 2 * n];
         for i in 0..k {
             z[..n].copy_from_slice(r.q.row(i));
@@ -978,15 +1004,66 @@ fn push_control(r: &mut SimResult, out: &ControlOutput) {
 
 /// Simulates `task` (`hfmc.simulate`): [`prepare`] with the exact model, then
 /// [`PreparedSimulation::run`].
+///
+/// Where the run has a core to spare ([`record_threads`] of its output samples above 1),
+/// the result's storage is allocated and its pages mapped on another thread while this
+/// one builds the set-up, until the set-up is done ([`SimResult::with_storage`]): the UR5
+/// raster's set-up (its IK reference) takes a few milliseconds, and so did paging in its
+/// 10 MB record.
 pub fn simulate(task: &Task, options: &SimOptions) -> std::result::Result<SimResult, RunFailure> {
-    let mut p = prepare(task, options, None).map_err(|error| RunFailure {
-        error,
-        partial: Box::new(SimResult::new(
+    prepare_and_run(task, options, None, None, || {
+        SimResult::new(
             task.model.clone(),
             task.constraint.dim().min(task.model.dof()),
-        )),
+        )
+    })
+}
+
+/// [`prepare`] (with `metadata` for the log if given) and [`PreparedSimulation::run`],
+/// the result's storage made beside the set-up as [`simulate()`] says; `empty` is the
+/// partial record of a failed set-up.
+pub(crate) fn prepare_and_run(
+    task: &Task,
+    options: &SimOptions,
+    plant_model: Option<Model>,
+    metadata: Option<Vec<(String, String)>>,
+    empty: impl FnOnce() -> SimResult,
+) -> std::result::Result<SimResult, RunFailure> {
+    let t_end = options.t_end.unwrap_or_else(|| task.path.duration());
+    let samples = t_end / options.output_dt;
+    // (out of range: `prepare` reports it)
+    let rows = (samples.is_finite() && (0.0..=1e7).contains(&samples))
+        .then(|| samples.round() as usize + 2)
+        .filter(|&rows| record_threads(rows) > 1);
+    let (n, m) = (task.model.dof(), task.constraint.dim());
+    // allocated here (this thread's malloc arena, as without it), paged in over there
+    let mut storage = rows.filter(|_| m <= n).map(|rows| {
+        let mut r = SimResult::new(task.model.clone(), m);
+        r.reserve(rows, options.recording == Recording::Full);
+        r
+    });
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let prepared = std::thread::scope(|scope| {
+        let toucher = storage
+            .as_mut()
+            .map(|r| scope.spawn(|| r.touch_storage(&stop)));
+        let prepared = prepare(task, options, plant_model);
+        // the rest of the pages as the rows come (the run's threads use the cores now)
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(h) = toucher {
+            // (it writes into spare capacity only: whatever it did, the record is intact)
+            let _ = h.join();
+        }
+        prepared
+    });
+    let mut p = prepared.map_err(|error| RunFailure {
+        error,
+        partial: Box::new(empty()),
     })?;
-    p.run()
+    if let Some(metadata) = metadata {
+        p.set_metadata(metadata);
+    }
+    p.run_into(storage)
 }
 
 /// Records the outputs of a plant run ([`crate::plant::run::drive`]).

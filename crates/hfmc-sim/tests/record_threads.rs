@@ -102,12 +102,10 @@ fn a_plant_other_than_the_model_records_the_same_on_several_threads() {
     assert!(record(3) == serial);
 }
 
-#[test]
-fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads() {
-    let (mut task, options) = paper(0.5);
-    // the wrench fails at one output time only, which the integrator never evaluates
-    let bad = 321.0 * 1e-3;
-    task.wrench = TaskWrench::Function(Arc::new(move |t: f64| {
+/// The paper's 20 N, failing at the time `bad` only (an output time, which the integrator
+/// never evaluates).
+fn failing_at(bad: f64) -> TaskWrench {
+    TaskWrench::Function(Arc::new(move |t: f64| {
         if t == bad {
             Err(hfmc_sim::Error::Path {
                 reason: format!("no wrench at t = {t}"),
@@ -115,7 +113,15 @@ fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads()
         } else {
             Ok(Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0))
         }
-    }));
+    }))
+}
+
+#[test]
+fn a_failing_sample_gives_the_same_error_and_partial_record_on_several_threads() {
+    let (mut task, options) = paper(0.5);
+    // the wrench fails at one output time only, which the integrator never evaluates
+    let bad = 321.0 * 1e-3;
+    task.wrench = failing_at(bad);
     let outcome = |threads: usize| failure(&task, &options, threads);
     let serial = outcome(1);
     assert!(serial.error.to_string().contains("no wrench at t = 0.321"));
@@ -175,4 +181,68 @@ fn the_automatic_count_is_one_thread_for_short_runs_and_inside_a_pool() {
         .build()
         .unwrap();
     assert_eq!(pool.install(|| record_threads(1_000_000)), 1);
+}
+
+/// `simulate` pages in the result's storage on another thread beside the set-up where the
+/// run has at least 1000 output samples and a core to spare: its record is bit for bit
+/// that of `prepare` + `run`, which do not (states only and full, the paper run through
+/// `PolishSphere::run` too, a UR5 task, a plant run, a failing sample).
+#[test]
+fn simulate_records_the_same_as_prepare_and_run_with_its_storage_paged_in_beside_the_set_up() {
+    let plain = |task: &Task, o: &SimOptions| {
+        let mut r = prepare(task, o, None).unwrap().run().unwrap();
+        r.stats.wall_s = 0.0;
+        r
+    };
+    let check = |task: &Task, o: &SimOptions| {
+        let mut r = simulate(task, o).unwrap();
+        r.stats.wall_s = 0.0;
+        assert!(
+            r.len() >= 1000,
+            "{} samples: too few for the paging",
+            r.len()
+        );
+        assert!(r == plain(task, o));
+    };
+    let (task, options) = paper(1.2);
+    check(&task, &options);
+    let states = SimOptions {
+        recording: hfmc_sim::scenarios::Recording::States,
+        ..options.clone()
+    };
+    check(&task, &states);
+    let sampled = SimOptions {
+        control_rate: Some(1000.0),
+        integrator: hfmc_sim::simulate::IntegratorKind::Rk23,
+        ..options.clone()
+    };
+    check(&task, &sampled);
+    let cfg = PolishSphere {
+        t_end: 1.2,
+        ..Default::default()
+    };
+    let mut a = cfg.run().unwrap();
+    let mut b = cfg.prepare().unwrap().run().unwrap();
+    (a.stats.wall_s, b.stats.wall_s) = (0.0, 0.0);
+    assert!(a == b, "PolishSphere::run");
+    // a failing sample: the same error and partial record
+    let mut bad_task = task.clone();
+    let bad = 1111.0 * 1e-3;
+    bad_task.wrench = failing_at(bad);
+    let mut f = simulate(&bad_task, &options).unwrap_err();
+    let mut g = prepare(&bad_task, &options, None)
+        .unwrap()
+        .run()
+        .unwrap_err();
+    (f.partial.stats.wall_s, g.partial.stats.wall_s) = (0.0, 0.0);
+    assert_eq!(f.error.to_string(), g.error.to_string());
+    assert_eq!(f.partial.tau.rows(), 1111);
+    assert!(f.partial == g.partial, "partial record");
+    if let Some(ur5) = common::tasks::ur5_raster_task() {
+        let o = SimOptions {
+            t_end: Some(1.2),
+            ..SimOptions::default()
+        };
+        check(&ur5, &o);
+    }
 }
