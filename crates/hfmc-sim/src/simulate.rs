@@ -701,8 +701,8 @@ impl PreparedSimulation {
         self.run_into(None)
     }
 
-    /// The result's storage: `storage` (a record made by [`SimResult::with_storage`] for
-    /// this run's robot and rows, its pages already mapped) or a new record, for the
+    /// The result's storage: `storage` (a record reserved by `prepare_and_run` for
+    /// this run's robot and rows, its pages mapped as far as the set-up left time) or a new record, for the
     /// plant's robot.
     fn result_storage(&self, storage: Option<SimResult>) -> SimResult {
         match storage {
@@ -1007,7 +1007,7 @@ fn push_control(r: &mut SimResult, out: &ControlOutput) {
 ///
 /// Where the run has a core to spare ([`record_threads`] of its output samples above 1),
 /// the result's storage is allocated and its pages mapped on another thread while this
-/// one builds the set-up, until the set-up is done ([`SimResult::with_storage`]): the UR5
+/// one builds the set-up, until the set-up is done (`SimResult::touch_storage`): the UR5
 /// raster's set-up (its IK reference) takes a few milliseconds, and so did paging in its
 /// 10 MB record.
 pub fn simulate(task: &Task, options: &SimOptions) -> std::result::Result<SimResult, RunFailure> {
