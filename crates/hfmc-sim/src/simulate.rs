@@ -374,6 +374,16 @@ fn check_options(o: &SimOptions) -> Result<()> {
     Ok(())
 }
 
+/// The most output intervals (`t_end / output_dt`) a run may have.
+const MAX_OUTPUT_INTERVALS: f64 = 1e7;
+
+/// The end time of `task`'s run under `options` (its `t_end`, else the path's duration)
+/// and its number of output intervals, `t_end / output_dt` (unchecked).
+fn output_span(task: &Task, options: &SimOptions) -> (f64, f64) {
+    let t_end = options.t_end.unwrap_or_else(|| task.path.duration());
+    (t_end, t_end / options.output_dt)
+}
+
 /// Builds the set-up of `task`'s run. `plant_model` (same joints, frames and contact) is
 /// the plant's robot when it differs from the controller's (a model error; `None`: the
 /// exact model).
@@ -386,7 +396,7 @@ pub fn prepare(
     task.validate()?;
     crate::task::check_sampling(&options.controller, options.control_rate, options.delay)?;
     let duration = task.path.duration();
-    let t_end = options.t_end.unwrap_or(duration);
+    let (t_end, intervals) = output_span(task, options);
     if t_end > duration * (1.0 + 1e-12) {
         return Err(hfmc_core::Error::InvalidParameter {
             what: "t_end".into(),
@@ -394,7 +404,7 @@ pub fn prepare(
         }
         .into());
     }
-    if t_end / options.output_dt > 1e7 {
+    if intervals > MAX_OUTPUT_INTERVALS {
         return Err(hfmc_core::Error::InvalidParameter {
             what: "output_dt".into(),
             reason: "more than 10⁷ output samples".into(),
@@ -1029,11 +1039,11 @@ pub(crate) fn prepare_and_run(
     metadata: Option<Vec<(String, String)>>,
     empty: impl FnOnce() -> SimResult,
 ) -> std::result::Result<SimResult, RunFailure> {
-    let t_end = options.t_end.unwrap_or_else(|| task.path.duration());
-    let samples = t_end / options.output_dt;
+    let (_, intervals) = output_span(task, options);
     // (out of range: `prepare` reports it)
-    let rows = (samples.is_finite() && (0.0..=1e7).contains(&samples))
-        .then(|| samples.round() as usize + 2)
+    let rows = (0.0..=MAX_OUTPUT_INTERVALS)
+        .contains(&intervals)
+        .then(|| intervals.round() as usize + 2)
         .filter(|&rows| record_threads(rows) > 1);
     let (n, m) = (task.model.dof(), task.constraint.dim());
     // allocated here (this thread's malloc arena, as without it), paged in over there
