@@ -1,3 +1,5 @@
+use nalgebra::Matrix3;
+
 use super::check_output;
 use crate::data::Data;
 use crate::error::Result;
@@ -40,20 +42,24 @@ pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64) -> Se3 {
     let AxisKind::Revolute { k, sign } = axis else {
         return joint.placement(q);
     };
-    // R = rotation in the plane of columns (i, j) by sign · q
-    let (i, j) = match k {
-        0 => (1, 2),
-        1 => (2, 0),
-        _ => (0, 1),
-    };
+    // R = rotation in the plane of columns (i, j) by sign · q, (i, j) = (k+1, k+2) mod 3:
+    // (P R)_i = c P_i + s P_j, (P R)_j = −s P_i + c P_j. Each k builds the matrix from its
+    // three columns at once: writing columns at run-time indices into a copy of P and reading
+    // the matrix back stalled on store forwarding (15 % of the Jacobian's time on an Intel
+    // Xeon, perf annotate)
     let (s, c) = crate::spatial::sin_cos(q);
     let s = s * sign;
     let p = &joint.parent_from_joint.rot;
-    let mut rot = *p;
-    // (P R)_i = c P_i + s P_j, (P R)_j = −s P_i + c P_j
-    let (pi, pj) = (p.column(i), p.column(j));
-    rot.set_column(i, &(pi * c + pj * s));
-    rot.set_column(j, &(pj * c - pi * s));
+    let (p0, p1, p2) = (
+        p.column(0).into_owned(),
+        p.column(1).into_owned(),
+        p.column(2).into_owned(),
+    );
+    let rot = match k {
+        0 => Matrix3::from_columns(&[p0, p1 * c + p2 * s, p2 * c - p1 * s]),
+        1 => Matrix3::from_columns(&[p0 * c - p2 * s, p1, p2 * c + p0 * s]),
+        _ => Matrix3::from_columns(&[p0 * c + p1 * s, p1 * c - p0 * s, p2]),
+    };
     Se3 {
         rot,
         trans: joint.parent_from_joint.trans,
