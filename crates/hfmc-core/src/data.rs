@@ -14,6 +14,8 @@ pub struct Data {
     pub parent_from_body: Vec<Se3>,
     /// `world_from_body` of each body at the last `q`.
     pub world_from_body: Vec<Se3>,
+    /// `(sin q_i, cos q_i)` of each joint at the last `q` (forward kinematics' first pass).
+    pub(crate) sin_cos: Vec<(f64, f64)>,
     /// Body twists in body coordinates.
     pub v: Vec<Motion>,
     /// Body spatial accelerations in body coordinates.
@@ -65,6 +67,7 @@ impl Data {
         Self {
             parent_from_body: vec![Se3::identity(); n],
             world_from_body: vec![Se3::identity(); n],
+            sin_cos: vec![(0.0, 1.0); n],
             v: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             f: vec![Force::zero(); n],

@@ -13,6 +13,7 @@ pub mod model;
 pub mod partition;
 pub mod perturb;
 pub mod robots;
+mod sincos;
 pub mod spatial;
 pub mod urdf;
 

@@ -162,17 +162,6 @@ pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
-/// `(sin x, cos x)` for the joint angles of forward kinematics, by the `libm` crate's
-/// `sincos` (pure Rust, error < 1 ulp): about half the instructions of a call of the C
-/// library's `sincos` (callgrind). Non-finite `x` gives NaN for both, as the C library
-/// does. (A Cody–Waite reduction with this crate's own polynomials, inlined and
-/// branch-free in the quadrant, took 83 instructions instead of 95 but made the Jacobian
-/// 12 % and RNEA 5 % slower in alternating timings: reverted.)
-#[inline]
-pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    libm::sincos(x)
-}
-
 /// A twist or spatial acceleration `(v, ω)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {
@@ -619,81 +608,6 @@ pub fn se3_exp(xi: &Motion) -> Se3 {
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn sin_cos_is_within_one_ulp_of_the_c_library() {
-        // ulps between a and b (same sign or both tiny)
-        let ulps = |a: f64, b: f64| {
-            if a == b {
-                return 0.0;
-            }
-            (a - b).abs() / (f64::EPSILON * a.abs().max(b.abs()).max(f64::MIN_POSITIVE))
-        };
-        let mut xs: Vec<f64> = vec![
-            0.0,
-            -0.0,
-            1e-300,
-            1e-9,
-            0.3,
-            std::f64::consts::FRAC_PI_4,
-            std::f64::consts::FRAC_PI_2,
-            std::f64::consts::PI,
-            3.0 * std::f64::consts::FRAC_PI_2,
-            2.0 * std::f64::consts::PI,
-            1e3,
-            999_999.0,
-            1e6,
-            1e7,
-            1e300,
-        ];
-        // multiples of π/2 (the cancellation of the reduction) and their neighbours
-        for k in 1..2000 {
-            let m = k as f64 * std::f64::consts::FRAC_PI_2;
-            xs.extend([
-                m,
-                f64::from_bits(m.to_bits() + 1),
-                f64::from_bits(m.to_bits() - 1),
-            ]);
-        }
-        let mut u: u64 = 0x2545_f491_4f6c_dd1d;
-        for _ in 0..200_000 {
-            u ^= u << 13;
-            u ^= u >> 7;
-            u ^= u << 17;
-            let unit = (u >> 11) as f64 / (1u64 << 53) as f64;
-            xs.push((unit * 2.0 - 1.0) * [4.0, 40.0, 4000.0][(u % 3) as usize]);
-        }
-        let mut worst = 0.0f64;
-        // results not bit for bit the C library's (which rounds correctly almost always)
-        let mut differ = 0usize;
-        for &x in xs
-            .iter()
-            .chain(xs.clone().iter().map(|x| -x).collect::<Vec<_>>().iter())
-        {
-            let (s, c) = sin_cos(x);
-            let (s0, c0) = x.sin_cos();
-            // absolute error in ulps of 1 near the zeros, relative elsewhere
-            let es = ulps(s, s0).min((s - s0).abs() / f64::EPSILON);
-            let ec = ulps(c, c0).min((c - c0).abs() / f64::EPSILON);
-            worst = worst.max(es).max(ec);
-            differ += usize::from(s != s0) + usize::from(c != c0);
-            assert!(
-                es <= 1.0 && ec <= 1.0,
-                "x = {x:e}: ({s:e}, {c:e}) vs ({s0:e}, {c0:e})"
-            );
-        }
-        assert!(worst > 0.0, "compares something");
-        // measured: 3.1 % (a reduction without the reduced argument's tail: 11 %)
-        let results = 4 * xs.len();
-        assert!(
-            differ * 25 < results,
-            "{differ} of {results} results differ from the C library's"
-        );
-        let (s, c) = sin_cos(f64::NAN);
-        assert!(s.is_nan() && c.is_nan());
-        let (s, c) = sin_cos(f64::INFINITY);
-        assert!(s.is_nan() && c.is_nan());
-    }
-
     #[test]
     fn origin_inertia_agrees_with_com_form() {
         let (x, m, _, i) = sample();

@@ -36,9 +36,9 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 /// `parent_from_body` of `joint` at `q`: [`Joint::placement`], with the rotation about a
 /// coordinate axis `±e_k` (every joint of the UR5, the Panda and the paper arm) applied as a
 /// plane rotation of two columns of the fixed placement (12 products instead of Rodrigues'
-/// matrix and a 3×3 product).
+/// matrix and a 3×3 product); `(s, c)` = `(sin q, cos q)`.
 #[inline]
-pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64) -> Se3 {
+pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64, (s, c): (f64, f64)) -> Se3 {
     let AxisKind::Revolute { k, sign } = axis else {
         return joint.placement(q);
     };
@@ -47,7 +47,6 @@ pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64) -> Se3 {
     // three columns at once: writing columns at run-time indices into a copy of P and reading
     // the matrix back stalled on store forwarding (15 % of the Jacobian's time on an Intel
     // Xeon, perf annotate)
-    let (s, c) = crate::spatial::sin_cos(q);
     let s = s * sign;
     let p = &joint.parent_from_joint.rot;
     let (p0, p1, p2) = (
@@ -71,11 +70,15 @@ pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[
     let joints = &model.joints()[..n];
     let axes = &model.axis_kinds()[..n];
     let q = &q[..n];
+    // every joint's sine and cosine first, two at a time (prismatic and general joints'
+    // too: cheaper than sorting them out)
+    crate::sincos::sin_cos_into(q, &mut data.sin_cos);
+    let sin_cos = &data.sin_cos[..n];
     let parent_from_body = &mut data.parent_from_body[..n];
     let world_from_body = &mut data.world_from_body[..n];
     for i in 0..n {
         let joint = &joints[i];
-        let x = joint_placement(joint, axes[i], q[i]);
+        let x = joint_placement(joint, axes[i], q[i], sin_cos[i]);
         parent_from_body[i] = x;
         world_from_body[i] = match joint.parent {
             Some(p) => world_from_body[p].compose(&x),
