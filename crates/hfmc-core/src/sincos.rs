@@ -149,34 +149,24 @@ mod lanes {
     #[derive(Clone, Copy)]
     pub(super) struct F2(pub(super) __m128d);
 
-    impl Add for F2 {
-        type Output = F2;
-        #[inline(always)]
-        fn add(self, o: F2) -> F2 {
-            // SAFETY: SSE2 is part of the x86-64 baseline
-            F2(unsafe { _mm_add_pd(self.0, o.0) })
-        }
+    /// `impl $op for F2` by the SSE2 instruction `$intrinsic`.
+    macro_rules! lane_op {
+        ($($op:ident $method:ident $intrinsic:ident),*) => {$(
+            impl $op for F2 {
+                type Output = F2;
+                #[inline(always)]
+                fn $method(self, o: F2) -> F2 {
+                    // SAFETY: SSE2 is part of the x86-64 baseline
+                    F2(unsafe { $intrinsic(self.0, o.0) })
+                }
+            }
+        )*};
     }
-    impl Sub for F2 {
-        type Output = F2;
-        #[inline(always)]
-        fn sub(self, o: F2) -> F2 {
-            // SAFETY: as above
-            F2(unsafe { _mm_sub_pd(self.0, o.0) })
-        }
-    }
-    impl Mul for F2 {
-        type Output = F2;
-        #[inline(always)]
-        fn mul(self, o: F2) -> F2 {
-            // SAFETY: as above
-            F2(unsafe { _mm_mul_pd(self.0, o.0) })
-        }
-    }
+    lane_op!(Add add _mm_add_pd, Sub sub _mm_sub_pd, Mul mul _mm_mul_pd);
     impl Lane for F2 {
         #[inline(always)]
         fn splat(x: f64) -> F2 {
-            // SAFETY: as above
+            // SAFETY: SSE2 is part of the x86-64 baseline
             F2(unsafe { _mm_set1_pd(x) })
         }
     }
