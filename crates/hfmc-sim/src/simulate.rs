@@ -711,9 +711,9 @@ impl PreparedSimulation {
         self.run_into(None)
     }
 
-    /// The result's storage: `storage` (a record reserved by `prepare_and_run` for
-    /// this run's robot and rows, its pages mapped as far as the set-up left time) or a new record, for the
-    /// plant's robot.
+    /// The result's storage: `storage` (a record reserved by `prepare_and_run` for this
+    /// run's robot and rows, its pages mapped as far as the set-up left time) or a new
+    /// record, for the plant's robot.
     fn result_storage(&self, storage: Option<SimResult>) -> SimResult {
         match storage {
             Some(mut r) if r.dof() == self.plant_model.dof() && r.dim() == self.m => {

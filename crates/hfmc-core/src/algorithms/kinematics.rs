@@ -45,8 +45,8 @@ pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64, (s, c): (f6
     // R = rotation in the plane of columns (i, j) by sign · q, (i, j) = (k+1, k+2) mod 3:
     // (P R)_i = c P_i + s P_j, (P R)_j = −s P_i + c P_j. Each k builds the matrix from its
     // three columns at once: writing columns at run-time indices into a copy of P and reading
-    // the matrix back stalled on store forwarding (15 % of the Jacobian's time on an Intel
-    // Xeon, perf annotate)
+    // the matrix back stalled on store forwarding (15 % of forward kinematics' samples in
+    // the Jacobian benchmark sat on that reload on an Intel Xeon, perf annotate)
     let s = s * sign;
     let p = &joint.parent_from_joint.rot;
     let (p0, p1, p2) = (
