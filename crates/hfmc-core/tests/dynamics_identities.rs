@@ -26,6 +26,10 @@ fn models() -> Vec<Model> {
     for seed in 0..12u64 {
         v.push(random_tree(seed, 1 + (seed as usize % 9)));
     }
+    // joints about and along ±e_x, ±e_y, ±e_z (the algorithms' axis-picking shortcuts)
+    for seed in 100..106u64 {
+        v.push(random_tree_axes(seed, 4 + (seed as usize % 5), true));
+    }
     v
 }
 
@@ -146,6 +150,25 @@ fn check_jacobians(model: &Model, seed: u64) {
             .clone();
         let diff = (&jdot - &jdot_fd).amax();
         assert!(diff < FD_TOL * jdot_fd.amax().max(1.0), "J̇ vs FD: {diff}");
+        // frame_jacobian walks back from the frame over the placements; frame_jacobian_dot
+        // builds J from the world poses of forward kinematics: the same J to rounding
+        let mut d2 = Data::new(model);
+        frame_jacobian_dot(model, &mut d2, &s.q, &s.v, f).unwrap();
+        let diff = (&d2.jacobian - &j).amax();
+        assert!(
+            diff < 1e-13 * j.amax().max(1.0),
+            "J backward vs forward: {diff}"
+        );
+        // with the pose from the same walk
+        let (j2, pose) = frame_jacobian_and_pose(model, &mut d2, &s.q, f).unwrap();
+        assert_eq!(j2, &j, "frame_jacobian_and_pose's J is frame_jacobian's");
+        let diff = (pose.rot - x.rot)
+            .amax()
+            .max((pose.trans - x.trans).amax() / x.trans.amax().max(1.0));
+        assert!(
+            diff < 1e-13,
+            "frame_jacobian_and_pose's pose vs frame_pose: {diff}"
+        );
         let jdot_v = jdot_fd * DVector::from_column_slice(&s.v);
         let diff = (&jdot * DVector::from_column_slice(&s.v) - jdot_v).amax();
         assert!(

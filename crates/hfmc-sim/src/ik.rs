@@ -17,7 +17,9 @@
 
 use std::f64::consts::{PI, TAU};
 
-use hfmc_core::algorithms::{forward_kinematics, frame_jacobian, frame_jdot_qdot};
+use hfmc_core::algorithms::{
+    forward_kinematics, frame_jacobian, frame_jacobian_and_pose, frame_jdot_qdot,
+};
 use hfmc_core::error::{check_finite, check_vector};
 use hfmc_core::linalg::{cholesky_in_place, cholesky_solve_slice, lu_in_place, lu_solve_slice};
 use hfmc_core::spatial::{Motion, Se3};
@@ -360,8 +362,8 @@ impl IkSolver {
 
     /// The pose error `log(g(q)⁻¹ target)^∨` at `q`; computes `J(q)` into `data.jacobian`.
     fn error_at(&mut self, q: &[f64], target: &Se3) -> Result<Vector6<f64>> {
-        frame_jacobian(&self.model, &mut self.data, q, self.frame)?;
-        Ok(pose_error(&self.pose_from_data(), target).to_vector())
+        let (_, pose) = frame_jacobian_and_pose(&self.model, &mut self.data, q, self.frame)?;
+        Ok(pose_error(&pose, target).to_vector())
     }
 
     /// The body-frame pose error [`pose_error`] of `g(q)` with respect to `target`.
@@ -523,7 +525,7 @@ impl IkSolver {
     }
 
     /// After a successful [`solve`](Self::solve): `J` at the returned `q` and the model
-    /// and data whose forward kinematics are at that `q` (the returned `q` is always the
+    /// and data whose joint placements (`parent_from_body`) are at that `q` (the returned `q` is always the
     /// last one whose error was evaluated: the initial seed or the last accepted trial), so
     /// a caller can take `J` and `J̇ q̇` from the poses without recomputing them. Not
     /// meaningful after a failed solve.

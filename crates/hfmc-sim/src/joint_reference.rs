@@ -105,7 +105,7 @@ struct Dynamics<'a> {
     /// (velocity projection, `q̈`, `σ_min`).
     jq: Vec<f64>,
     j_valid: bool,
-    /// The `q` of the forward kinematics held in `data` (written by every
+    /// The `q` of the joint placements held in `data` (written by every
     /// [`Self::set_jacobian_at`]): `J̇ q̇` at that `q` reuses its poses.
     fk_q: Vec<f64>,
     fk_valid: bool,
@@ -149,7 +149,7 @@ fn mul_j(j: &Matrix6xX<f64>, x: &[f64]) -> [f64; 6] {
 
 impl Dynamics<'_> {
     /// `J`, `J_W⁺` at `q` into `j`, `p` (nothing to do when they are at `q` already: both
-    /// are functions of `q` alone); the forward kinematics in `data` are at `q` after a
+    /// are functions of `q` alone); the joint placements in `data` are at `q` after a
     /// recomputation.
     fn set_jacobian_at(&mut self, q: &[f64], t: f64) -> Result<()> {
         if self.j_valid && self.jq.as_slice() == q {

@@ -2,16 +2,20 @@ use nalgebra::{Matrix6xX, Vector3, Vector6};
 
 use super::check_output;
 use super::kinematics::{
-    body_velocities_unchecked, check_frame, forward_kinematics_unchecked, world_from_frame,
+    body_velocities_unchecked, check_frame, forward_kinematics_unchecked,
+    joint_placements_unchecked, world_from_frame,
 };
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::{AxisKind, FrameId, JointKind, Model};
-use crate::spatial::Motion;
+use crate::spatial::{Motion, Se3};
 
 /// The body-frame Jacobian `J(q)` (6×n) of `frame`: `V = J q̇` with `V = (v, ω)` in the
 /// frame's own coordinates, `v = Rᵀȧ` (paper eq. (2); Pinocchio's LOCAL). Columns of joints
-/// that do not move the frame are zero. Writes the forward kinematics and `data.jacobian`.
+/// that do not move the frame are zero. Writes the joints' placements
+/// `data.parent_from_body` and `data.jacobian`, not the world poses `data.world_from_body`
+/// (by one pass from the frame back to the root: [`frame_jacobian_and_pose`] also gives the
+/// frame's pose, [`super::forward_kinematics`] the world poses of all bodies).
 pub fn frame_jacobian<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -20,8 +24,8 @@ pub fn frame_jacobian<'a>(
 ) -> Result<&'a Matrix6xX<f64>> {
     check_frame(model, frame)?;
     super::check_q(model, q)?;
-    forward_kinematics_unchecked(model, data, q);
-    frame_jacobian_unchecked(model, data, frame);
+    joint_placements_unchecked(model, data, q);
+    frame_jacobian_backward_unchecked::<false>(model, data, frame);
     check_output(
         "frame_jacobian",
         "J",
@@ -29,6 +33,114 @@ pub fn frame_jacobian<'a>(
         &[("q", q, 1)],
     )?;
     Ok(&data.jacobian)
+}
+
+/// [`frame_jacobian`] and the frame's pose `world_from_frame` at `q`, from the same pass
+/// (one product of placements more than the Jacobian alone). Writes what
+/// [`frame_jacobian`] writes.
+pub fn frame_jacobian_and_pose<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[f64],
+    frame: FrameId,
+) -> Result<(&'a Matrix6xX<f64>, Se3)> {
+    check_frame(model, frame)?;
+    super::check_q(model, q)?;
+    joint_placements_unchecked(model, data, q);
+    let pose = frame_jacobian_backward_unchecked::<true>(model, data, frame);
+    let inputs = [("q", q, 1)];
+    check_output(
+        "frame_jacobian_and_pose",
+        "J",
+        data.jacobian.as_slice(),
+        &inputs,
+    )?;
+    check_output(
+        "frame_jacobian_and_pose",
+        "pose translation",
+        pose.trans.as_slice(),
+        &inputs,
+    )?;
+    Ok((&data.jacobian, pose))
+}
+
+/// Fills `data.jacobian` from the joints' placements `data.parent_from_body` alone, walking
+/// from the frame back to the root with `Y_j = X_{j←F}` (the frame's pose in body `j`,
+/// `Y_p = X_{p←j} Y_j` for `j`'s parent `p`): column `j` is `Ad_{Y_j⁻¹} S_j`, which for a
+/// joint about `sign · e_k` is `ω = sign · (row k of R_Y)`, `v = sign · R_Yᵀ (e_k × t_Y)`,
+/// and for one along it `v = sign · (row k of R_Y)`, `ω = 0`. One product of placements per
+/// joint and no rotation per column, against forward kinematics' product per joint and two
+/// rotations per column in [`frame_jacobian_unchecked`]. With `POSE` the walk continues
+/// through the root joint and returns `world_from_frame`; without, the frame's pose in the
+/// root body (`X_{0←F}`) or, for a frame on no body, `body_from_frame`.
+pub(crate) fn frame_jacobian_backward_unchecked<const POSE: bool>(
+    model: &Model,
+    data: &mut Data,
+    frame: FrameId,
+) -> Se3 {
+    let f = model.frame(frame);
+    let Some(body) = f.body else {
+        data.jacobian.as_mut_slice().fill(0.0);
+        return f.body_from_frame;
+    };
+    // the walk writes the column of every joint that moves the frame: the others are zero
+    if model.support(body).len() < model.dof() {
+        data.jacobian.as_mut_slice().fill(0.0);
+    }
+    let joints = model.joints();
+    let columns = data.jacobian.as_mut_slice();
+    let mut y = f.body_from_frame;
+    let mut j = body;
+    loop {
+        let (r, t) = (&y.rot, &y.trans);
+        let (lin, ang) = match model.axis_kind(j) {
+            AxisKind::Revolute { k, sign } => {
+                // e_k × t has a zero in entry k: Rᵀ (e_k × t) takes two rows of R
+                let v = match k {
+                    0 => Vector3::new(
+                        r[(2, 0)] * t.y - r[(1, 0)] * t.z,
+                        r[(2, 1)] * t.y - r[(1, 1)] * t.z,
+                        r[(2, 2)] * t.y - r[(1, 2)] * t.z,
+                    ),
+                    1 => Vector3::new(
+                        r[(0, 0)] * t.z - r[(2, 0)] * t.x,
+                        r[(0, 1)] * t.z - r[(2, 1)] * t.x,
+                        r[(0, 2)] * t.z - r[(2, 2)] * t.x,
+                    ),
+                    _ => Vector3::new(
+                        r[(1, 0)] * t.x - r[(0, 0)] * t.y,
+                        r[(1, 1)] * t.x - r[(0, 1)] * t.y,
+                        r[(1, 2)] * t.x - r[(0, 2)] * t.y,
+                    ),
+                };
+                let w = Vector3::new(r[(k, 0)], r[(k, 1)], r[(k, 2)]);
+                (v * sign, w * sign)
+            }
+            AxisKind::Prismatic { k, sign } => (
+                Vector3::new(r[(k, 0)], r[(k, 1)], r[(k, 2)]) * sign,
+                Vector3::zeros(),
+            ),
+            AxisKind::General => {
+                let s = model.subspace(j);
+                (r.tr_mul(&(s.lin + s.ang.cross(t))), r.tr_mul(&s.ang))
+            }
+        };
+        let col = &mut columns[6 * j..6 * j + 6];
+        col[..3].copy_from_slice(lin.as_slice());
+        col[3..].copy_from_slice(ang.as_slice());
+        match joints[j].parent {
+            Some(p) => {
+                y = data.parent_from_body[j].compose(&y);
+                j = p;
+            }
+            None => {
+                if POSE {
+                    y = data.parent_from_body[j].compose(&y);
+                }
+                return y;
+            }
+        }
+    }
 }
 
 /// Fills `data.jacobian` from the poses of the last forward kinematics: column `j` is the
@@ -90,9 +202,10 @@ pub fn frame_jdot_qdot(
     Ok(out)
 }
 
-/// [`frame_jdot_qdot`] reusing the poses that the last forward kinematics (or
-/// [`frame_jacobian`], ...) left in `data` — call it at the same `q` to save a pass, e.g.
-/// after `frame_jacobian` when `q̇` comes from solving with `J`. Writes `data.v`, `data.a`.
+/// [`frame_jdot_qdot`] reusing the joints' placements `data.parent_from_body` that the last
+/// forward kinematics (or [`frame_jacobian`], ...) left in `data` — call it at the same `q`
+/// to save a pass, e.g. after `frame_jacobian` when `q̇` comes from solving with `J`. Writes
+/// `data.v`, `data.a`.
 pub fn frame_jdot_qdot_from_poses(
     model: &Model,
     data: &mut Data,

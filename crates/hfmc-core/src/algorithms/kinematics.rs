@@ -66,24 +66,35 @@ pub(crate) fn joint_placement(joint: &Joint, axis: AxisKind, q: f64, (s, c): (f6
 }
 
 pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
+    // the placements first (every joint's sine and cosine two at a time), then their
+    // products down the tree
+    joint_placements_unchecked(model, data, q);
     let n = model.dof();
+    let joints = &model.joints()[..n];
+    let parent_from_body = &data.parent_from_body[..n];
+    let world_from_body = &mut data.world_from_body[..n];
+    for i in 0..n {
+        let x = &parent_from_body[i];
+        world_from_body[i] = match joints[i].parent {
+            Some(p) => world_from_body[p].compose(x),
+            None => *x,
+        };
+    }
+}
+
+/// The joints' placements `data.parent_from_body` at `q` alone (no world poses): what the
+/// frame Jacobian's backward pass ([`super::jacobian::frame_jacobian`]) reads.
+pub(crate) fn joint_placements_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
+    let n = model.dof();
+    // (prismatic and general joints' sines and cosines too: cheaper than sorting them out)
     let joints = &model.joints()[..n];
     let axes = &model.axis_kinds()[..n];
     let q = &q[..n];
-    // every joint's sine and cosine first, two at a time (prismatic and general joints'
-    // too: cheaper than sorting them out)
     crate::sincos::sin_cos_into(q, &mut data.sin_cos);
     let sin_cos = &data.sin_cos[..n];
     let parent_from_body = &mut data.parent_from_body[..n];
-    let world_from_body = &mut data.world_from_body[..n];
     for i in 0..n {
-        let joint = &joints[i];
-        let x = joint_placement(joint, axes[i], q[i], sin_cos[i]);
-        parent_from_body[i] = x;
-        world_from_body[i] = match joint.parent {
-            Some(p) => world_from_body[p].compose(&x),
-            None => x,
-        };
+        parent_from_body[i] = joint_placement(&joints[i], axes[i], q[i], sin_cos[i]);
     }
 }
 

@@ -20,7 +20,8 @@ pub use coriolis::coriolis_matrix;
 pub use crba::mass_matrix;
 pub use dynamics::forward_dynamics;
 pub use jacobian::{
-    frame_jacobian, frame_jacobian_dot, frame_jdot_qdot, frame_jdot_qdot_from_poses,
+    frame_jacobian, frame_jacobian_and_pose, frame_jacobian_dot, frame_jdot_qdot,
+    frame_jdot_qdot_from_poses,
 };
 pub use kinematics::{forward_kinematics, frame_pose, frame_velocity};
 pub use rnea::{gravity, nonlinear_effects, rnea};

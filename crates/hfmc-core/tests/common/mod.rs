@@ -64,6 +64,12 @@ pub fn inertia(r: &mut StdRng) -> Inertia {
 /// A random tree of `n` bodies (revolute, continuous and prismatic joints, arbitrary axes,
 /// branches), with a frame `tool` on the last body and a frame on each body.
 pub fn random_tree(seed: u64, n: usize) -> Model {
+    random_tree_axes(seed, n, false)
+}
+
+/// [`random_tree`] with every joint axis a signed coordinate axis `±e_k` (`coordinate`),
+/// random `k` and sign: the axis-picking shortcuts of the algorithms, on trees.
+pub fn random_tree_axes(seed: u64, n: usize, coordinate: bool) -> Model {
     let mut r = rng(seed);
     let mut b = ModelBuilder::new(format!("random_{seed}")).gravity(Vector3::new(0.3, -0.2, -9.81));
     for i in 0..n {
@@ -84,7 +90,17 @@ pub fn random_tree(seed: u64, n: usize) -> Model {
                 parent,
                 parent_from_joint: placement(&mut r),
                 kind,
-                axis: unit(&mut r),
+                axis: {
+                    let a = unit(&mut r);
+                    if coordinate {
+                        let sign = if r.random_bool(0.5) { 1.0 } else { -1.0 };
+                        let mut e = Vector3::zeros();
+                        e[r.random_range(0..3)] = sign;
+                        e
+                    } else {
+                        a
+                    }
+                },
                 inertia: inertia(&mut r),
                 limits: None,
             })
