@@ -525,10 +525,10 @@ impl IkSolver {
     }
 
     /// After a successful [`solve`](Self::solve): `J` at the returned `q` and the model
-    /// and data whose joint placements (`parent_from_body`) are at that `q` (the returned `q` is always the
-    /// last one whose error was evaluated: the initial seed or the last accepted trial), so
-    /// a caller can take `J` and `J̇ q̇` from the poses without recomputing them. Not
-    /// meaningful after a failed solve.
+    /// and data whose joint placements (`parent_from_body`) are at that `q` (the returned
+    /// `q` is always the last one whose error was evaluated: the initial seed or the last
+    /// accepted trial), so a caller can take `J` and `J̇ q̇` from the placements without
+    /// recomputing them. Not meaningful after a failed solve.
     pub(crate) fn solution_kinematics(&mut self) -> (&Matrix6xX<f64>, &Model, &mut Data) {
         (&self.jac, &self.model, &mut self.data)
     }

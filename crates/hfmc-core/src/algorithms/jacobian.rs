@@ -113,13 +113,9 @@ pub(crate) fn frame_jacobian_backward_unchecked<const POSE: bool>(
                         r[(1, 2)] * t.x - r[(0, 2)] * t.y,
                     ),
                 };
-                let w = Vector3::new(r[(k, 0)], r[(k, 1)], r[(k, 2)]);
-                (v * sign, w * sign)
+                (v * sign, r.row(k).transpose() * sign)
             }
-            AxisKind::Prismatic { k, sign } => (
-                Vector3::new(r[(k, 0)], r[(k, 1)], r[(k, 2)]) * sign,
-                Vector3::zeros(),
-            ),
+            AxisKind::Prismatic { k, sign } => (r.row(k).transpose() * sign, Vector3::zeros()),
             AxisKind::General => {
                 let s = model.subspace(j);
                 (r.tr_mul(&(s.lin + s.ang.cross(t))), r.tr_mul(&s.ang))

@@ -86,10 +86,10 @@ pub(crate) fn forward_kinematics_unchecked(model: &Model, data: &mut Data, q: &[
 /// frame Jacobian's backward pass ([`super::jacobian::frame_jacobian`]) reads.
 pub(crate) fn joint_placements_unchecked(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.dof();
-    // (prismatic and general joints' sines and cosines too: cheaper than sorting them out)
     let joints = &model.joints()[..n];
     let axes = &model.axis_kinds()[..n];
     let q = &q[..n];
+    // (prismatic and general joints' sines and cosines too: cheaper than sorting them out)
     crate::sincos::sin_cos_into(q, &mut data.sin_cos);
     let sin_cos = &data.sin_cos[..n];
     let parent_from_body = &mut data.parent_from_body[..n];

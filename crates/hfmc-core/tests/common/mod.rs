@@ -91,6 +91,7 @@ pub fn random_tree_axes(seed: u64, n: usize, coordinate: bool) -> Model {
                 parent_from_joint: placement(&mut r),
                 kind,
                 axis: {
+                    // drawn in both modes: `random_tree`'s sequence stays as it was
                     let a = unit(&mut r);
                     if coordinate {
                         let sign = if r.random_bool(0.5) { 1.0 } else { -1.0 };
